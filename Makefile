@@ -1,0 +1,34 @@
+# Every target creates the virtual environment on first use (Python 3.12, see README).
+PYTHON ?= $(shell pyenv root 2>/dev/null)/versions/3.12.1/bin/python3.12
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: venv demo test test-slow bench clean
+
+$(STAMP): pyproject.toml
+	@test -x "$(PYTHON)" || { echo "error: Python 3.12 not found at '$(PYTHON)'; set PYTHON=/path/to/python3.12" >&2; exit 1; }
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+## Main job: the chapter-4 analytical soilbag models (figures + CSV in results/ch4_analytical/)
+demo: $(STAMP)
+	$(PY) demos/ch4_analytical.py --out results/ch4_analytical
+
+## Default test target (fast; < 20 min)
+test: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(PY) -m pytest -q
+
+## Slow tests only
+test-slow: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(PY) -m pytest -q -m slow
+
+bench: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(PY) benchmarks/kernel_throughput.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache
