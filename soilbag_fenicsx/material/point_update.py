@@ -1,0 +1,103 @@
+"""Python entry points of the vectorized hypoplastic point update.
+
+Two layouts of the increment are offered:
+
+* `update`: the full increment ``D = [d11, d22, d33, d12, d21, k31, k32]`` and the 7x7
+  tangent, used by the element tests (which prescribe or solve for d33);
+* `update_plane_strain`: the generalized plane-strain increment of the weak form
+  ``dE = [d11, d22, d12, d21, k31, k32]`` (d33 = 0) and the 6x6 tangent of the six stress
+  components that enter it, ``[s11, s22, s12, s21, m31, m32]``; used by the FE layer.
+
+Strains are dimensionless, curvatures in 1/m, stresses in Pa, couple stresses in N/m,
+the macro-spin increment dW = W12 dt in rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .hypoplastic import STATUS_MESSAGES
+from .integrators import update_points
+from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
+
+#: Rows/columns of the 7-component layout that enter the plane-strain weak form.
+PLANE_STRAIN_INDEX = np.array([0, 1, 3, 4, 5, 6])
+
+
+@dataclass
+class PointUpdate:
+    """Result of a vectorized point update (n points).
+
+    S (n, 7) stress state at the end of the increment, e (n,) void ratio,
+    C (n, k, k) consistent tangent dS/dD (None if not requested), C_spin (n, k) dS/d(dW),
+    status (n,) int codes of `hypoplastic.STATUS_MESSAGES`, substeps (n,) sub-steps used.
+    """
+
+    S: np.ndarray
+    e: np.ndarray
+    C: np.ndarray | None
+    C_spin: np.ndarray | None
+    status: np.ndarray
+    substeps: np.ndarray
+
+    @property
+    def ok(self) -> bool:
+        return bool(np.all(self.status == 0))
+
+    def failures(self) -> list[tuple[int, str]]:
+        """(point index, message) of every failed point."""
+        return [(int(i), STATUS_MESSAGES[int(self.status[i])]) for i in np.flatnonzero(self.status)]
+
+
+def _as_points(a, ncols, name):
+    arr = np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float)))
+    if arr.ndim != 2 or arr.shape[1] != ncols:
+        raise ValueError(f"{name} must have shape (n, {ncols}), got {np.shape(a)}")
+    return arr
+
+
+def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
+           settings: IntegratorSettings = IntegratorSettings(), tangent: bool = True) -> PointUpdate:
+    """Integrate Eq. 2.34-2.36 (polar) or Eq. 2.44 (non-polar) over one increment.
+
+    S (n, 7) = [s11, s22, s33, s12, s21, m31, m32] (Pa, N/m), e (n,),
+    D (n, 7) = [d11, d22, d33, d12, d21, k31, k32] (-, 1/m), dW scalar or (n,) (rad).
+    """
+    S = _as_points(S, 7, "S")
+    n = S.shape[0]
+    D = _as_points(D, 7, "D")
+    if D.shape[0] != n:
+        raise ValueError(f"D has {D.shape[0]} points but S has {n}")
+    e = np.ascontiguousarray(np.broadcast_to(np.asarray(e, dtype=float), (n,)))
+    dW = np.ascontiguousarray(np.broadcast_to(np.asarray(dW, dtype=float), (n,)))
+    S_out = np.empty_like(S)
+    e_out = np.empty(n)
+    C = np.empty((n, 7, 7)) if tangent else np.empty((n, 0, 0))
+    cw = np.empty((n, 7)) if tangent else np.empty((n, 0))
+    status = np.empty(n, dtype=np.int64)
+    nsub = np.empty(n, dtype=np.int64)
+    update_points(S, e, D, dW, params.packed(), settings.packed(), tangent,
+                  S_out, e_out, C, cw, status, nsub)
+    return PointUpdate(S_out, e_out, C if tangent else None, cw if tangent else None,
+                       status, nsub)
+
+
+def update_plane_strain(S, e, dE, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
+                        settings: IntegratorSettings = IntegratorSettings(),
+                        tangent: bool = True) -> PointUpdate:
+    """Plane-strain update for the FE layer: dE (n, 6) = [d11, d22, d12, d21, k31, k32].
+
+    Returns the full 7-component end state S but the 6x6 tangent d[s11, s22, s12, s21,
+    m31, m32]/d dE and the 6-vector of their derivatives with respect to dW.
+    """
+    dE = _as_points(dE, 6, "dE")
+    D = np.zeros((dE.shape[0], 7))
+    D[:, PLANE_STRAIN_INDEX] = dE
+    res = update(S, e, D, dW, params, settings, tangent)
+    if tangent:
+        idx = PLANE_STRAIN_INDEX
+        res.C = np.ascontiguousarray(res.C[:, idx][:, :, idx])
+        res.C_spin = np.ascontiguousarray(res.C_spin[:, idx])
+    return res
