@@ -306,17 +306,27 @@ def test_table_row3_Fv_slip():
     assert round(thesis[5] * thesis[4] / 100) == 539  # table's own p_v * B_flow (538.9)
 
 
-@pytest.mark.parametrize("ratio", [5, 4, 3])
+@pytest.mark.parametrize("ratio", [5, 4, 3, 1])
 def test_table_Fv_is_pv_times_Bflow_per_metre(ratio):
     """F_vflow of the table is p_vflow x B_flow with l = 1 m (kPa x m = kN per metre):
     the interval of p_v B allowed by the printed rounding of p_v and B_flow overlaps the
-    interval of the printed F_v."""
+    interval of the printed F_v (row 1 prints B_flow as "38", i.e. to 0.5 cm)."""
     _, _, _, _, Bf, pv, Fv = TABLE[ratio]
-    lo = (pv - 0.5) * (Bf - 0.05) / 100
-    hi = (pv + 0.5) * (Bf + 0.05) / 100
+    dB = 0.5 if ratio == 1 else 0.05
+    lo = (pv - 0.5) * (Bf - dB) / 100
+    hi = (pv + 0.5) * (Bf + dB) / 100
     assert lo <= Fv + 0.5 and hi >= Fv - 0.5
     # and it is not, e.g., p_v times the initial width B0
     assert abs(pv * TABLE[ratio][0] / 100 - Fv) > 10
+
+
+@pytest.mark.parametrize("ratio", [5, 4, 3])
+def test_table_pv_is_eq_4_25_not_sigma_v(ratio):
+    """The table's p_vflow is Eq. 4.25, not e.g. sigma_v = K sigma_h = 2 K T_limit / H_flow."""
+    f = an.matsuoka_liu_flow(*dims(ratio))
+    pv_t = TABLE[ratio][5]
+    assert f.p_v / 1e3 == pytest.approx(pv_t, abs=0.5)
+    assert abs(2 * K3 * SIG * T_BAG / f.H / 1e3 - pv_t) > 50
 
 
 def test_table_row1_disagrees_with_eqs_4_12_4_13():
