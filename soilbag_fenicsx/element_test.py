@@ -145,8 +145,9 @@ def run(test: str, e0: float, p0: float, strain: float, steps: int = 200,
         raise ValueError(f"test must be one of {TESTS}, got {test!r}")
     if not (isinstance(p0, (int, float)) and p0 > 0 and math.isfinite(p0)):
         raise ValueError(f"p0 must be a positive pressure in Pa, got {p0!r}")
-    if not (isinstance(strain, (int, float)) and 0 < strain < 1):
-        raise ValueError(f"strain must lie in (0, 1), got {strain!r}")
+    upper = math.inf if test == "simple_shear" else 1.0
+    if not (isinstance(strain, (int, float)) and 0 < strain < upper):
+        raise ValueError(f"strain must lie in (0, {upper}) for {test}, got {strain!r}")
     if int(steps) < 1:
         raise ValueError(f"steps must be >= 1, got {steps!r}")
     ei, _, ed = params.limit_void_ratios(-3.0 * p0)

@@ -1,0 +1,182 @@
+"""Kernel-level checks: parameters, tangent, objectivity, admissibility, polar path."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hypoplastic_reference import integrate_path, to_kernel_layout
+from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticParameters, IntegratorSettings,
+                                      update, update_plane_strain)
+from soilbag_fenicsx.material.hypoplastic import (E_ABOVE_EI, E_BELOW_ED, NOT_FINITE, OK,
+                                                  TENSION)
+
+P0 = 100e3
+S_ISO = np.array([-P0, -P0, -P0, 0, 0, 0, 0.0])
+S_SHEARED = np.array([-150e3, -90e3, -110e3, 25e3, 18e3, 3.0, -2.0])   # m in N/m
+D_POLAR = np.array([-1.0e-4, 0.6e-4, 0.0, 0.4e-4, -0.2e-4, 0.05, -0.08])  # k in 1/m
+
+
+@pytest.mark.parametrize("name,value", [
+    ("phi_c", 0.0), ("phi_c", 95.0), ("h_s", -1.0), ("n", 1.2), ("e_d0", -0.1),
+    ("e_c0", 0.4), ("e_i0", 0.7), ("alpha", 0.6), ("beta", 0.9), ("d50", 0.0),
+    ("a_m", -1.0), ("hi", "other"), ("h_s", float("nan")),
+])
+def test_bad_parameters_name_the_parameter(name, value):
+    with pytest.raises(ValueError, match=name):
+        dataclasses.replace(QUARTZ_SAND, **{name: value})
+
+
+@pytest.mark.parametrize("name,value", [
+    ("scheme", "euler"), ("tol", 0.0), ("theta", 1.5), ("eps_tol", 2.0), ("niter", 0),
+    ("eps_time", 0.0), ("max_substeps", 0), ("fd_rel", 0.1),
+])
+def test_bad_settings_name_the_setting(name, value):
+    with pytest.raises(ValueError, match=name):
+        IntegratorSettings(**{name: value})
+
+
+def test_quartz_sand_defaults_are_the_thesis_values():
+    p = QUARTZ_SAND
+    assert (p.e_i0, p.e_d0, p.e_c0, p.phi_c, p.a_m) == (1.20, 0.51, 0.82, 30.0, 1.0)
+    assert (p.h_s, p.alpha, p.beta, p.n, p.d50) == (190e6, 0.11, 1.05, 0.4, 0.5e-3)
+
+
+def _central_difference_tangent(S, e, D, dW, settings, h=1e-9):
+    """dS/dD and dS/dW by central differences of the update, at a tight tolerance."""
+    tight = dataclasses.replace(settings, tol=1e-12, eps_tol=1e-13)
+    C = np.zeros((7, 7))
+    scale = np.where(np.arange(7) < 5, 1.0, 1.0 / QUARTZ_SAND.d50)
+    for j in range(7):
+        dp, dm = D.copy(), D.copy()
+        dp[j] += h * scale[j]
+        dm[j] -= h * scale[j]
+        sp = update(S, e, dp, dW, settings=tight, tangent=False).S[0]
+        sm = update(S, e, dm, dW, settings=tight, tangent=False).S[0]
+        C[:, j] = (sp - sm) / (2 * h * scale[j])
+    sp = update(S, e, D, dW + h, settings=tight, tangent=False).S[0]
+    sm = update(S, e, D, dW - h, settings=tight, tangent=False).S[0]
+    return C, (sp - sm) / (2 * h)
+
+
+@pytest.mark.parametrize("scheme", ["rk23", "theta"])
+@pytest.mark.parametrize("polar", [True, False])
+def test_consistent_tangent_matches_finite_differences(scheme, polar):
+    settings = IntegratorSettings(scheme=scheme, polar=polar)
+    S = S_SHEARED if polar else np.r_[S_SHEARED[:3], 21.5e3, 21.5e3, 0, 0]
+    D, dW = D_POLAR, 2e-5
+    res = update(S, 0.62, D, dW, settings=settings)
+    assert res.ok
+    C_fd, cw_fd = _central_difference_tangent(S, 0.62, D, dW, settings)
+    scale = np.abs(C_fd).max()
+    assert np.abs(res.C[0] - C_fd).max() / scale < 1e-4
+    assert np.abs(res.C_spin[0] - cw_fd).max() / np.abs(cw_fd).max() < 1e-4
+
+
+def test_plane_strain_tangent_is_the_weak_form_block():
+    res7 = update(S_SHEARED, 0.62, D_POLAR * np.r_[1, 1, 0, 1, 1, 1, 1], 0.0)
+    dE = D_POLAR[[0, 1, 3, 4, 5, 6]]
+    res6 = update_plane_strain(S_SHEARED, 0.62, dE, 0.0)
+    idx = [0, 1, 3, 4, 5, 6]
+    np.testing.assert_allclose(res6.C[0], res7.C[0][np.ix_(idx, idx)], rtol=1e-12)
+    np.testing.assert_allclose(res6.S, res7.S, rtol=1e-14)
+
+
+def test_tangent_at_zero_increment_is_finite_linear_part():
+    res = update(S_SHEARED, 0.62, np.zeros(7), 0.0)
+    assert res.ok and np.all(np.isfinite(res.C))
+    np.testing.assert_array_equal(res.S[0], S_SHEARED)
+    # the linear part is the mean of the one-sided derivatives +/- of the update
+    h = 1e-8
+    for j in (0, 3):
+        d = np.zeros(7)
+        d[j] = h
+        plus = (update(S_SHEARED, 0.62, d, tangent=False).S[0] - S_SHEARED) / h
+        minus = (S_SHEARED - update(S_SHEARED, 0.62, -d, tangent=False).S[0]) / h
+        np.testing.assert_allclose(res.C[0][:, j], 0.5 * (plus + minus), rtol=1e-5,
+                                   atol=1e-6 * np.abs(res.C[0]).max())
+
+
+def test_rigid_rotation_keeps_invariants():
+    """A pure macro-spin increment rotates sigma and mu without changing invariants."""
+    res = update(S_SHEARED, 0.62, np.zeros(7), 0.3)
+    S1 = res.S[0]
+
+    def sig(S):
+        return np.array([[S[0], S[3]], [S[4], S[1]]])
+
+    a, b = sig(S_SHEARED), sig(S1)
+    np.testing.assert_allclose(np.trace(b), np.trace(a), rtol=1e-14)
+    np.testing.assert_allclose(np.linalg.det(b), np.linalg.det(a), rtol=1e-13)
+    np.testing.assert_allclose(np.sum(b * b), np.sum(a * a), rtol=1e-14)
+    np.testing.assert_allclose(S1[2], S_SHEARED[2], rtol=1e-15)
+    np.testing.assert_allclose(np.hypot(S1[5], S1[6]), np.hypot(S_SHEARED[5], S_SHEARED[6]),
+                               rtol=1e-14)
+    assert not np.allclose(S1[:5], S_SHEARED[:5])
+    assert res.e[0] == pytest.approx(0.62, abs=1e-15)
+
+
+@pytest.mark.parametrize("S,e,D,code", [
+    (np.array([1e3, 1e3, -1e3, 0, 0, 0, 0.0]), 0.6, np.zeros(7), TENSION),
+    (S_ISO, 0.45, np.zeros(7), E_BELOW_ED),
+    (S_ISO, 1.25, np.zeros(7), E_ABOVE_EI),
+    (S_ISO * np.r_[1, np.nan, 1, 1, 1, 1, 1], 0.6, np.zeros(7), NOT_FINITE),
+    (S_ISO, 0.6, np.r_[np.inf, np.zeros(6)], NOT_FINITE),
+])
+def test_inadmissible_states_are_reported_not_clamped(S, e, D, code):
+    res = update(S, e, D, 0.0)
+    assert res.status[0] == code
+    assert not res.ok and res.failures()[0][0] == 0
+
+
+def test_failure_reached_during_the_increment_is_reported():
+    """A large extension drives the state to tension: reported, never clamped."""
+    res = update(S_ISO, 0.6, np.r_[0.05, 0.05, 0.05, 0, 0, 0, 0], 0.0)
+    assert res.status[0] != OK
+
+
+def test_points_are_independent_and_vectorized():
+    S = np.vstack([S_ISO, S_SHEARED, S_ISO])
+    D = np.vstack([D_POLAR, D_POLAR, np.zeros(7)])
+    res = update(S, [0.6, 0.62, 0.6], D, [0.0, 1e-5, 0.0])
+    single = update(S_SHEARED, 0.62, D_POLAR, 1e-5)
+    np.testing.assert_array_equal(res.S[1], single.S[0])
+    np.testing.assert_array_equal(res.C[1], single.C[0])
+
+
+@pytest.mark.parametrize("scheme", ["rk23", "theta"])
+def test_polar_strain_path_matches_independent_integration(scheme):
+    """Strain-controlled path with curvature and non-symmetric strain (all polar terms)."""
+    rate_D = np.array([-1.0, 0.4, 0.0, 0.7, -0.3, 60.0, -40.0])   # per unit time, k in 1/m
+    w = 0.2
+    T, steps = 0.02, 100
+    eps = np.array([[rate_D[0], rate_D[3], 0], [rate_D[4], rate_D[1], 0], [0, 0, 0]])
+    kap = np.array([rate_D[5], rate_D[6], 0.0])
+    W = np.array([[0, w, 0], [-w, 0, 0], [0, 0, 0.0]])
+    sol = integrate_path(-P0 * np.eye(3), 0.65, lambda s, m, e: (eps, kap, W), T,
+                         QUARTZ_SAND, True, t_eval=[T])
+    S_ref, e_ref = to_kernel_layout(sol.y[:, -1])
+    S, e = S_ISO.copy(), 0.65
+    settings = IntegratorSettings(scheme=scheme)
+    for _ in range(steps):
+        res = update(S, e, rate_D * T / steps, w * T / steps, settings=settings, tangent=False)
+        assert res.ok
+        S, e = res.S[0], res.e[0]
+    assert abs(S_ref[5]) > 1.0          # the couple stresses are really exercised
+    assert np.abs(S[:5] - S_ref[:5]).max() / np.abs(S_ref[:5]).max() < 1e-3
+    assert np.abs(S[5:] - S_ref[5:]).max() / np.abs(S_ref[5:]).max() < 1e-3
+    assert abs(e - e_ref) < 1e-10
+
+
+def test_non_polar_mode_ignores_curvature_and_antisymmetric_strain():
+    st = IntegratorSettings(polar=False)
+    D1 = np.array([-1e-4, 0.5e-4, 0, 0.3e-4, 0.1e-4, 0.0, 0.0])
+    D2 = np.array([-1e-4, 0.5e-4, 0, 0.2e-4, 0.2e-4, 50.0, 10.0])
+    a = update(S_ISO, 0.6, D1, settings=st, tangent=False).S
+    b = update(S_ISO, 0.6, D2, settings=st, tangent=False).S
+    np.testing.assert_allclose(a, b, rtol=1e-14)
+    assert a[0, 3] == a[0, 4] and np.all(a[0, 5:] == 0)
+
+
+def test_hi_options():
+    assert HypoplasticParameters(hi="consistent").h_i < QUARTZ_SAND.h_i
