@@ -29,7 +29,7 @@ def test_bad_parameters_name_the_parameter(name, value):
 
 @pytest.mark.parametrize("name,value", [
     ("scheme", "euler"), ("tol", 0.0), ("theta", 1.5), ("eps_tol", 2.0), ("niter", 0),
-    ("eps_time", 0.0), ("max_substeps", 0), ("fd_rel", 0.1),
+    ("eps_time", 0.0), ("max_substeps", 0),
 ])
 def test_bad_settings_name_the_setting(name, value):
     with pytest.raises(ValueError, match=name):

@@ -41,20 +41,8 @@ STATUS_MESSAGES = {
 BOUND_SLACK = 1.0e-9
 
 @numba.njit(cache=True, inline="always")
-def admissibility(S, e, p):
-    """Status of the state (S, e): OK, TENSION, E_BELOW_ED, E_ABOVE_EI or NOT_FINITE.
-
-    Admissible: tr(sigma) < 0 and e_d <= e <= e_i with Eq. 2.41 at the current pressure.
-    """
-    for k in range(7):
-        if not math.isfinite(S[k]):
-            return NOT_FINITE
-    if not math.isfinite(e):
-        return NOT_FINITE
-    tr = S[0] + S[1] + S[2]
-    if tr >= 0.0:
-        return TENSION
-    g = math.exp(-((-tr / p[P_HS]) ** p[P_N]))
+def _void_ratio_status(e, g, p):
+    """E_BELOW_ED / E_ABOVE_EI / OK for e against e_d0 g and e_i0 g (Eq. 2.41)."""
     if e < p[P_ED0] * g * (1.0 - BOUND_SLACK):
         return E_BELOW_ED
     if e > p[P_EI0] * g * (1.0 + BOUND_SLACK):
@@ -63,69 +51,112 @@ def admissibility(S, e, p):
 
 
 @numba.njit(cache=True, inline="always")
-def a_hat(sd11, sd22, sd33, sd12, sin_phic):
-    """Factor a-hat of Eq. 2.42 (Matsuoka-Nakai) from the symmetric deviator of sigma-hat.
-
-    ``sd12`` is the symmetric part (sigma-hat_12 + sigma-hat_21) / 2. The Lode-angle term
-    enters as c^(1/2) cos(3 theta) = -sqrt(6) tr(sd^3) / c, which tends to 0 at c -> 0.
-    """
-    c = sd11 * sd11 + sd22 * sd22 + sd33 * sd33 + 2.0 * sd12 * sd12
-    t3 = (sd11 * sd11 * sd11 + sd22 * sd22 * sd22 + sd33 * sd33 * sd33
-          + 3.0 * sd12 * sd12 * (sd11 + sd22))
-    # sqrt(3/2) * sqrt(6) = 3
-    q = 3.0 * t3 / c if c > 1.0e-30 else 0.0
-    num = 8.0 / 3.0 - 3.0 * c - 3.0 * t3
-    den = 1.0 - q
-    return sin_phic / (3.0 - sin_phic) * (math.sqrt(num / den) - math.sqrt(c))
+def _finite_status(S, e):
+    for k in range(7):
+        if not math.isfinite(S[k]):
+            return NOT_FINITE
+    return OK if math.isfinite(e) else NOT_FINITE
 
 
 @numba.njit(cache=True)
-def objective_rate(S, e, D, p, polar, out):
+def admissibility(S, e, p):
+    """Status of the state (S, e): OK, TENSION, E_BELOW_ED, E_ABOVE_EI or NOT_FINITE.
+
+    Admissible: tr(sigma) < 0 and e_d <= e <= e_i with Eq. 2.41 at the current pressure.
+    """
+    status = _finite_status(S, e)
+    if status != OK:
+        return status
+    tr = S[0] + S[1] + S[2]
+    if tr >= 0.0:
+        return TENSION
+    return _void_ratio_status(e, math.exp(-((-tr / p[P_HS]) ** p[P_N])), p)
+
+
+_DIAG = np.array([1.0, 1.0, 1.0, 0.0, 0.0])
+#: Columns of the rate Jacobian: d/dS (0..6), d/de (7), d/dD (8..14).
+JAC_E = 7
+JAC_D = 8
+JAC_COLS = 15
+
+
+@numba.njit(cache=True)
+def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     """Objective rates of Eq. 2.34 (stress) and 2.35 (couple stress), version C.
 
     Writes the Jaumann increments [ds11, ds22, ds33, ds12, ds21, dm31, dm32] caused by
-    the increment D into ``out`` (units of S). With ``polar`` False the non-polar law
+    the increment D into ``out`` (units of S) and returns the `admissibility` status of
+    (S, e); nothing is written unless it is OK. With ``polar`` False the non-polar law
     Eq. 2.44 is used: symmetric strain increment, no curvature, no couple stress.
-    The state must be admissible (see `admissibility`); this function does not check.
+
+    If ``want_jac``, ``jac`` (7, 15) receives the exact partial derivatives of ``out``
+    with respect to S (columns 0-6), e (7) and D (8-14), for D != 0 (the rate is not
+    differentiable in D at D = 0). ``w`` is a (16, 8) work array.
     """
     d50 = p[P_D50]
     am = p[P_AM]
-    s11, s22, s33, s12, s21 = S[0], S[1], S[2], S[3], S[4]
-    tr = s11 + s22 + s33
-    h11, h22, h33, h12, h21 = s11 / tr, s22 / tr, s33 / tr, s12 / tr, s21 / tr
-    d11, d22, d33 = D[0], D[1], D[2]
+    nn = p[P_N]
+    alpha = p[P_ALPHA]
+    beta = p[P_BETA]
+    status = _finite_status(S, e)
+    if status != OK:
+        return status
+    tr = S[0] + S[1] + S[2]
+    if tr >= 0.0:
+        return TENSION
+    pr = -tr / p[P_HS]
+    prn = pr ** nn
+    g = math.exp(-prn)
+    status = _void_ratio_status(e, g, p)
+    if status != OK:
+        return status
+    ei, ec, ed = p[P_EI0] * g, p[P_EC0] * g, p[P_ED0] * g
+
+    h = w[0, :5]
+    d = w[1, :5]
+    for k in range(5):
+        h[k] = S[k] / tr
+        d[k] = D[k]
     if polar:
-        d12, d21 = D[3], D[4]
         ks1, ks2 = d50 * D[5], d50 * D[6]
         mh1, mh2 = S[5] / (d50 * tr), S[6] / (d50 * tr)
     else:
-        d12 = 0.5 * (D[3] + D[4])
-        d21 = d12
+        d[3] = d[4] = 0.5 * (D[3] + D[4])
         ks1 = ks2 = 0.0
         mh1 = mh2 = 0.0
     third = 1.0 / 3.0
-    sd12 = 0.5 * (h12 + h21)
-    a = a_hat(h11 - third, h22 - third, h33 - third, sd12, p[P_SINPHI])
+    sd11, sd22, sd33 = h[0] - third, h[1] - third, h[2] - third
+    sd12 = 0.5 * (h[3] + h[4])
+
+    # a-hat of Eq. 2.42; sqrt(3/2) sqrt(6) = 3 turns the Lode terms into t3 and t3 / c
+    c = sd11 * sd11 + sd22 * sd22 + sd33 * sd33 + 2.0 * sd12 * sd12
+    t3 = sd11 ** 3 + sd22 ** 3 + sd33 ** 3 + 3.0 * sd12 * sd12 * (sd11 + sd22)
+    regular = c > 1.0e-30
+    q = 3.0 * t3 / c if regular else 0.0
+    num = 8.0 / 3.0 - 3.0 * c - 3.0 * t3
+    den = 1.0 - q
+    root = math.sqrt(num / den)
+    sqc = math.sqrt(c)
+    ka = p[P_SINPHI] / (3.0 - p[P_SINPHI])
+    a = ka * (root - sqc)
 
     # stiffness factor f_s (Eq. 2.39) and density factor f_d (Eq. 2.40) with Eq. 2.41
-    pr = -tr / p[P_HS]
-    g = math.exp(-(pr ** p[P_N]))
-    ei, ec, ed = p[P_EI0] * g, p[P_EC0] * g, p[P_ED0] * g
-    hh = h11 * h11 + h22 * h22 + h33 * h33 + h12 * h12 + h21 * h21
-    fs = ((ei / e) ** p[P_BETA] * p[P_HS] * (1.0 + ei) / (p[P_N] * p[P_HI] * hh * ei)
-          * pr ** (1.0 - p[P_N]))
-    fd = ((e - ed) / (ec - ed)) ** p[P_ALPHA]
+    hh = 0.0
+    for k in range(5):
+        hh += h[k] * h[k]
+    fs = (ei / e) ** beta * p[P_HS] * (1.0 + ei) / (nn * p[P_HI] * hh * ei) * (pr / prn)
+    fd = ((e - ed) / (ec - ed)) ** alpha
 
-    norm = math.sqrt(d11 * d11 + d22 * d22 + d33 * d33 + d12 * d12 + d21 * d21
-                     + ks1 * ks1 + ks2 * ks2)
-    inner = h11 * d11 + h22 * d22 + h33 * d33 + h12 * d12 + h21 * d21 + mh1 * ks1 + mh2 * ks2
+    norm2 = ks1 * ks1 + ks2 * ks2
+    inner = mh1 * ks1 + mh2 * ks2
+    for k in range(5):
+        norm2 += d[k] * d[k]
+        inner += h[k] * d[k]
+    norm = math.sqrt(norm2)
     a2 = a * a
     fda = fd * a * norm
-    out[0] = fs * (a2 * d11 + inner * h11 + fda * (2.0 * h11 - third))
-    out[1] = fs * (a2 * d22 + inner * h22 + fda * (2.0 * h22 - third))
-    out[2] = fs * (a2 * d33 + inner * h33 + fda * (2.0 * h33 - third))
-    out[3] = fs * (a2 * d12 + inner * h12 + fda * 2.0 * h12)
-    out[4] = fs * (a2 * d21 + inner * h21 + fda * 2.0 * h21)
+    for k in range(5):
+        out[k] = fs * (a2 * d[k] + inner * h[k] + fda * (2.0 * h[k] - third * _DIAG[k]))
     if polar:
         fdm = 2.0 * fd * am * norm
         out[5] = d50 * fs * (am * am * ks1 + inner * mh1 + fdm * mh1)
@@ -133,6 +164,106 @@ def objective_rate(S, e, D, p, polar, out):
     else:
         out[5] = 0.0
         out[6] = 0.0
+    if not want_jac:
+        return OK
+
+    # ---- exact partial derivatives (forward chain rule over X = [S, e]) ----
+    gh = w[2:7]      # d h_k / dX, 5 x 8
+    gm = w[7:9]      # d mh_j / dX
+    gfs = w[9]
+    gfd = w[10]
+    ga = w[11]
+    gin = w[12]
+    for r in range(2, 9):
+        for k in range(8):
+            w[r, k] = 0.0
+    for k in range(5):
+        for m in range(3):
+            gh[k, m] = -h[k] / tr
+        gh[k, k] += 1.0 / tr
+    if polar:
+        for m in range(3):
+            gm[0, m] = -mh1 / tr
+            gm[1, m] = -mh2 / tr
+        gm[0, 5] = 1.0 / (d50 * tr)
+        gm[1, 6] = 1.0 / (d50 * tr)
+    else:
+        for m in range(8):
+            gm[0, m] = 0.0
+            gm[1, m] = 0.0
+    # f_s and f_d through pr = -tr/h_s (d pr/d s_kk = -1/h_s), hh and e
+    dlnei = -nn * prn / pr                          # d ln e_i / d pr
+    dlnfs_dpr = (beta - 1.0) * dlnei + dlnei * ei / (1.0 + ei) + (1.0 - nn) / pr
+    dlnfd_dpr = alpha * nn * prn / pr * e / (e - ed)
+    for m in range(8):
+        dhh = 0.0
+        for k in range(5):
+            dhh += 2.0 * h[k] * gh[k, m]
+        dpr = -1.0 / p[P_HS] if m < 3 else 0.0
+        gfs[m] = fs * (dlnfs_dpr * dpr - dhh / hh)
+        gfd[m] = fd * dlnfd_dpr * dpr
+    gfs[7] += -beta * fs / e
+    gfd[7] += alpha * fd / (e - ed)
+    # a-hat through c and t3 of the symmetric deviator
+    if regular:
+        droot_dc = 0.5 / root * (-3.0 * den - num * 3.0 * t3 / (c * c)) / (den * den)
+        droot_dt3 = 0.5 / root * (-3.0 * den + num * 3.0 / c) / (den * den)
+        da_dc = ka * (droot_dc - 0.5 / sqc)
+        da_dt3 = ka * droot_dt3
+    else:
+        da_dc = 0.0
+        da_dt3 = 0.0
+    # d a / d sd11, sd22, sd33, sd12
+    a11 = da_dc * 2.0 * sd11 + da_dt3 * 3.0 * (sd11 * sd11 + sd12 * sd12)
+    a22 = da_dc * 2.0 * sd22 + da_dt3 * 3.0 * (sd22 * sd22 + sd12 * sd12)
+    a33 = da_dc * 2.0 * sd33 + da_dt3 * 3.0 * sd33 * sd33
+    a12 = da_dc * 4.0 * sd12 + da_dt3 * 6.0 * sd12 * (sd11 + sd22)
+    for m in range(8):
+        ga[m] = (a11 * gh[0, m] + a22 * gh[1, m] + a33 * gh[2, m]
+                 + 0.5 * a12 * (gh[3, m] + gh[4, m]))
+        acc = ks1 * gm[0, m] + ks2 * gm[1, m]
+        for k in range(5):
+            acc += d[k] * gh[k, m]
+        gin[m] = acc
+    for k in range(5):
+        G = a2 * d[k] + inner * h[k] + fda * (2.0 * h[k] - third * _DIAG[k])
+        for m in range(8):
+            dG = (2.0 * a * d[k] * ga[m] + h[k] * gin[m] + inner * gh[k, m]
+                  + norm * (2.0 * h[k] - third * _DIAG[k]) * (a * gfd[m] + fd * ga[m])
+                  + fda * 2.0 * gh[k, m])
+            jac[k, m] = G * gfs[m] + fs * dG
+    mh = (mh1, mh2)
+    ks = (ks1, ks2)
+    for j in range(2):
+        M = am * am * ks[j] + inner * mh[j] + 2.0 * fd * am * norm * mh[j]
+        for m in range(8):
+            dM = (mh[j] * gin[m] + inner * gm[j, m]
+                  + 2.0 * am * norm * (mh[j] * gfd[m] + fd * gm[j, m]))
+            jac[5 + j, m] = d50 * (M * gfs[m] + fs * dM) if polar else 0.0
+    # d/dD: the rate is linear in D except for the norm
+    for k in range(5):
+        base = fd * a * (2.0 * h[k] - third * _DIAG[k]) / norm
+        for m in range(5):
+            jac[k, JAC_D + m] = fs * (h[k] * h[m] + base * d[m])
+        jac[k, JAC_D + k] += fs * a2
+        for j in range(2):
+            jac[k, JAC_D + 5 + j] = fs * d50 * (h[k] * mh[j] + base * ks[j])
+    for j in range(2):
+        base = 2.0 * fd * am * mh[j] / norm
+        for m in range(5):
+            jac[5 + j, JAC_D + m] = d50 * fs * (mh[j] * h[m] + base * d[m])
+        for l in range(2):
+            jac[5 + j, JAC_D + 5 + l] = d50 * fs * d50 * (mh[j] * mh[l] + base * ks[l])
+        jac[5 + j, JAC_D + 5 + j] += d50 * fs * d50 * am * am
+    if not polar:
+        # the increment enters through its symmetric shear part and not at all through k
+        for k in range(7):
+            sym = 0.5 * (jac[k, JAC_D + 3] + jac[k, JAC_D + 4])
+            jac[k, JAC_D + 3] = sym
+            jac[k, JAC_D + 4] = sym
+            jac[k, JAC_D + 5] = 0.0
+            jac[k, JAC_D + 6] = 0.0
+    return OK
 
 
 @numba.njit(cache=True, inline="always")

@@ -14,11 +14,13 @@ state at the end of the increment:
      sub-stepping by halving (Eq. 2.72-2.74, Fig. 2.5); after a converged sub-step the
      next one may double again.
 
-Consistent tangent: forward differences of the *whole discrete update* with its sub-step
-schedule (and, for the theta method, its iteration counts) frozen at those of the
-unperturbed update. The frozen schedule makes the perturbed map smooth, so the difference
-quotient is the derivative of the algorithm actually used (Fellin & Ostermann 2002). At a
-zero increment the update is not differentiable (the |D| term); there the tangent is the
+Consistent tangent: forward-mode differentiation of the discrete update itself. The
+exact partial derivatives of the rate (`hypoplastic.objective_rate`) are chained through
+every stage (rk23) or fixed-point iteration (theta) that produced the accepted result,
+with the sub-step sizes and iteration counts held at their values (they are piecewise
+constant in the input), so the tangent is the derivative of the algorithm actually used.
+Eight directions are carried: the seven components of D and the spin dW. At a zero
+increment the update is not differentiable (the |D| term); there the tangent is the
 linear part L of the rate (central differences of the rate cancel the |D| term exactly).
 """
 
@@ -29,15 +31,17 @@ import math
 import numba
 import numpy as np
 
-from .hypoplastic import (NOT_FINITE, OK, SUBSTEP_FAILURE, admissibility, objective_rate,
-                          rotate_state)
-from .parameters import (I_EPS_TIME, I_EPS_TOL, I_FD_REL, I_MAX_SUB, I_NITER, I_POLAR,
-                         I_SCHEME, I_THETA, I_TOL, P_D50)
+from .hypoplastic import (JAC_COLS, JAC_D, JAC_E, NOT_FINITE, OK, SUBSTEP_FAILURE,
+                          admissibility, objective_rate, rotate_state)
+from .parameters import (I_EPS_TIME, I_EPS_TOL, I_MAX_SUB, I_NITER, I_POLAR, I_SCHEME,
+                         I_THETA, I_TOL, P_D50)
 
 NS = 7           # stress components in S
 ND = 7           # components of the increment D
-MAX_SCHEDULE = 4096
+NDIR = 8         # tangent directions: D (7) and dW
+SPIN_FD = 1.0e-6  # central-difference step of the (smooth) rotation in dW, rad
 
+_RK_A2, _RK_A3 = 0.5, 0.75
 _RK_B1, _RK_B2, _RK_B3 = 2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0
 _RK_E1, _RK_E2, _RK_E3, _RK_E4 = -5.0 / 72.0, 1.0 / 12.0, 1.0 / 9.0, -1.0 / 8.0
 
@@ -59,155 +63,178 @@ def _void_ratio(e0, ev, tau):
 
 
 @numba.njit(cache=True)
-def _rk23(Sr, e0, D, p, st, sched, replay, nrec, work):
-    """Bogacki-Shampine 3(2) over tau in [0, 1]; result in work[0]. Returns (status, n)."""
+def _chain(J, Y, de_dD, hD, out):
+    """out = J_S Y + J_e de + J_D dD for the 8 directions (dD = hD * [I | 0]).
+
+    ``de_dD`` is d e(tau)/d D_j, the same for j = 0, 1, 2 and zero otherwise.
+    """
+    for k in range(NS):
+        for m in range(NDIR):
+            acc = 0.0
+            for l in range(NS):
+                acc += J[k, l] * Y[l, m]
+            if m < 3:
+                acc += J[k, JAC_E] * de_dD
+            if m < ND:
+                acc += hD * J[k, JAC_D + m]
+            out[k, m] = acc
+
+
+@numba.njit(cache=True)
+def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
+    """Bogacki-Shampine 3(2) over tau in [0, 1] from y (overwritten with the end state).
+
+    With ``tangent``, Y (7, 8) holds dy/d(D, dW) on entry and on exit. Returns
+    (status, accepted sub-steps).
+    """
     polar = st[I_POLAR] > 0.5
     tol = st[I_TOL]
     hmin = st[I_EPS_TIME]
-    max_sub = min(int(st[I_MAX_SUB]), MAX_SCHEDULE)
+    max_sub = int(st[I_MAX_SUB])
     d50 = p[P_D50]
     ev = D[0] + D[1] + D[2]
-    y, k1, k2, k3, k4, ytmp = work[0], work[1], work[2], work[3], work[4], work[5]
-    for k in range(NS):
-        y[k] = Sr[k]
+    k1, k2, k3, k4, ytmp, kerr = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
+    J1, J2, J3, J4 = wj[0], wj[1], wj[2], wj[3]
+    dk1, dk2, dk3, dyt = wt[0], wt[1], wt[2], wt[3]
+    rw = wt[4]
     tau = 0.0
     h = 1.0
     n = 0
-    objective_rate(y, e0, D, p, polar, k1)
     err = 0.0
-    e3 = e0
-    e4 = e0
+    e2 = e3 = e0
+    status = objective_rate(y, e0, D, p, polar, k1, J1, tangent, rw)
+    if status != OK:
+        return status, n
     while tau < 1.0 - 1.0e-14:
-        if replay:
-            if n >= nrec:
-                return SUBSTEP_FAILURE, n
-            h = sched[n, 0]
-        else:
-            h = min(h, 1.0 - tau)
-        # stage 2
+        h = min(h, 1.0 - tau)
         for k in range(NS):
-            ytmp[k] = y[k] + 0.5 * h * k1[k]
-        e2 = _void_ratio(e0, ev, tau + 0.5 * h)
-        status = admissibility(ytmp, e2, p)
+            ytmp[k] = y[k] + _RK_A2 * h * k1[k]
+        e2 = _void_ratio(e0, ev, tau + _RK_A2 * h)
+        status = objective_rate(ytmp, e2, D, p, polar, k2, J2, tangent, rw)
         if status == OK:
-            objective_rate(ytmp, e2, D, p, polar, k2)
             for k in range(NS):
-                ytmp[k] = y[k] + 0.75 * h * k2[k]
-            e3 = _void_ratio(e0, ev, tau + 0.75 * h)
-            status = admissibility(ytmp, e3, p)
+                ytmp[k] = y[k] + _RK_A3 * h * k2[k]
+            e3 = _void_ratio(e0, ev, tau + _RK_A3 * h)
+            status = objective_rate(ytmp, e3, D, p, polar, k3, J3, tangent, rw)
         if status == OK:
-            objective_rate(ytmp, e3, D, p, polar, k3)
             for k in range(NS):
                 ytmp[k] = y[k] + h * (_RK_B1 * k1[k] + _RK_B2 * k2[k] + _RK_B3 * k3[k])
-            e4 = _void_ratio(e0, ev, tau + h)
-            status = admissibility(ytmp, e4, p)
+            status = objective_rate(ytmp, _void_ratio(e0, ev, tau + h), D, p, polar, k4, J4,
+                                    tangent, rw)
         if status == OK:
-            objective_rate(ytmp, e4, D, p, polar, k4)
             for k in range(NS):
-                k2[k] = h * (_RK_E1 * k1[k] + _RK_E2 * k2[k] + _RK_E3 * k3[k] + _RK_E4 * k4[k])
-            err = _scaled_norm(k2, d50) / max(_scaled_norm(ytmp, d50), 1.0e-300)
+                kerr[k] = h * (_RK_E1 * k1[k] + _RK_E2 * k2[k] + _RK_E3 * k3[k]
+                               + _RK_E4 * k4[k])
+            err = _scaled_norm(kerr, d50) / max(_scaled_norm(ytmp, d50), 1.0e-300)
             if not math.isfinite(err):
                 status = NOT_FINITE
-        if replay:
-            if status != OK:
-                return status, n
-            accept = True
-        else:
-            accept = status == OK and err <= tol
-        if accept:
+        if status == OK and err <= tol:
+            if tangent:
+                g = 1.0 + e0
+                _chain(J1, Y, g * math.exp(tau * ev) * tau, 1.0, dk1)
+                for k in range(NS):
+                    for m in range(NDIR):
+                        dyt[k, m] = Y[k, m] + _RK_A2 * h * dk1[k, m]
+                _chain(J2, dyt, g * math.exp((tau + _RK_A2 * h) * ev) * (tau + _RK_A2 * h),
+                       1.0, dk2)
+                for k in range(NS):
+                    for m in range(NDIR):
+                        dyt[k, m] = Y[k, m] + _RK_A3 * h * dk2[k, m]
+                _chain(J3, dyt, g * math.exp((tau + _RK_A3 * h) * ev) * (tau + _RK_A3 * h),
+                       1.0, dk3)
+                for k in range(NS):
+                    for m in range(NDIR):
+                        Y[k, m] += h * (_RK_B1 * dk1[k, m] + _RK_B2 * dk2[k, m]
+                                        + _RK_B3 * dk3[k, m])
+                for k in range(NS):
+                    for m in range(JAC_COLS):
+                        J1[k, m] = J4[k, m]
             for k in range(NS):
                 y[k] = ytmp[k]
                 k1[k] = k4[k]
             tau += h
-            if not replay:
-                if n >= max_sub:
-                    return SUBSTEP_FAILURE, n
-                sched[n, 0] = h
-                fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * (tol / err) ** (1.0 / 3.0)))
-                h = h * fac
             n += 1
+            if n > max_sub:
+                return SUBSTEP_FAILURE, n
+            h *= 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * (tol / err) ** (1.0 / 3.0)))
         else:
-            h = h * (0.25 if status != OK else max(0.1, 0.9 * (tol / err) ** (1.0 / 3.0)))
+            h *= 0.25 if status != OK else max(0.1, 0.9 * (tol / err) ** (1.0 / 3.0))
             if h < hmin:
                 return (status if status != OK else SUBSTEP_FAILURE), n
     return OK, n
 
 
 @numba.njit(cache=True)
-def _theta(Sr, e0, D, p, st, sched, replay, nrec, work):
-    """Thesis theta method (Eq. 2.72-2.74) with halving; result in work[0]."""
+def _theta(y, e0, D, p, st, tangent, Y, ws, wj, wt):
+    """Thesis theta method (Eq. 2.72-2.74) with halving; same contract as `_rk23`."""
     polar = st[I_POLAR] > 0.5
     theta = st[I_THETA]
     eps_tol = st[I_EPS_TOL]
     niter = int(st[I_NITER])
     hmin = st[I_EPS_TIME]
-    max_sub = min(int(st[I_MAX_SUB]), MAX_SCHEDULE)
+    max_sub = int(st[I_MAX_SUB])
     d50 = p[P_D50]
     ev = D[0] + D[1] + D[2]
-    y, dS, dS_new, ytmp, Dh = work[0], work[1], work[2], work[3], work[4]
-    for k in range(NS):
-        y[k] = Sr[k]
+    dS, dS_new, ytmp, Dh = ws[0], ws[1], ws[2], ws[3]
+    J = wj[0]
+    ddS, dyt = wt[0], wt[1]
+    rw = wt[4]
     tau = 0.0
     h = 1.0
     n = 0
     while tau < 1.0 - 1.0e-14:
-        if replay:
-            if n >= nrec:
-                return SUBSTEP_FAILURE, n
-            h = sched[n, 0]
-            iters = int(sched[n, 1])
-        else:
-            h = min(h, 1.0 - tau)
-            iters = niter
-        e_th = (1.0 - theta) * _void_ratio(e0, ev, tau) + theta * _void_ratio(e0, ev, tau + h)
+        h = min(h, 1.0 - tau)
+        e_a, e_b = _void_ratio(e0, ev, tau), _void_ratio(e0, ev, tau + h)
+        e_th = (1.0 - theta) * e_a + theta * e_b
+        de_th = (1.0 + e0) * ((1.0 - theta) * math.exp(tau * ev) * tau
+                              + theta * math.exp((tau + h) * ev) * (tau + h))
         for k in range(ND):
             Dh[k] = h * D[k]
-        status = admissibility(y, e_th, p)
+        # explicit predictor (j = 0), then fixed-point iterations of Eq. 2.72
+        status = objective_rate(y, e_th, Dh, p, polar, dS, J, tangent, rw)
+        if status == OK and tangent:
+            _chain(J, Y, de_th, h, ddS)
         converged = False
-        used = 0
         if status == OK:
-            objective_rate(y, e_th, Dh, p, polar, dS)  # explicit predictor, j = 0
-            for j in range(iters):
+            for _ in range(niter):
                 for k in range(NS):
                     ytmp[k] = y[k] + theta * dS[k]
-                status = admissibility(ytmp, e_th, p)
+                status = objective_rate(ytmp, e_th, Dh, p, polar, dS_new, J, tangent, rw)
                 if status != OK:
                     break
-                objective_rate(ytmp, e_th, Dh, p, polar, dS_new)
                 for k in range(NS):
                     ytmp[k] = dS_new[k] - dS[k]
                 ref = _scaled_norm(dS, d50)
                 r = _scaled_norm(ytmp, d50) / ref if ref > 0.0 else 0.0
+                if tangent:
+                    for k in range(NS):
+                        for m in range(NDIR):
+                            dyt[k, m] = Y[k, m] + theta * ddS[k, m]
+                    _chain(J, dyt, de_th, h, ddS)
                 for k in range(NS):
                     dS[k] = dS_new[k]
-                used = j + 1
                 if not math.isfinite(r):
                     status = NOT_FINITE
                     break
                 if r <= eps_tol:
                     converged = True
                     break
-        if replay:
-            if status != OK:
-                return status, n
-            converged = True
         if converged:
             for k in range(NS):
                 ytmp[k] = y[k] + dS[k]
-            status = admissibility(ytmp, _void_ratio(e0, ev, tau + h), p)
-            if status != OK and replay:
-                return status, n
+            status = admissibility(ytmp, e_b, p)
         if converged and status == OK:
             for k in range(NS):
                 y[k] = ytmp[k]
+            if tangent:
+                for k in range(NS):
+                    for m in range(NDIR):
+                        Y[k, m] += ddS[k, m]
             tau += h
-            if not replay:
-                if n >= max_sub:
-                    return SUBSTEP_FAILURE, n
-                sched[n, 0] = h
-                sched[n, 1] = used
-                h = 2.0 * h
             n += 1
+            if n > max_sub:
+                return SUBSTEP_FAILURE, n
+            h = 2.0 * h
         else:
             h = 0.5 * h
             if h < hmin:
@@ -216,21 +243,31 @@ def _theta(Sr, e0, D, p, st, sched, replay, nrec, work):
 
 
 @numba.njit(cache=True)
-def _integrate(S, e0, D, dW, p, st, sched, replay, nrec, work):
-    """One increment: rotate, integrate, returns (status, n_substeps); S_end in work[0]."""
-    Sr = work[6]
+def _linear_part(S, e, dW, p, polar, C, ws, wj, wt):
+    """Tangent at a zero increment: L of the rate at the rotated state (central
+    differences of the rate are exact for its linear part)."""
+    Sr, rp, rm, Dp = ws[0], ws[1], ws[2], ws[3]
     rotate_state(S, dW, Sr)
-    if int(st[I_SCHEME]) == 0:
-        return _rk23(Sr, e0, D, p, st, sched, replay, nrec, work)
-    return _theta(Sr, e0, D, p, st, sched, replay, nrec, work)
+    d50 = p[P_D50]
+    for j in range(ND):
+        delta = 1.0e-6 if j < 5 else 1.0e-6 / d50
+        for k in range(ND):
+            Dp[k] = 0.0
+        Dp[j] = delta
+        objective_rate(Sr, e, Dp, p, polar, rp, wj[0], False, wt[4])
+        Dp[j] = -delta
+        objective_rate(Sr, e, Dp, p, polar, rm, wj[0], False, wt[4])
+        for k in range(NS):
+            C[k, j] = (rp[k] - rm[k]) / (2.0 * delta)
 
 
 @numba.njit(cache=True)
-def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, sched, work):
+def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj, wt):
     """Update one material point; returns (status, e_end, n_substeps).
 
     S (7,), D (7,), dW: see module docstring. On success S_out holds the end state and, if
     ``want_tangent``, C_out (7, 7) = dS_end/dD and cw_out (7,) = dS_end/d(dW).
+    ws (8, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays.
     """
     status = admissibility(S, e, p)
     for k in range(ND):
@@ -240,69 +277,41 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, sched, 
         status = NOT_FINITE
     if status != OK:
         return status, e, 0
-    ev = D[0] + D[1] + D[2]
-    e_end = _void_ratio(e, ev, 1.0)
-    d50 = p[P_D50]
-    nrm = math.sqrt(D[0] ** 2 + D[1] ** 2 + D[2] ** 2 + D[3] ** 2 + D[4] ** 2
-                    + (d50 * D[5]) ** 2 + (d50 * D[6]) ** 2)
-    if nrm == 0.0:
-        rotate_state(S, dW, S_out)
-        n = 0
-    else:
-        status, n = _integrate(S, e, D, dW, p, st, sched, False, 0, work)
+    e_end = _void_ratio(e, D[0] + D[1] + D[2], 1.0)
+    rotate_state(S, dW, S_out)
+    Y = wt[5, :NS]          # dy/d(D, dW), carried through the scheme
+    if want_tangent:
+        for k in range(NS):
+            for m in range(NDIR):
+                Y[k, m] = 0.0
+        rp, rm = ws[6], ws[7]
+        rotate_state(S, dW + SPIN_FD, rp)
+        rotate_state(S, dW - SPIN_FD, rm)
+        for k in range(NS):
+            Y[k, ND] = (rp[k] - rm[k]) / (2.0 * SPIN_FD)
+    zero = True
+    for k in range(ND):
+        if D[k] != 0.0:
+            zero = False
+    n = 0
+    if not zero:
+        if int(st[I_SCHEME]) == 0:
+            status, n = _rk23(S_out, e, D, p, st, want_tangent, Y, ws, wj, wt)
+        else:
+            status, n = _theta(S_out, e, D, p, st, want_tangent, Y, ws, wj, wt)
         if status != OK:
             return status, e_end, n
-        for k in range(NS):
-            S_out[k] = work[0][k]
     if not want_tangent:
         return OK, e_end, n
-
-    polar = st[I_POLAR] > 0.5
-    fd_rel = st[I_FD_REL]
-    Dp = work[7]
-    if nrm == 0.0:
-        # linear part of the rate at the rotated state, exact by central differences
-        Sr, rp, rm = work[6], work[1], work[2]
-        rotate_state(S, dW, Sr)
-        for j in range(ND):
-            delta = fd_rel if j < 5 else fd_rel / d50
-            for k in range(ND):
-                Dp[k] = 0.0
-            Dp[j] = delta
-            objective_rate(Sr, e, Dp, p, polar, rp)
-            Dp[j] = -delta
-            objective_rate(Sr, e, Dp, p, polar, rm)
-            for k in range(NS):
-                C_out[k, j] = (rp[k] - rm[k]) / (2.0 * delta)
-        base = work[3]
-        delta = fd_rel
-        rotate_state(S, dW + delta, base)
+    if zero:
         for k in range(NS):
-            cw_out[k] = (base[k] - S_out[k]) / delta
+            cw_out[k] = Y[k, ND]
+        _linear_part(S, e, dW, p, st[I_POLAR] > 0.5, C_out, ws, wj, wt)
         return OK, e_end, n
-
-    for j in range(ND + 1):
-        for k in range(ND):
-            Dp[k] = D[k]
-        dWp = dW
-        if j < 5:
-            delta = fd_rel * nrm
-            Dp[j] += delta
-        elif j < ND:
-            delta = fd_rel * nrm / d50
-            Dp[j] += delta
-        else:
-            delta = fd_rel * max(nrm, abs(dW))
-            dWp += delta
-        st_p, _ = _integrate(S, e, Dp, dWp, p, st, sched, True, n, work)
-        if st_p != OK:
-            return st_p, e_end, n
-        for k in range(NS):
-            dv = (work[0][k] - S_out[k]) / delta
-            if j < ND:
-                C_out[k, j] = dv
-            else:
-                cw_out[k] = dv
+    for k in range(NS):
+        for m in range(ND):
+            C_out[k, m] = Y[k, m]
+        cw_out[k] = Y[k, ND]
     return OK, e_end, n
 
 
@@ -310,11 +319,12 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, sched, 
 def update_points(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
                   nsub):
     """Vectorized `update_point` over n points (arrays with leading dimension n)."""
-    sched = np.empty((MAX_SCHEDULE, 2))
-    work = np.empty((8, NS))
+    ws = np.empty((8, NS))
+    wj = np.zeros((4, NS, JAC_COLS))
+    wt = np.zeros((6, 16, NDIR))
     for i in range(S.shape[0]):
         st_i, e_i, n_i = update_point(S[i], e[i], D[i], dW[i], p, st, want_tangent,
-                                      S_out[i], C_out[i], cw_out[i], sched, work)
+                                      S_out[i], C_out[i], cw_out[i], ws, wj, wt)
         status[i] = st_i
         e_out[i] = e_i
         nsub[i] = n_i

@@ -103,9 +103,8 @@ SCHEMES = ("rk23", "theta")
 SCHEME_CODE = {"rk23": 0, "theta": 1}
 
 #: Positions in the packed integrator settings array.
-(I_SCHEME, I_TOL, I_THETA, I_EPS_TOL, I_NITER, I_EPS_TIME, I_MAX_SUB, I_FD_REL,
- I_POLAR) = range(9)
-N_SETTINGS = 9
+I_SCHEME, I_TOL, I_THETA, I_EPS_TOL, I_NITER, I_EPS_TIME, I_MAX_SUB, I_POLAR = range(8)
+N_SETTINGS = 8
 
 
 @dataclass(frozen=True)
@@ -123,7 +122,6 @@ class IntegratorSettings:
              increment.
     max_substeps
              hard cap on sub-steps per increment (both schemes); more is a failure.
-    fd_rel   relative perturbation of the finite-difference consistent tangent.
     polar    ``True``: micro-polar model (Eq. 2.34-2.36); ``False``: non-polar (Eq. 2.44).
     """
 
@@ -134,7 +132,6 @@ class IntegratorSettings:
     niter: int = 20
     eps_time: float = 1.0e-4
     max_substeps: int = 2000
-    fd_rel: float = 1.0e-7
     polar: bool = True
 
     def __post_init__(self) -> None:
@@ -145,13 +142,12 @@ class IntegratorSettings:
         _require(int(self.niter) >= 1, "niter", f"must be >= 1, got {self.niter}")
         _require(0.0 < self.eps_time < 1.0, "eps_time", f"must lie in (0, 1), got {self.eps_time}")
         _require(int(self.max_substeps) >= 1, "max_substeps", f"must be >= 1, got {self.max_substeps}")
-        _require(0.0 < self.fd_rel < 1.0e-2, "fd_rel", f"must lie in (0, 1e-2), got {self.fd_rel}")
 
     def packed(self) -> np.ndarray:
         s = np.empty(N_SETTINGS)
         s[I_SCHEME] = SCHEME_CODE[self.scheme]
         s[I_TOL], s[I_THETA], s[I_EPS_TOL] = self.tol, self.theta, self.eps_tol
         s[I_NITER], s[I_EPS_TIME] = self.niter, self.eps_time
-        s[I_MAX_SUB], s[I_FD_REL] = self.max_substeps, self.fd_rel
+        s[I_MAX_SUB] = self.max_substeps
         s[I_POLAR] = 1.0 if self.polar else 0.0
         return s
