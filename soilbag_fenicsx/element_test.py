@@ -41,6 +41,7 @@ class _Control:
     spin_load: float        # macro spin per unit loading strain
     A: np.ndarray           # (7, m) how the unknowns enter D
     rows: np.ndarray        # (m,) stress components held fixed
+    guess: np.ndarray | None = None   # first Newton guess of the unknowns per unit strain
 
 
 def _control(test: str, polar: bool) -> _Control:
@@ -64,7 +65,9 @@ def _control(test: str, polar: bool) -> _Control:
             A = z((7, 2))
             A[1, 0] = 1.0
             A[3, 1], A[4, 1] = 1.0, -1.0
-            return _Control(np.array([0, 0, 0, 1, 0, 0, 0.0]), 0.5, A, np.array([1, 3]))
+            # omega = -gamma/2 makes the Cosserat strain symmetric: the exact first step
+            return _Control(np.array([0, 0, 0, 1, 0, 0, 0.0]), 0.5, A, np.array([1, 3]),
+                            np.array([0.0, -0.5]))
         A = z((7, 1))
         A[1, 0] = 1.0
         return _Control(np.array([0, 0, 0, 0.5, 0.5, 0, 0.0]), 0.5, A, np.array([1]))
@@ -167,7 +170,7 @@ def run(test: str, e0: float, p0: float, strain: float, steps: int = 200,
     e[0] = e0
     eps_v = np.zeros(steps + 1)
     iters = np.zeros(steps + 1, dtype=int)
-    x = np.zeros(m)
+    x = np.zeros(m) if ctl.guess is None else ctl.guess * d
     targets = S[0, ctl.rows] if m else np.zeros(0)
     if test == "simple_shear" and polar:
         targets = np.array([-p0, 0.0])   # s22 = -p0 and s12 - s21 = 0

@@ -155,3 +155,13 @@ def test_bad_element_test_input(kwargs, name):
     args.update(kwargs)
     with pytest.raises(ValueError, match=name):
         et.run(**args)
+
+
+@pytest.mark.parametrize("steps", [20, 40])
+def test_polar_simple_shear_with_large_steps_on_loose_sand(steps):
+    """Regression: the mixed control used to start from omega = 0 and diverge for loose
+    sand with large steps; the exact first-step rotation -gamma/2 is now the predictor."""
+    rec = et.run("simple_shear", 0.85, P0, 1.0, steps=steps, polar=True)
+    assert rec.iterations[1:].max() <= 6
+    ref = et.run("simple_shear", 0.85, P0, 1.0, steps=steps, polar=False)
+    np.testing.assert_allclose(rec.S[:, :5], ref.S[:, :5], rtol=1e-8, atol=1e-6)
