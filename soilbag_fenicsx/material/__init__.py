@@ -1,10 +1,11 @@
 """Constitutive kernels: micro-polar hypoplasticity (thesis chapter 2). No dolfinx here."""
 
 from .hypoplastic import STATUS_MESSAGES, density_factor
+from .laws import HypoplasticLaw, LinearCosseratElastic
 from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
 from .point_update import PointUpdate, update, update_plane_strain
 
 __all__ = [
-    "STATUS_MESSAGES", "density_factor", "QUARTZ_SAND", "HypoplasticParameters",
+    "STATUS_MESSAGES", "HypoplasticLaw", "LinearCosseratElastic", "density_factor", "QUARTZ_SAND", "HypoplasticParameters",
     "IntegratorSettings", "PointUpdate", "update", "update_plane_strain",
 ]

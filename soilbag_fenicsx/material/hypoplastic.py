@@ -296,6 +296,13 @@ def rotate_state(S, dW, out):
     out[6] = -s * m1 + c * m2
 
 
+@numba.njit(cache=True)
+def rotate_states(S, dW, out):
+    """`rotate_state` over n points: S (n, 7), dW (n,), out (n, 7)."""
+    for i in range(S.shape[0]):
+        rotate_state(S[i], dW[i], out[i])
+
+
 def density_factor(e, trace_sigma, params):
     """f_d of Eq. 2.40 at void ratio e and tr(sigma) (Pa); ``params`` a HypoplasticParameters."""
     _, ec, ed = params.limit_void_ratios(trace_sigma)

@@ -1,0 +1,314 @@
+"""One incremental, updated-Lagrangian Cosserat problem solved by PETSc SNES.
+
+The constitutive law enters only through ``law.update(S, e, dE, dW, tangent)`` (see
+`soilbag_fenicsx.material.laws`); this module knows nothing of hypoplasticity.
+
+Per Newton iterate of an increment:
+
+1. the generalized strain increment dE and the spin dW are evaluated at the quadrature
+   points by one compiled `fem.Expression`;
+2. the law returns the end-of-increment stresses and the consistent tangent, written into
+   quadrature Functions (the committed history is untouched);
+3. residual and Jacobian are assembled with the same quadrature rule. The Jacobian is the
+   UFL derivative with the quadrature stress held fixed (geometric part, follower loads)
+   plus the material part: the virtual work of dS = C dE'(dw) + C_spin dW'(dw).
+
+After a converged increment `commit` stores the new state, accumulates the total fields
+and moves the mesh (large deformation).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import basix.ufl
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx.fem.petsc import NonlinearProblem, assemble_jacobian, assemble_residual
+from petsc4py import PETSc
+
+from .kinematics import (WEAK_FORM_COMPONENTS, follower_pressure_work,
+                         generalized_strain_increment, stress_vector_work)
+from .quadrature import QuadratureRule
+
+DEFAULT_PETSC_OPTIONS = {
+    "snes_type": "newtonls",
+    "snes_linesearch_type": "basic",
+    "snes_rtol": 1.0e-10,
+    "snes_atol": 1.0e-10,
+    "snes_stol": 0.0,
+    "snes_max_it": 25,
+    "ksp_type": "preonly",
+    "pc_type": "lu",
+    "pc_factor_mat_solver_type": "mumps",
+}
+
+
+@dataclass
+class IncrementBC:
+    """Dirichlet condition on the increment on ``dofs`` of the sub-space ``space`` (e.g.
+    W.sub(0).sub(1) for du2, W.sub(1) for domega): value = rate * d_lambda, or
+    value_fn(lambda0, d_lambda) if given (m or rad)."""
+
+    space: object
+    dofs: np.ndarray
+    rate: float = 0.0
+    value_fn: object = None
+    value: fem.Constant = field(init=False)
+
+    def increment_value(self, lam0: float, dlam: float) -> float:
+        return self.value_fn(lam0, dlam) if self.value_fn is not None else self.rate * dlam
+
+
+@dataclass
+class Pressure:
+    """Follower pressure p(lambda) (Pa, positive in compression) on facets ``ds``."""
+
+    p: object            # callable lambda -> Pa
+    ds: object           # ufl.Measure restricted to the loaded facets
+
+
+@dataclass
+class IncrementRecord:
+    """Outcome of one attempted increment."""
+
+    converged: bool
+    iterations: int
+    residuals: list
+    reason: int
+    message: str
+    seconds: float
+    law_seconds: float
+
+
+class CosseratProblem:
+    """Plane-strain Cosserat continuum with a point law evaluated in quadrature space.
+
+    msh       dolfinx mesh (coordinates in m), updated in place if ``large``
+    law       object with ``update(S, e, dE, dW, tangent) -> PointUpdate``
+    S0, e0    initial state at the owned quadrature points: (n, 7) Pa and (n,) (or
+              callables of the point coordinates (n, 2) returning them)
+    u_degree, w_degree, quad_degree
+              Lagrange degrees of u and omega, and the one quadrature degree
+    large     updated Lagrangian with mesh motion (True) or small strain (False)
+    """
+
+    def __init__(self, msh, law, S0, e0, *, u_degree=2, w_degree=1, quad_degree=2,
+                 large=True, petsc_options=None, prefix="cosserat_"):
+        self.mesh = msh
+        self.law = law
+        self.large = large
+        self.rule = QuadratureRule(msh, quad_degree)
+        cell = msh.basix_cell()
+        Pu = basix.ufl.element("Lagrange", cell, u_degree, shape=(2,))
+        Pw = basix.ufl.element("Lagrange", cell, w_degree)
+        self.W = fem.functionspace(msh, basix.ufl.mixed_element([Pu, Pw]))
+        self.dw = fem.Function(self.W, name="increment")
+        self.Vu, u_map = self.W.sub(0).collapse()
+        self.Vw, w_map = self.W.sub(1).collapse()
+        self._u_map, self._w_map = np.ravel(u_map), np.ravel(w_map)
+        self.u = fem.Function(self.Vu, name="u")
+        self.omega = fem.Function(self.Vw, name="omega")
+
+        X = ufl.SpatialCoordinate(msh)
+        xq = self.rule.evaluate(self.rule.expression(X))
+        self.S_n = np.array(S0(xq) if callable(S0) else S0, dtype=float).reshape(self.rule.size, 7)
+        self.e_n = np.array(e0(xq) if callable(e0) else np.broadcast_to(e0, (self.rule.size,)),
+                            dtype=float).copy()
+        self.S_q = self.rule.function((7,), "S")
+        self.C_q = self.rule.function((6, 6), "C")
+        self.Cw_q = self.rule.function((6,), "C_spin")
+        self.rule.write(self.S_q, self.S_n)
+        self.S_trial = self.S_n.copy()
+        self.e_trial = self.e_n.copy()
+
+        du, dom = ufl.split(self.dw)
+        v, eta = ufl.TestFunctions(self.W)
+        trial = ufl.TrialFunction(self.W)
+        dE, dW = generalized_strain_increment(du, dom, large)
+        self._kin_expr = self.rule.expression(ufl.as_vector([*dE, dW]))
+        S6 = ufl.as_vector([self.S_q[k] for k in WEAK_FORM_COMPONENTS])
+        dx = self.rule.dx
+        self._F_internal = stress_vector_work(S6, v, eta, du, large) * dx
+        dS = self.C_q * ufl.derivative(dE, self.dw, trial) + self.Cw_q * ufl.derivative(
+            dW, self.dw, trial)
+        self._J_material = stress_vector_work(dS, v, eta, du, large) * dx
+        self._du, self._dom, self._v, self._eta = du, dom, v, eta
+        self.bcs: list[IncrementBC] = []
+        self.pressures: list[Pressure] = []
+        self.extra_residual = []
+        self.extra_jacobian = []
+        self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
+        self.prefix = prefix
+        self._snes_problem = None
+        self.law_seconds = 0.0
+        self.last_failure = ""
+        self._geometry_map = None
+
+    # ----- set-up ------------------------------------------------------------------------
+    def add_bc(self, space, dofs, rate=0.0, value_fn=None) -> IncrementBC:
+        bc = IncrementBC(space, dofs, rate, value_fn)
+        bc.value = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+        self.bcs.append(bc)
+        self._snes_problem = None
+        return bc
+
+    def add_pressure(self, p, ds) -> Pressure:
+        load = Pressure(p, ds)
+        load.constant = fem.Constant(self.mesh, PETSc.ScalarType(p(0.0)))
+        self.pressures.append(load)
+        self._snes_problem = None
+        return load
+
+    def _build(self):
+        n = ufl.FacetNormal(self.mesh)
+        F = self._F_internal
+        for load in self.pressures:
+            F = F - follower_pressure_work(load.constant, self._v, self._du, n, self.large) * load.ds
+        for extra in self.extra_residual:
+            F = F + extra
+        J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
+        for extra in self.extra_jacobian:
+            J = J + extra
+        self._dirichlet = [fem.dirichletbc(bc.value, bc.dofs, bc.space) for bc in self.bcs]
+        problem = NonlinearProblem(F, self.dw, bcs=self._dirichlet, J=J,
+                                   petsc_options_prefix=self.prefix,
+                                   petsc_options=self.petsc_options)
+        snes = problem.solver
+        fctx = {"u": self.dw, "residual": problem.F, "jacobian": problem.J,
+                "bcs": self._dirichlet}
+        jctx = {"u": self.dw, "jacobian": problem.J, "preconditioner": None,
+                "bcs": self._dirichlet}
+        snes.setFunction(self._residual, problem.b, kargs=fctx)
+        snes.setJacobian(self._jacobian, problem.A, None, kargs=jctx)
+        self._residuals = []
+        snes.setMonitor(lambda _s, _it, rnorm: self._residuals.append(float(rnorm)))
+        self._snes_problem = problem
+        self._x_evaluated = problem.x.duplicate()
+        self._x_work = problem.x.duplicate()
+        self._evaluated = False
+
+    # ----- SNES callbacks ----------------------------------------------------------------
+    def _evaluate_law(self, x):
+        """Kernel at the current iterate; returns False if any point failed (all ranks)."""
+        x.copy(self._x_evaluated)
+        self._evaluated = True
+        t0 = time.perf_counter()
+        kin = self.rule.evaluate(self._kin_expr)
+        res = self.law.update(self.S_n, self.e_n, np.ascontiguousarray(kin[:, :6]),
+                              np.ascontiguousarray(kin[:, 6]), tangent=True)
+        self.law_seconds += time.perf_counter() - t0
+        local_ok = res.ok
+        ok = self.mesh.comm.allreduce(local_ok, op=_land())
+        if not local_ok:
+            i, msg = res.failures()[0]
+            self.last_failure = f"{msg} at quadrature point {i} (rank {self.mesh.comm.rank})"
+        if not ok:
+            return False
+        self.S_trial, self.e_trial = res.S, res.e
+        self.rule.write(self.S_q, res.S)
+        self.rule.write(self.C_q, res.C.reshape(self.rule.size, 36))
+        self.rule.write(self.Cw_q, res.C_spin)
+        return True
+
+    def _residual(self, snes, x, b, **ctx):
+        x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        fem.petsc.assign(x, self.dw)
+        if not self._evaluate_law(x):
+            b.set(np.inf)
+            return
+        assemble_residual(snes, x, b, **ctx)
+
+    def _evaluated_at(self, x) -> bool:
+        """True if the quadrature fields belong to the iterate x."""
+        if not self._evaluated:
+            return False
+        self._x_evaluated.copy(self._x_work)
+        self._x_work.axpy(-1.0, x)
+        return self._x_work.norm(PETSc.NormType.NORM_INFINITY) == 0.0
+
+    def _jacobian(self, snes, x, A, P, **ctx):
+        if not self._evaluated_at(x):
+            x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            fem.petsc.assign(x, self.dw)
+            self._evaluate_law(x)
+        assemble_jacobian(snes, x, A, P, **ctx)
+
+    # ----- one increment -----------------------------------------------------------------
+    def solve_increment(self, lam0: float, dlam: float, guess=None) -> IncrementRecord:
+        """Solve for the increment from load factor lam0 to lam0 + dlam (state unchanged
+        until `commit`). ``guess``: initial increment array (e.g. a scaled predictor)."""
+        if self._snes_problem is None:
+            self._build()
+        for bc in self.bcs:
+            bc.value.value = bc.increment_value(lam0, dlam)
+        for load in self.pressures:
+            load.constant.value = load.p(lam0 + dlam)
+        self.dw.x.array[:] = 0.0 if guess is None else guess
+        for bc in self._dirichlet:
+            bc.set(self.dw.x.array)
+        self.dw.x.scatter_forward()
+        self._residuals = []
+        self.last_failure = ""
+        self.law_seconds = 0.0
+        t0 = time.perf_counter()
+        problem = self._snes_problem
+        snes = problem.solver
+        fem.petsc.assign(self.dw, problem.x)
+        snes.solve(None, problem.x)
+        reason = snes.getConvergedReason()
+        problem.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        fem.petsc.assign(problem.x, self.dw)
+        converged = reason > 0
+        if converged and not self._evaluated_at(problem.x):
+            # the stored trial state must belong to the converged iterate
+            converged = self._evaluate_law(problem.x)
+        message = "converged" if converged else (self.last_failure or _reason_text(reason))
+        return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
+                               reason, message, time.perf_counter() - t0, self.law_seconds)
+
+    def commit(self) -> None:
+        """Accept the solved increment: history, total fields, mesh motion."""
+        self.S_n = self.S_trial.copy()
+        self.e_n = self.e_trial.copy()
+        du = self.dw.x.array[self._u_map]
+        self.u.x.array[:] += du
+        self.omega.x.array[:] += self.dw.x.array[self._w_map]
+        if self.large:
+            self._move_mesh()
+
+    def _move_mesh(self):
+        if self._geometry_map is None:
+            V1 = fem.functionspace(self.mesh, ("Lagrange", 1, (2,)))
+            gdm = self.mesh.geometry.dofmaps[0]
+            vdm = V1.dofmap.list
+            gmap = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
+            gmap[gdm.ravel()] = vdm.ravel()
+            self._geometry_map = (V1, fem.Function(V1), gmap)
+        V1, f, gmap = self._geometry_map
+        du = self.dw.sub(0).collapse()
+        f.interpolate(du)
+        f.x.scatter_forward()
+        self.mesh.geometry.x[:, :2] += f.x.array.reshape(-1, 2)[gmap]
+
+    # ----- post-processing helpers -------------------------------------------------------
+    def internal_work(self, direction) -> float:
+        """Global internal virtual work of the current stress on a Function ``direction``
+        of W (e.g. 1 on the top u2 dofs gives the platen force), N per m depth."""
+        dv, deta = ufl.split(direction)
+        S6 = ufl.as_vector([self.S_q[k] for k in WEAK_FORM_COMPONENTS])
+        form = fem.form(stress_vector_work(S6, dv, deta, self._du, self.large) * self.rule.dx)
+        return self.mesh.comm.allreduce(fem.assemble_scalar(form))
+
+
+def _land():
+    from mpi4py import MPI
+
+    return MPI.LAND
+
+
+def _reason_text(reason: int) -> str:
+    names = {v: k for k, v in PETSc.SNES.ConvergedReason.__dict__.items() if isinstance(v, int)}
+    return f"SNES diverged ({names.get(reason, reason)})"

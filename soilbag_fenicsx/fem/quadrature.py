@@ -1,0 +1,64 @@
+"""Quadrature-space fields: one rule shared by residual, Jacobian and stored state.
+
+Points are numbered cell by cell over the locally *owned* cells, point by point within a
+cell (the order of `basix.make_quadrature`). Values are computed on owned points only and
+then scattered to the ghost copies, so every rank assembles with consistent data.
+"""
+
+from __future__ import annotations
+
+import basix
+import basix.ufl
+import numpy as np
+import ufl
+from dolfinx import fem
+
+
+class QuadratureRule:
+    """The quadrature rule of a mesh and the layout of its owned points."""
+
+    def __init__(self, msh, degree: int):
+        self.mesh = msh
+        self.degree = degree
+        self.points, self.weights = basix.make_quadrature(msh.basix_cell(), degree)
+        tdim = msh.topology.dim
+        self.cells = np.arange(msh.topology.index_map(tdim).size_local, dtype=np.int32)
+        self.n_per_cell = self.points.shape[0]
+        self.size = self.cells.size * self.n_per_cell
+        self.dx = ufl.Measure("dx", domain=msh, metadata={"quadrature_degree": degree,
+                                                            "quadrature_rule": "default"})
+        self._spaces = {}
+
+    def space(self, shape=()):
+        """Quadrature function space of the given value shape (cached)."""
+        shape = tuple(shape)
+        if shape not in self._spaces:
+            el = basix.ufl.quadrature_element(self.mesh.basix_cell(), value_shape=shape,
+                                              degree=self.degree)
+            self._spaces[shape] = fem.functionspace(self.mesh, el)
+        return self._spaces[shape]
+
+    def function(self, shape=(), name=None):
+        return fem.Function(self.space(shape), name=name)
+
+    def expression(self, expr):
+        """A compiled `fem.Expression` evaluated at this rule's points."""
+        return fem.Expression(expr, self.points)
+
+    def evaluate(self, expression) -> np.ndarray:
+        """Values at the owned points, shape (size, value_size)."""
+        vals = expression.eval(self.mesh, self.cells)
+        return vals.reshape(self.size, -1)
+
+    def _dofs(self, f):
+        return f.function_space.dofmap.list[self.cells].ravel()
+
+    def write(self, f, values) -> None:
+        """Set a quadrature Function from (size, value_size) owned-point values."""
+        bs = f.function_space.dofmap.bs
+        f.x.array.reshape(-1, bs)[self._dofs(f)] = np.asarray(values).reshape(self.size, bs)
+        f.x.scatter_forward()
+
+    def read(self, f) -> np.ndarray:
+        bs = f.function_space.dofmap.bs
+        return f.x.array.reshape(-1, bs)[self._dofs(f)].copy()

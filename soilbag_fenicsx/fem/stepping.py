@@ -1,0 +1,102 @@
+"""Load stepping with automatic cut-back and growth, and a per-increment log."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+class StepSizeError(RuntimeError):
+    """The step fell below the minimum; ``history`` keeps every converged increment."""
+
+    def __init__(self, message, history):
+        super().__init__(message)
+        self.history = history
+
+
+@dataclass
+class StepControl:
+    """Step-size rules for a load parameter lambda.
+
+    d_lambda      first step
+    d_min, d_max  smallest step before giving up, largest step
+    cut           factor on failure (SNES divergence or a failed material point)
+    grow          factor after an easy step (at most ``easy_iterations`` Newton iterations)
+    """
+
+    d_lambda: float
+    d_min: float
+    d_max: float
+    cut: float = 0.5
+    grow: float = 1.5
+    easy_iterations: int = 4
+
+    def __post_init__(self):
+        if not 0 < self.d_min <= self.d_lambda <= self.d_max:
+            raise ValueError(f"need 0 < d_min <= d_lambda <= d_max, got {self.d_min}, "
+                             f"{self.d_lambda}, {self.d_max}")
+        if not 0 < self.cut < 1:
+            raise ValueError(f"cut must lie in (0, 1), got {self.cut}")
+        if self.grow < 1:
+            raise ValueError(f"grow must be >= 1, got {self.grow}")
+
+
+@dataclass
+class StepLog:
+    """One line per attempted increment."""
+
+    rows: list = field(default_factory=list)
+    echo: object = None       # callable(str) for progress output, e.g. print on rank 0
+
+    def add(self, lam0, dlam, rec):
+        row = dict(lambda0=lam0, d_lambda=dlam, converged=rec.converged,
+                   iterations=rec.iterations, residual_first=_first(rec.residuals),
+                   residual_last=_last(rec.residuals), seconds=rec.seconds,
+                   law_seconds=rec.law_seconds, message=rec.message)
+        self.rows.append(row)
+        if self.echo is not None:
+            norms = " ".join(f"{r:.2e}" for r in rec.residuals)
+            self.echo(f"  lambda {lam0:.6g} + {dlam:.3g}: {rec.message}, {rec.iterations} it "
+                      f"[{norms}] {rec.seconds:.2f} s")
+
+
+def _first(r):
+    return r[0] if r else math.nan
+
+
+def _last(r):
+    return r[-1] if r else math.nan
+
+
+def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepLog | None = None,
+              lam_start=0.0):
+    """Advance ``problem`` (a CosseratProblem or anything with solve_increment / commit)
+    from lam_start to lam_end. ``on_commit(lam, record)`` runs after every converged
+    increment (history output, checkpoints). Returns the log."""
+    log = log or StepLog()
+    lam = lam_start
+    dlam = control.d_lambda
+    prev = None
+    while lam < lam_end - 1e-12 * max(1.0, abs(lam_end)):
+        dlam = min(dlam, lam_end - lam)
+        guess = None
+        if prev is not None:
+            guess = prev[0] * (dlam / prev[1])
+        rec = problem.solve_increment(lam, dlam, guess)
+        log.add(lam, dlam, rec)
+        if not rec.converged:
+            dlam *= control.cut
+            if dlam < control.d_min:
+                raise StepSizeError(
+                    f"step size {dlam:.3g} below the minimum {control.d_min:.3g} at lambda = "
+                    f"{lam:.6g}: {rec.message}", log)
+            prev = None
+            continue
+        problem.commit()
+        prev = (problem.dw.x.array.copy(), dlam)
+        lam += dlam
+        if on_commit is not None:
+            on_commit(lam, rec)
+        if rec.iterations <= control.easy_iterations:
+            dlam = min(dlam * control.grow, control.d_max)
+    return log
