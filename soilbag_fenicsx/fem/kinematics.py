@@ -11,7 +11,8 @@ Unknown of an increment: dw = (du, domega) on the mesh of the last converged sta
   d(domega)/dx1, d(domega)/dx2] (Eq. 2.13, 2.20, 2.56 without the d50 of Eq. 2.49: the
   curvature pairs with mu, see DESIGN 4.3), macro spin dW = (L12 - L21)/2.
 
-With ``large=False`` everything is evaluated on x_n (small-strain option, F = I).
+With ``large=False`` everything is evaluated on x_n (small-strain option, F = I). Without
+rotation unknowns (a non-polar law) omega and its test function are None.
 """
 
 from __future__ import annotations
@@ -36,8 +37,14 @@ def midpoint_gradient(du, large: bool):
 
 
 def generalized_strain_increment(du, dom, large: bool):
-    """(dE, dW): the 6-vector of DESIGN section 3 and the macro-spin increment (UFL)."""
+    """(dE, dW): the 6-vector of DESIGN section 3 and the macro-spin increment (UFL).
+
+    ``dom`` None: no Cosserat rotation (classical continuum), omega = kappa = 0.
+    """
     L = midpoint_gradient(du, large)
+    if dom is None:
+        dE = ufl.as_vector([L[0, 0], L[1, 1], L[0, 1], L[1, 0], 0.0, 0.0])
+        return dE, 0.5 * (L[0, 1] - L[1, 0])
     if large:
         gw = ufl.dot(ufl.grad(dom), ufl.inv(ufl.Identity(2) + 0.5 * ufl.grad(du)))
     else:
@@ -58,8 +65,10 @@ def stress_vector_work(stress6, v, eta, du, large: bool):
     Finv = ufl.inv(F)
     J = ufl.det(F)
     gv = ufl.grad(v) * Finv
-    ge = ufl.dot(ufl.grad(eta), Finv)
     sig = ufl.as_matrix([[stress6[0], stress6[2]], [stress6[3], stress6[1]]])
+    if eta is None:   # classical continuum: no rotation test function
+        return ufl.inner(gv, sig) * J
+    ge = ufl.dot(ufl.grad(eta), Finv)
     mu = ufl.as_vector([stress6[4], stress6[5]])
     eps = gv + eta * ufl.as_matrix([[0.0, 1.0], [-1.0, 0.0]])
     return (ufl.inner(eps, sig) + ufl.dot(ge, mu)) * J

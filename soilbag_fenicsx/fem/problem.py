@@ -103,14 +103,20 @@ class CosseratProblem:
         self.rule = QuadratureRule(msh, quad_degree)
         cell = msh.basix_cell()
         Pu = basix.ufl.element("Lagrange", cell, u_degree, shape=(2,))
-        Pw = basix.ufl.element("Lagrange", cell, w_degree)
-        self.W = fem.functionspace(msh, basix.ufl.mixed_element([Pu, Pw]))
+        self.micropolar = bool(getattr(law, "micropolar", True))
+        if self.micropolar:
+            Pw = basix.ufl.element("Lagrange", cell, w_degree)
+            self.W = fem.functionspace(msh, basix.ufl.mixed_element([Pu, Pw]))
+            self.Vu, u_map = self.W.sub(0).collapse()
+            self.Vw, w_map = self.W.sub(1).collapse()
+            self._u_map, self._w_map = np.ravel(u_map), np.ravel(w_map)
+            self.omega = fem.Function(self.Vw, name="omega")
+        else:   # leave the rotation out: a classical continuum
+            self.W = self.Vu = fem.functionspace(msh, Pu)
+            self._u_map = slice(None)
+            self.omega = None
         self.dw = fem.Function(self.W, name="increment")
-        self.Vu, u_map = self.W.sub(0).collapse()
-        self.Vw, w_map = self.W.sub(1).collapse()
-        self._u_map, self._w_map = np.ravel(u_map), np.ravel(w_map)
         self.u = fem.Function(self.Vu, name="u")
-        self.omega = fem.Function(self.Vw, name="omega")
 
         X = ufl.SpatialCoordinate(msh)
         xq = self.rule.evaluate(self.rule.expression(X))
@@ -124,8 +130,12 @@ class CosseratProblem:
         self.S_trial = self.S_n.copy()
         self.e_trial = self.e_n.copy()
 
-        du, dom = ufl.split(self.dw)
-        v, eta = ufl.TestFunctions(self.W)
+        if self.micropolar:
+            du, dom = ufl.split(self.dw)
+            v, eta = ufl.TestFunctions(self.W)
+        else:
+            du, dom = self.dw, None
+            v, eta = ufl.TestFunction(self.W), None
         trial = ufl.TrialFunction(self.W)
         dE, dW = generalized_strain_increment(du, dom, large)
         self._kin_expr = self.rule.expression(ufl.as_vector([*dE, dW]))
@@ -148,6 +158,15 @@ class CosseratProblem:
         self._geometry_map = None
 
     # ----- set-up ------------------------------------------------------------------------
+    def u_space(self, i: int):
+        """Sub-space of the displacement component u_i (i = 0, 1) in W."""
+        return (self.W.sub(0) if self.micropolar else self.W).sub(i)
+
+    @property
+    def omega_space(self):
+        """Sub-space of the Cosserat rotation in W (None for a classical continuum)."""
+        return self.W.sub(1) if self.micropolar else None
+
     def add_bc(self, space, dofs, rate=0.0, value_fn=None) -> IncrementBC:
         bc = IncrementBC(space, dofs, rate, value_fn)
         bc.value = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
@@ -275,7 +294,8 @@ class CosseratProblem:
         self.e_n = self.e_trial.copy()
         du = self.dw.x.array[self._u_map]
         self.u.x.array[:] += du
-        self.omega.x.array[:] += self.dw.x.array[self._w_map]
+        if self.micropolar:
+            self.omega.x.array[:] += self.dw.x.array[self._w_map]
         if self.large:
             self._move_mesh()
 
@@ -288,8 +308,7 @@ class CosseratProblem:
             gmap[gdm.ravel()] = vdm.ravel()
             self._geometry_map = (V1, fem.Function(V1), gmap)
         V1, f, gmap = self._geometry_map
-        du = self.dw.sub(0).collapse()
-        f.interpolate(du)
+        f.interpolate(self.dw.sub(0).collapse() if self.micropolar else self.dw)
         f.x.scatter_forward()
         self.mesh.geometry.x[:, :2] += f.x.array.reshape(-1, 2)[gmap]
 
@@ -297,7 +316,7 @@ class CosseratProblem:
     def internal_work(self, direction) -> float:
         """Global internal virtual work of the current stress on a Function ``direction``
         of W (e.g. 1 on the top u2 dofs gives the platen force), N per m depth."""
-        dv, deta = ufl.split(direction)
+        dv, deta = ufl.split(direction) if self.micropolar else (direction, None)
         S6 = ufl.as_vector([self.S_q[k] for k in WEAK_FORM_COMPONENTS])
         form = fem.form(stress_vector_work(S6, dv, deta, self._du, self.large) * self.rule.dx)
         return self.mesh.comm.allreduce(fem.assemble_scalar(form))

@@ -31,7 +31,8 @@ class HypoplasticLaw:
     settings: IntegratorSettings = field(default_factory=IntegratorSettings)
 
     @property
-    def polar(self) -> bool:
+    def micropolar(self) -> bool:
+        """True if the law needs the Cosserat rotation (the FE layer adds omega)."""
         return self.settings.polar
 
     def update(self, S, e, dE, dW, tangent=True) -> PointUpdate:

@@ -19,6 +19,7 @@ import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 
+from ..fem.parallel import global_max, global_mean_rows, global_min
 from ..fem.problem import CosseratProblem
 from ..fem.stepping import StepControl, StepLog, run_steps
 
@@ -65,7 +66,6 @@ class HomogeneousBlock:
                                        large=large, petsc_options=petsc_options)
         P = self.problem
         fdim = self.msh.topology.dim - 1
-        W = P.W
 
         def facets(marker):
             return mesh.locate_entities_boundary(self.msh, fdim, marker)
@@ -76,16 +76,17 @@ class HomogeneousBlock:
         right = facets(lambda x: np.isclose(x[0], width))
         dofs = lambda sub, f: fem.locate_dofs_topological(sub, fdim, f)  # noqa: E731
         self.height = height
-        P.add_bc(W.sub(0).sub(1), dofs(W.sub(0).sub(1), bottom))
-        self._top_dofs = dofs(W.sub(0).sub(1), top)
-        P.add_bc(W.sub(0).sub(1), self._top_dofs, value_fn=self._top_increment)
-        P.add_bc(W.sub(0).sub(0), dofs(W.sub(0).sub(0), left))
+        U1, U2 = P.u_space(0), P.u_space(1)
+        P.add_bc(U2, dofs(U2, bottom))
+        self._top_dofs = dofs(U2, top)
+        P.add_bc(U2, self._top_dofs, value_fn=self._top_increment)
+        P.add_bc(U1, dofs(U1, left))
         if sides == "pressure":
             tags = mesh.meshtags(self.msh, fdim, np.sort(right), np.ones(right.size, np.int32))
             ds = ufl.Measure("ds", domain=self.msh, subdomain_data=tags, subdomain_id=1)
             P.add_pressure(lambda lam: p0, ds)
         # unit virtual displacement of the top platen: gives the platen force
-        self._top_dir = fem.Function(W)
+        self._top_dir = fem.Function(P.W)
         self._top_dir.x.array[self._top_dofs] = 1.0
         self._last_top = 0.0
 
@@ -104,13 +105,11 @@ class HomogeneousBlock:
             if P.large:
                 self.height += self._last_top
             S_all = P.S_n
-            S_mean = self.comm.allreduce(S_all.sum(axis=0)) / self.comm.allreduce(len(S_all))
-            spread = (self.comm.allreduce(S_all.max(axis=0), op=MPI.MAX)
-                      - self.comm.allreduce(S_all.min(axis=0), op=MPI.MIN))
             hist.strain.append(lam)
-            hist.S.append(S_mean)
-            hist.e.append(self.comm.allreduce(P.e_n.sum()) / self.comm.allreduce(len(P.e_n)))
-            hist.spread.append(spread)
+            hist.S.append(global_mean_rows(self.comm, S_all))
+            hist.e.append(float(global_mean_rows(self.comm, P.e_n)))
+            hist.spread.append(global_max(self.comm, S_all.max(axis=0))
+                               - global_min(self.comm, S_all.min(axis=0)))
             hist.F_v.append(-P.internal_work(self._top_dir))
             hist.iterations.append(rec.iterations)
 

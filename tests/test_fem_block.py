@@ -1,0 +1,47 @@
+"""FE core on the homogeneous block: the FE twin of the element test (issue 4)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE / "mpi"))
+from block_vs_element_test import compare  # noqa: E402
+
+MPIRUN = Path(sys.executable).parent / "mpirun"
+
+
+@pytest.mark.parametrize("e0,polar", [(0.60, True), (0.80, False)])
+def test_block_reproduces_biaxial_element_test(e0, polar):
+    r = compare(e0, 100e3, 0.03, 15, polar)
+    assert r["stress_rel"] < 1e-6
+    assert r["e_rel"] < 1e-6
+    assert r["spread_rel"] < 1e-6          # the FE state is homogeneous
+    assert max(r["iterations"]) <= 6
+
+
+def test_block_newton_converges_quadratically():
+    r = compare(0.60, 100e3, 0.02, 4, True)
+    for row in r["log"]:
+        assert row["last"] < 1e-8 * row["first"]
+    assert max(r["iterations"]) <= 6
+
+
+@pytest.mark.skipif(not MPIRUN.exists(), reason="mpirun of the MPICH wheel not found")
+def test_block_on_two_ranks_equals_serial():
+    args = ["0.6", "100000", "0.03", "15", "polar"]
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    out = subprocess.run([str(MPIRUN), "-n", "2", sys.executable,
+                          str(HERE / "mpi" / "block_vs_element_test.py"), *args],
+                         capture_output=True, text=True, timeout=600, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")][-1]
+    par = json.loads(line[len("RESULT "):])
+    assert par["ranks"] == 2
+    assert par["stress_rel"] < 1e-6 and par["e_rel"] < 1e-6
+    ser = compare(0.6, 100e3, 0.03, 15, True)
+    assert abs(par["F_v"] - ser["F_v"]) < 1e-8 * abs(ser["F_v"])
