@@ -49,17 +49,34 @@ DEFAULT_PETSC_OPTIONS = {
 @dataclass
 class IncrementBC:
     """Dirichlet condition on the increment on ``dofs`` of the sub-space ``space`` (e.g.
-    W.sub(0).sub(1) for du2, W.sub(1) for domega): value = rate * d_lambda, or
-    value_fn(lambda0, d_lambda) if given (m or rad)."""
+    `CosseratProblem.u_space(1)` for du2): value = rate * d_lambda, or
+    value_fn(lambda0, d_lambda) if given (m or rad), times ``profile(x)`` if given (then
+    ``dofs`` is the pair located on (space, space.collapse()[0]))."""
 
     space: object
-    dofs: np.ndarray
+    dofs: object
     rate: float = 0.0
     value_fn: object = None
-    value: fem.Constant = field(init=False)
+    profile: object = None
+    value: object = field(init=False)
+
+    def __post_init__(self):
+        if self.profile is None:
+            self.value = None
+            return
+        V, _ = self.space.collapse()
+        self.value = fem.Function(V)
+        self.value.interpolate(self.profile)
+        self._shape = self.value.x.array.copy()
 
     def increment_value(self, lam0: float, dlam: float) -> float:
         return self.value_fn(lam0, dlam) if self.value_fn is not None else self.rate * dlam
+
+    def set_increment(self, lam0: float, dlam: float) -> None:
+        if self.profile is None:
+            self.value.value = self.increment_value(lam0, dlam)
+        else:
+            self.value.x.array[:] = self._shape * self.increment_value(lam0, dlam)
 
 
 @dataclass
@@ -167,9 +184,10 @@ class CosseratProblem:
         """Sub-space of the Cosserat rotation in W (None for a classical continuum)."""
         return self.W.sub(1) if self.micropolar else None
 
-    def add_bc(self, space, dofs, rate=0.0, value_fn=None) -> IncrementBC:
-        bc = IncrementBC(space, dofs, rate, value_fn)
-        bc.value = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+    def add_bc(self, space, dofs, rate=0.0, value_fn=None, profile=None) -> IncrementBC:
+        bc = IncrementBC(space, dofs, rate, value_fn, profile)
+        if profile is None:
+            bc.value = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
         self.bcs.append(bc)
         self._snes_problem = None
         return bc
@@ -262,7 +280,7 @@ class CosseratProblem:
         if self._snes_problem is None:
             self._build()
         for bc in self.bcs:
-            bc.value.value = bc.increment_value(lam0, dlam)
+            bc.set_increment(lam0, dlam)
         for load in self.pressures:
             load.constant.value = load.p(lam0 + dlam)
         self.dw.x.array[:] = 0.0 if guess is None else guess
