@@ -274,15 +274,25 @@ class CosseratProblem:
         assemble_jacobian(snes, x, A, P, **ctx)
 
     # ----- one increment -----------------------------------------------------------------
-    def solve_increment(self, lam0: float, dlam: float, guess=None) -> IncrementRecord:
-        """Solve for the increment from load factor lam0 to lam0 + dlam (state unchanged
-        until `commit`). ``guess``: initial increment array (e.g. a scaled predictor)."""
+    def prepare(self, lam0: float, dlam: float) -> None:
+        """Compile (once) and set the Dirichlet values and loads of an increment."""
         if self._snes_problem is None:
             self._build()
         for bc in self.bcs:
             bc.set_increment(lam0, dlam)
         for load in self.pressures:
             load.constant.value = load.p(lam0 + dlam)
+
+    @property
+    def snes_objects(self):
+        """(SNES, solution vector, residual vector, Jacobian matrix), after `prepare`."""
+        p = self._snes_problem
+        return p.solver, p.x, p.b, p.A
+
+    def solve_increment(self, lam0: float, dlam: float, guess=None) -> IncrementRecord:
+        """Solve for the increment from load factor lam0 to lam0 + dlam (state unchanged
+        until `commit`). ``guess``: initial increment array (e.g. a scaled predictor)."""
+        self.prepare(lam0, dlam)
         self.dw.x.array[:] = 0.0 if guess is None else guess
         for bc in self._dirichlet:
             bc.set(self.dw.x.array)
