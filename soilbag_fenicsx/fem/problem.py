@@ -97,7 +97,8 @@ class IncrementRecord:
     reason: int
     message: str
     seconds: float
-    law_seconds: float
+    timers: dict      # seconds spent in: law (kernel + quadrature bookkeeping), residual and
+                      # jacobian assembly; the rest of ``seconds`` is mostly the linear solve
 
 
 class CosseratProblem:
@@ -170,7 +171,7 @@ class CosseratProblem:
         self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
         self.prefix = prefix
         self._snes_problem = None
-        self.law_seconds = 0.0
+        self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
         self.last_failure = ""
         self._geometry_map = None
 
@@ -236,18 +237,19 @@ class CosseratProblem:
         kin = self.rule.evaluate(self._kin_expr)
         res = self.law.update(self.S_n, self.e_n, np.ascontiguousarray(kin[:, :6]),
                               np.ascontiguousarray(kin[:, 6]), tangent=True)
-        self.law_seconds += time.perf_counter() - t0
         local_ok = res.ok
         ok = self.mesh.comm.allreduce(local_ok, op=_land())
         if not local_ok:
             i, msg = res.failures()[0]
             self.last_failure = f"{msg} at quadrature point {i} (rank {self.mesh.comm.rank})"
         if not ok:
+            self.timers["law"] += time.perf_counter() - t0
             return False
         self.S_trial, self.e_trial = res.S, res.e
         self.rule.write(self.S_q, res.S)
         self.rule.write(self.C_q, res.C.reshape(self.rule.size, 36))
         self.rule.write(self.Cw_q, res.C_spin)
+        self.timers["law"] += time.perf_counter() - t0
         return True
 
     def _residual(self, snes, x, b, **ctx):
@@ -256,7 +258,9 @@ class CosseratProblem:
         if not self._evaluate_law(x):
             b.set(np.inf)
             return
+        t0 = time.perf_counter()
         assemble_residual(snes, x, b, **ctx)
+        self.timers["residual"] += time.perf_counter() - t0
 
     def _evaluated_at(self, x) -> bool:
         """True if the quadrature fields belong to the iterate x."""
@@ -271,7 +275,9 @@ class CosseratProblem:
             x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
             fem.petsc.assign(x, self.dw)
             self._evaluate_law(x)
+        t0 = time.perf_counter()
         assemble_jacobian(snes, x, A, P, **ctx)
+        self.timers["jacobian"] += time.perf_counter() - t0
 
     # ----- one increment -----------------------------------------------------------------
     def prepare(self, lam0: float, dlam: float) -> None:
@@ -299,7 +305,7 @@ class CosseratProblem:
         self.dw.x.scatter_forward()
         self._residuals = []
         self.last_failure = ""
-        self.law_seconds = 0.0
+        self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
         t0 = time.perf_counter()
         problem = self._snes_problem
         snes = problem.solver
@@ -314,7 +320,7 @@ class CosseratProblem:
             converged = self._evaluate_law(problem.x)
         message = "converged" if converged else (self.last_failure or _reason_text(reason))
         return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
-                               reason, message, time.perf_counter() - t0, self.law_seconds)
+                               reason, message, time.perf_counter() - t0, dict(self.timers))
 
     def commit(self) -> None:
         """Accept the solved increment: history, total fields, mesh motion."""

@@ -52,7 +52,8 @@ class StepLog:
         row = dict(lambda0=lam0, d_lambda=dlam, converged=rec.converged,
                    iterations=rec.iterations, residual_first=_first(rec.residuals),
                    residual_last=_last(rec.residuals), seconds=rec.seconds,
-                   law_seconds=rec.law_seconds, message=rec.message)
+                   law_seconds=rec.timers["law"], residual_seconds=rec.timers["residual"],
+                   jacobian_seconds=rec.timers["jacobian"], message=rec.message)
         self.rows.append(row)
         if self.echo is not None:
             norms = " ".join(f"{r:.2e}" for r in rec.residuals)
