@@ -147,6 +147,8 @@ class CosseratProblem:
         self.rule.write(self.S_q, self.S_n)
         self.S_trial = self.S_n.copy()
         self.e_trial = self.e_n.copy()
+        self._kin_trial = None
+        self.last_increment = None   # [dE, dW] (n, 7) of the last committed increment
 
         if self.micropolar:
             du, dom = ufl.split(self.dw)
@@ -245,7 +247,7 @@ class CosseratProblem:
         if not ok:
             self.timers["law"] += time.perf_counter() - t0
             return False
-        self.S_trial, self.e_trial = res.S, res.e
+        self.S_trial, self.e_trial, self._kin_trial = res.S, res.e, kin
         self.rule.write(self.S_q, res.S)
         self.rule.write(self.C_q, res.C.reshape(self.rule.size, 36))
         self.rule.write(self.Cw_q, res.C_spin)
@@ -326,6 +328,7 @@ class CosseratProblem:
         """Accept the solved increment: history, total fields, mesh motion."""
         self.S_n = self.S_trial.copy()
         self.e_n = self.e_trial.copy()
+        self.last_increment = self._kin_trial
         du = self.dw.x.array[self._u_map]
         self.u.x.array[:] += du
         if self.micropolar:

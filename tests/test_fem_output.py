@@ -1,0 +1,35 @@
+"""Output writers: history CSV rows survive, field files appear (issue 4)."""
+
+import csv
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from soilbag_fenicsx.fem.output import FieldWriter, HistoryWriter, cell_averages
+from soilbag_fenicsx.material import HypoplasticLaw
+from soilbag_fenicsx.scenes.homogeneous_block import HomogeneousBlock
+
+
+def test_history_writer_flushes_every_row(tmp_path):
+    w = HistoryWriter(tmp_path / "h.csv", ["u2", "F_v"], MPI.COMM_WORLD)
+    w.write({"u2": 0.1, "F_v": 2.0})
+    rows = list(csv.reader((tmp_path / "h.csv").open()))    # readable before any close
+    assert rows == [["u2", "F_v"], ["0.1", "2.0"]]
+    with pytest.raises(KeyError, match="F_v"):
+        w.write({"u2": 0.2})
+
+
+def test_field_writer_and_cell_averages(tmp_path):
+    block = HomogeneousBlock(HypoplasticLaw(), 0.6, 100e3, nx=2, ny=2)
+    fw = FieldWriter(block.problem, tmp_path / "f.bp")
+    block.run(0.004, 2)
+    fw.write(0.004, 0.002)
+    fw.close()
+    assert (tmp_path / "f.bp").is_dir() and (tmp_path / "f_cells.bp").is_dir()
+    P = block.problem
+    avg = cell_averages(P.rule, P.S_n)
+    np.testing.assert_allclose(avg, np.tile(P.S_n.mean(axis=0), (avg.shape[0], 1)),
+                               rtol=1e-9, atol=1e-6)
+    rate = fw.cell_fields["dvol_rate"].x.array
+    assert np.all(np.isfinite(rate)) and np.any(rate != 0)
