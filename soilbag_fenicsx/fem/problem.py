@@ -43,6 +43,7 @@ DEFAULT_PETSC_OPTIONS = {
     "ksp_type": "preonly",
     "pc_type": "lu",
     "pc_factor_mat_solver_type": "mumps",
+    "mat_mumps_icntl_14": 200,   # extra MUMPS workspace (VI reduced systems, dense bag rows)
 }
 
 
@@ -168,8 +169,8 @@ class CosseratProblem:
         self._du, self._dom, self._v, self._eta = du, dom, v, eta
         self.bcs: list[IncrementBC] = []
         self.pressures: list[Pressure] = []
-        self.extra_residual = []
-        self.extra_jacobian = []
+        self.couplings = []
+        self.bounds = None
         self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
         self.prefix = prefix
         self._snes_problem = None
@@ -202,25 +203,66 @@ class CosseratProblem:
         self._snes_problem = None
         return load
 
+    def add_coupling(self, coupling) -> None:
+        """Attach a component with extra unknowns and residual terms (e.g. the bag).
+
+        A coupling has ``unknowns`` (list of Functions, e.g. in a real space),
+        ``residuals(problem)`` -> (term added to the residual of W or None, list with one
+        residual form per unknown), ``prepare(problem, lam0, dlam)`` (before an increment),
+        ``update_iterate(problem)`` (per Newton iterate, before assembly) and
+        ``commit(problem)`` (after a converged increment, before the mesh moves).
+        """
+        self.couplings.append(coupling)
+        self._snes_problem = None
+
+    @property
+    def unknowns(self) -> list:
+        return [self.dw] + [u for c in self.couplings for u in c.unknowns]
+
     def _build(self):
         n = ufl.FacetNormal(self.mesh)
         F = self._F_internal
         for load in self.pressures:
             F = F - follower_pressure_work(load.constant, self._v, self._du, n, self.large) * load.ds
-        for extra in self.extra_residual:
-            F = F + extra
-        J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
-        for extra in self.extra_jacobian:
-            J = J + extra
+        extra_F = []
+        for c in self.couplings:
+            term, forms = c.residuals(self)
+            if term is not None:
+                F = F + term
+            extra_F += forms
+        unknowns = self.unknowns
         self._dirichlet = [fem.dirichletbc(bc.value, bc.dofs, bc.space) for bc in self.bcs]
-        problem = NonlinearProblem(F, self.dw, bcs=self._dirichlet, J=J,
-                                   petsc_options_prefix=self.prefix,
-                                   petsc_options=self.petsc_options)
+        options = dict(self.petsc_options)
+        # factor-matrix options are read at the first PC set-up, after NonlinearProblem
+        # has removed its options again: keep them in the database under our prefix
+        db = PETSc.Options()
+        for key in [k for k in options if k.startswith("mat_mumps")]:
+            db[f"{self.prefix}{key}"] = options.pop(key)
+        if self.bounds is not None:
+            options.setdefault("snes_type", "vinewtonrsls")
+            if options["snes_type"] == "newtonls":
+                options["snes_type"] = "vinewtonrsls"
+        if extra_F:
+            Fs = [F] + extra_F
+            J = [[ufl.derivative(Fi, uj, ufl.TrialFunction(uj.function_space))
+                  for uj in unknowns] for Fi in Fs]
+            J[0][0] = J[0][0] + self._J_material
+            problem = NonlinearProblem(Fs, unknowns, bcs=self._dirichlet, J=J, kind="mpi",
+                                       petsc_options_prefix=self.prefix, petsc_options=options)
+            u_ctx = unknowns
+        else:
+            J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
+            problem = NonlinearProblem(F, self.dw, bcs=self._dirichlet, J=J,
+                                       petsc_options_prefix=self.prefix, petsc_options=options)
+            u_ctx = self.dw
         snes = problem.solver
-        fctx = {"u": self.dw, "residual": problem.F, "jacobian": problem.J,
+        fctx = {"u": u_ctx, "residual": problem.F, "jacobian": problem.J,
                 "bcs": self._dirichlet}
-        jctx = {"u": self.dw, "jacobian": problem.J, "preconditioner": None,
+        if (blocks := problem.b.getAttr("_blocks")) is not None:
+            fctx["_blocks"] = blocks
+        jctx = {"u": u_ctx, "jacobian": problem.J, "preconditioner": None,
                 "bcs": self._dirichlet}
+        self._u_ctx = u_ctx
         snes.setFunction(self._residual, problem.b, kargs=fctx)
         snes.setJacobian(self._jacobian, problem.A, None, kargs=jctx)
         self._residuals = []
@@ -228,7 +270,15 @@ class CosseratProblem:
         self._snes_problem = problem
         self._x_evaluated = problem.x.duplicate()
         self._x_work = problem.x.duplicate()
+        self._lower = problem.x.duplicate()
+        self._upper = problem.x.duplicate()
         self._evaluated = False
+
+    @property
+    def w_owned_size(self) -> int:
+        """Owned entries of the W block at the front of the (block) solution vector."""
+        im = self.W.dofmap.index_map
+        return im.size_local * self.W.dofmap.index_map_bs
 
     # ----- SNES callbacks ----------------------------------------------------------------
     def _evaluate_law(self, x):
@@ -242,8 +292,11 @@ class CosseratProblem:
         local_ok = res.ok
         ok = self.mesh.comm.allreduce(local_ok, op=_land())
         if not local_ok:
-            i, msg = res.failures()[0]
-            self.last_failure = f"{msg} at quadrature point {i} (rank {self.mesh.comm.rank})"
+            fails = res.failures()
+            i, msg = fails[0]
+            self.last_failure = (f"{msg} at quadrature point {i} (rank {self.mesh.comm.rank}"
+                                 f", {len(fails)} points failed; S = {np.round(self.S_n[i], 1)}"
+                                 f", e = {self.e_n[i]:.4f}, increment = {kin[i]})")
         if not ok:
             self.timers["law"] += time.perf_counter() - t0
             return False
@@ -256,10 +309,12 @@ class CosseratProblem:
 
     def _residual(self, snes, x, b, **ctx):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        fem.petsc.assign(x, self.dw)
+        fem.petsc.assign(x, self._u_ctx)
         if not self._evaluate_law(x):
             b.set(np.inf)
             return
+        for c in self.couplings:
+            c.update_iterate(self)
         t0 = time.perf_counter()
         assemble_residual(snes, x, b, **ctx)
         self.timers["residual"] += time.perf_counter() - t0
@@ -275,7 +330,7 @@ class CosseratProblem:
     def _jacobian(self, snes, x, A, P, **ctx):
         if not self._evaluated_at(x):
             x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-            fem.petsc.assign(x, self.dw)
+            fem.petsc.assign(x, self._u_ctx)
             self._evaluate_law(x)
         t0 = time.perf_counter()
         assemble_jacobian(snes, x, A, P, **ctx)
@@ -290,6 +345,8 @@ class CosseratProblem:
             bc.set_increment(lam0, dlam)
         for load in self.pressures:
             load.constant.value = load.p(lam0 + dlam)
+        for c in self.couplings:
+            c.prepare(self, lam0, dlam)
 
     @property
     def snes_objects(self):
@@ -311,11 +368,13 @@ class CosseratProblem:
         t0 = time.perf_counter()
         problem = self._snes_problem
         snes = problem.solver
-        fem.petsc.assign(self.dw, problem.x)
+        fem.petsc.assign(self._u_ctx, problem.x)
+        if self.bounds is not None:
+            self._set_bounds(lam0, dlam)
         snes.solve(None, problem.x)
         reason = snes.getConvergedReason()
         problem.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        fem.petsc.assign(problem.x, self.dw)
+        fem.petsc.assign(problem.x, self._u_ctx)
         converged = reason > 0
         if converged and not self._evaluated_at(problem.x):
             # the stored trial state must belong to the converged iterate
@@ -323,6 +382,33 @@ class CosseratProblem:
         message = "converged" if converged else (self.last_failure or _reason_text(reason))
         return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
                                reason, message, time.perf_counter() - t0, dict(self.timers))
+
+    def _set_bounds(self, lam0, dlam):
+        """Variable bounds of the VI solver; ``self.bounds(lam0, dlam)`` gives (lower,
+        upper) for the owned W entries, the other blocks stay unbounded."""
+        lo, hi = self.bounds(lam0, dlam)
+        nw = self.w_owned_size
+        big = PETSc.INFINITY
+        for vec, part in ((self._lower, lo), (self._upper, hi)):
+            arr = vec.getArray()
+            arr[:] = -big if vec is self._lower else big
+            arr[:nw] = part
+            vec.setArray(arr)
+        self._snes_problem.solver.setVariableBounds(self._lower, self._upper)
+
+    def residual_at_solution(self):
+        """Owned W entries of the residual at the current solution, assembled without
+        Dirichlet conditions: the reactions on prescribed and on bound-active dofs."""
+        problem = self._snes_problem
+        b = problem.b.duplicate()
+        b.zeroEntries()
+        if (blocks := problem.b.getAttr("_blocks")) is not None:
+            b.setAttr("_blocks", blocks)
+        fem.petsc.assemble_vector(b, problem.F)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        out = b.getArray()[: self.w_owned_size].copy()
+        b.destroy()
+        return out
 
     def commit(self) -> None:
         """Accept the solved increment: history, total fields, mesh motion."""
@@ -333,6 +419,8 @@ class CosseratProblem:
         self.u.x.array[:] += du
         if self.micropolar:
             self.omega.x.array[:] += self.dw.x.array[self._w_map]
+        for c in self.couplings:
+            c.commit(self)
         if self.large:
             self._move_mesh()
 

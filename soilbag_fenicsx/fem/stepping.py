@@ -70,19 +70,24 @@ def _last(r):
 
 
 def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepLog | None = None,
-              lam_start=0.0):
+              lam_start=0.0, before_commit=None, predictor=None):
     """Advance ``problem`` (a CosseratProblem or anything with solve_increment / commit)
-    from lam_start to lam_end. ``on_commit(lam, record)`` runs after every converged
-    increment (history output, checkpoints). Returns the log."""
+    from lam_start to lam_end. ``before_commit(lam, record)`` runs on the converged
+    increment while the mesh is still x_n (e.g. reactions from the residual),
+    ``on_commit(lam, record)`` after the commit (history output, checkpoints).
+    ``predictor(lam0, dlam)`` gives the first Newton guess of an increment when there is
+    no previous increment to extrapolate (the start, and after a cut-back).
+    Returns the log."""
     log = log or StepLog()
     lam = lam_start
     dlam = control.d_lambda
     prev = None
     while lam < lam_end - 1e-12 * max(1.0, abs(lam_end)):
         dlam = min(dlam, lam_end - lam)
-        guess = None
         if prev is not None:
             guess = prev[0] * (dlam / prev[1])
+        else:
+            guess = predictor(lam, dlam) if predictor is not None else None
         rec = problem.solve_increment(lam, dlam, guess)
         log.add(lam, dlam, rec)
         if not rec.converged:
@@ -93,6 +98,8 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
                     f"{lam:.6g}: {rec.message}", log)
             prev = None
             continue
+        if before_commit is not None:
+            before_commit(lam + dlam, rec)
         problem.commit()
         prev = (problem.dw.x.array.copy(), dlam)
         lam += dlam

@@ -59,6 +59,7 @@ class LinearCosseratElastic:
     G: float
     Gc: float
     B: float
+    micropolar: bool = True   # False: classical continuum (Gc and B unused)
 
     def __post_init__(self):
         for name in ("G", "Gc", "B"):
@@ -68,11 +69,13 @@ class LinearCosseratElastic:
             raise ValueError(f"lam must exceed -2G/3 (positive bulk modulus), got {self.lam}")
 
     @classmethod
-    def fluid(cls, bulk: float, shear_ratio: float = 1.0e-6, length: float = 1.0e-3):
+    def fluid(cls, bulk: float, shear_ratio: float = 1.0e-6, length: float = 1.0e-3,
+              micropolar: bool = True):
         """Nearly incompressible, nearly shear-free law: G = shear_ratio * bulk, Gc = G,
         B = G * length^2; ``bulk`` in Pa."""
         G = shear_ratio * bulk
-        return cls(lam=bulk - 2.0 * G / 3.0, G=G, Gc=G, B=G * length**2)
+        return cls(lam=bulk - 2.0 * G / 3.0, G=G, Gc=G, B=G * length**2,
+                   micropolar=micropolar)
 
     @property
     def tangent(self) -> np.ndarray:
@@ -82,9 +85,11 @@ class LinearCosseratElastic:
         C[:2, :2] = lam
         C[0, 0] += 2.0 * G
         C[1, 1] += 2.0 * G
+        if not self.micropolar:
+            Gc = 0.0
         C[2, 2] = C[3, 3] = G + Gc
         C[2, 3] = C[3, 2] = G - Gc
-        C[4, 4] = C[5, 5] = self.B
+        C[4, 4] = C[5, 5] = self.B if self.micropolar else 0.0
         return C
 
     def update(self, S, e, dE, dW, tangent=True) -> PointUpdate:

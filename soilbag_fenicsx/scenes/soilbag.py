@@ -1,0 +1,262 @@
+"""The soilbag of thesis section 4.2 under vertical compression (frictionless interface).
+
+Composition (each part only where this scene needs it):
+
+* soil: any point law (hypoplastic for the thesis runs, the nearly incompressible fluid
+  for the exact check against the semicircle model) in a `CosseratProblem`; the
+  Cosserat rotation is present only if the law is micro-polar;
+* bag: `UniformTensionBag` (frictionless interface: one uniform tension, Lagrange
+  multiplier or lagged penalty coupling), zero couple stress on the boundary;
+* platens: rigid and frictionless, bottom at x2 = 0 and top at x2 = H0 - u2; contact of
+  the boundary nodes by variable bounds of the SNES VI solver (vinewtonrsls) on their
+  vertical displacement increment;
+* the rigid-body modes left by frictionless platens are removed by u = 0 at the
+  bottom-centre vertex, which stays on the bottom platen (the solution is symmetric, so
+  the horizontal reaction vanishes; the vertical one is part of the bottom platen force).
+
+Load parameter lambda = u2, the platen displacement (m). The initial state is isotropic
+-p_init (the law is singular at zero stress), in equilibrium by one of
+``initial="confined"``: a confining pressure p_init on the bag boundary holds it and the
+bag starts stress free (any shape); ``initial="pretensioned"``: the bag carries
+T0 = p_init r, exact for a stadium (r = H0/2) whose semicircles then balance p_init.
+An equilibration increment at u2 = 0 checks it. F_v is the platen reaction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from dolfinx import fem
+
+from ..fem.bag import UniformTensionBag
+from ..fem.output import FieldWriter, HistoryWriter
+from ..fem.parallel import global_max, global_min, global_sum
+from ..fem.problem import CosseratProblem
+from ..fem.stepping import StepControl, StepLog, run_steps
+from ..material.truss import BagParameters
+
+HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top",
+                   "contact_bottom", "L", "dL_over_L0", "T", "T_over_T_limit", "sigma_bag",
+                   "dV_over_V0", "iterations", "seconds")
+
+
+@dataclass
+class SoilbagState:
+    """Global results after a converged increment (SI units, forces per metre depth)."""
+
+    u2: float
+    F_v: float            # top platen force (N/m)
+    F_v_bottom: float
+    p_v: float            # mean top contact pressure F_v / contact width (Pa)
+    p_v_bottom: float
+    contact_top: float    # contact widths (m)
+    contact_bottom: float
+    L: float
+    dL_over_L0: float
+    T: float
+    T_over_T_limit: float
+    sigma_bag: float
+    dV_over_V0: float
+    iterations: int
+    seconds: float
+
+
+class Soilbag:
+    """Soilbag scene (see module docstring).
+
+    sm          `soilbag_fenicsx.mesh_soilbag.SoilbagMesh` (rounded rectangle or stadium)
+    law         point law of `soilbag_fenicsx.material.laws`
+    e0, p_init  initial void ratio and isotropic pressure (Pa)
+    bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty"
+    """
+
+    def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
+                 bag=BagParameters(), bag_coupling="lagrange", large=True, u_degree=2,
+                 w_degree=1, quad_degree=2, petsc_options=None):
+        if p_init < 0:
+            raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
+        self.sm = sm
+        self.H0 = sm.H0
+        msh = sm.mesh
+        self.comm = msh.comm
+        S0 = np.zeros(7)
+        S0[:3] = -p_init
+        # absolute residual tolerance on the scale of the bag force (N/m): the initial
+        # residual of the equilibration increment is ~0, so rtol alone cannot stop it
+        options = {"snes_atol": 1e-9 * bag.E * bag.t, **(petsc_options or {})}
+        P = CosseratProblem(msh, law, lambda x: np.tile(S0, (x.shape[0], 1)), e0,
+                            u_degree=u_degree, w_degree=w_degree, quad_degree=quad_degree,
+                            large=large, petsc_options=options)
+        self.problem = P
+        if initial not in ("confined", "pretensioned"):
+            raise ValueError(f"initial must be 'confined' or 'pretensioned', got {initial!r}")
+        if initial == "pretensioned" and not math.isclose(sm.r, sm.H0 / 2):
+            raise ValueError("initial='pretensioned' is an equilibrium only for a stadium "
+                             "(r = H0/2); use 'confined'")
+        if initial == "confined" and p_init > 0:
+            # a uniform tension cannot balance -p_init on flat sides: a confining pressure
+            # p_init on the bag holds it, and the bag starts stress free
+            P.add_pressure(lambda lam: p_init, sm.ds("bag"))
+        T0 = p_init * sm.r if initial == "pretensioned" else 0.0
+        self.bag = UniformTensionBag(P, sm.ds("bag"), bag, T0=T0, coupling=bag_coupling)
+        U1, U2 = P.u_space(0), P.u_space(1)
+        # the flat top and bottom stay on the platens during compression: u2 prescribed
+        # there (frictionless: u1 free); the VI bounds act on the rest of the boundary,
+        # where the corners roll onto the platens. This keeps the rigid-body modes out
+        # whatever the active set (at an exact equilibrium the VI solver sees zero
+        # contact forces). u1 = 0 at the bottom-centre vertex removes the sliding mode.
+        ft = sm.facet_tags
+        flats = {name: ft.find(sm.tags[name]) for name in ("bag_bottom_flat", "bag_top_flat")}
+        self._flat_dofs = {name: fem.locate_dofs_topological(U2, 1, f)
+                           for name, f in flats.items()}
+        P.add_bc(U2, self._flat_dofs["bag_bottom_flat"])
+        P.add_bc(U2, self._flat_dofs["bag_top_flat"], rate=-1.0)
+        pin = sm.vertex_tags.find(sm.tags["bottom_centre"])
+        P.add_bc(U1, fem.locate_dofs_topological(U1, 0, pin))
+        V2, _ = U2.collapse()
+        curved = np.setdiff1d(ft.indices, np.concatenate(list(flats.values())))
+        w_dofs, v_dofs = fem.locate_dofs_topological((U2, V2), 1, curved)
+        owned = w_dofs < P.w_owned_size
+        self._contact_w = w_dofs[owned]
+        self._contact_v = v_dofs[owned]
+        self._V2 = V2
+        P.bounds = self._bounds
+        self.V0 = sm.area()
+        self.history: list[SoilbagState] = []
+
+    # -- platen contact ------------------------------------------------------------------
+    def _dof_x(self, w_dofs):
+        """x1 of W dofs of u2 (current mesh)."""
+        U2 = self.problem.u_space(1)
+        V2, dofs = U2.collapse()
+        dofs = np.ravel(dofs)
+        where = {d: i for i, d in enumerate(dofs)}
+        X = V2.tabulate_dof_coordinates()
+        return np.array([X[where[d], 0] for d in w_dofs])
+
+    def _heights(self):
+        """Current x1, x2 of the boundary u2 dofs (the mesh has moved to x_n)."""
+        X = self._V2.tabulate_dof_coordinates()[self._contact_v]
+        return X[:, 0], X[:, 1]
+
+    def _bounds(self, lam0, dlam):
+        nw = self.problem.w_owned_size
+        lo = np.full(nw, -PETSC_INF)
+        hi = np.full(nw, PETSC_INF)
+        _, y = self._heights()
+        lo[self._contact_w] = -y
+        hi[self._contact_w] = self.H0 - (lam0 + dlam) - y
+        self._active_upper = hi
+        self._active_lower = lo
+        return lo, hi
+
+    def _contact_forces(self, lam):
+        """Platen forces (N/m, compression positive) and contact widths from the residual
+        on the bounded dofs that sit on a platen."""
+        P = self.problem
+        r = P.residual_at_solution()
+        x, y = self._heights()
+        du2 = P.dw.x.array[self._contact_w]
+        tol = 1e-9 * self.H0
+        top = np.abs(y + du2 - (self.H0 - lam)) < tol
+        bot = np.abs(y + du2) < tol
+        rc = r[self._contact_w]
+        nw = P.w_owned_size
+        flat_top = self._flat_dofs["bag_top_flat"]
+        flat_bot = self._flat_dofs["bag_bottom_flat"]
+        flat_top, flat_bot = flat_top[flat_top < nw], flat_bot[flat_bot < nw]
+        F_top = -global_sum(self.comm, rc[top].sum() + r[flat_top].sum())
+        F_bot = global_sum(self.comm, rc[bot].sum() + r[flat_bot].sum())
+        xt = np.concatenate([x[top], self._dof_x(flat_top)])
+        xb = np.concatenate([x[bot], self._dof_x(flat_bot)])
+
+        def width(xs):
+            big = 1e30
+            hi_ = global_max(self.comm, xs.max() if xs.size else -big)
+            lo_ = global_min(self.comm, xs.min() if xs.size else big)
+            return max(hi_ - lo_, 0.0)
+
+        return F_top, F_bot, width(xt), width(xb)
+
+    def _predictor(self, lam0, dlam):
+        """Homogeneous compression du2 = -dlam x2 / H, du1 = 0 as the first Newton guess:
+        it puts both platens in contact at once (with du = 0 only the top one would be
+        active and the vertical translation would be free)."""
+        P = self.problem
+        U2 = P.u_space(1)
+        V2, dofs = U2.collapse()
+        y = V2.tabulate_dof_coordinates()[:, 1]
+        guess = np.zeros_like(P.dw.x.array)
+        height = self.H0 - lam0
+        guess[np.ravel(dofs)] = -dlam * y / height
+        return guess
+
+    # -- running ---------------------------------------------------------------------------
+    def _before_commit(self, lam, rec):
+        self._contact = self._contact_forces(lam)
+
+    def _record(self, lam, rec):
+        F_top, F_bot, w_top, w_bot = self._contact
+        b = self.bag.state()
+        st = SoilbagState(
+            u2=lam, F_v=F_top, F_v_bottom=F_bot,
+            p_v=F_top / w_top if w_top > 0 else math.nan,
+            p_v_bottom=F_bot / w_bot if w_bot > 0 else math.nan,
+            contact_top=w_top, contact_bottom=w_bot, L=b["L"], dL_over_L0=b["dL_over_L0"],
+            T=b["T"], T_over_T_limit=b["T_over_T_limit"], sigma_bag=b["sigma_bag"],
+            dV_over_V0=self.sm.area() / self.V0 - 1.0, iterations=rec.iterations,
+            seconds=rec.seconds)
+        self.history.append(st)
+        return st
+
+    def equilibrate(self, echo=None):
+        """Solve the initial state at u2 = 0 (platens fixed) and commit it."""
+        rec = self.problem.solve_increment(0.0, 0.0)
+        if echo:
+            echo(f"equilibration: {rec.message}, {rec.iterations} it")
+        if not rec.converged:
+            raise RuntimeError(f"initial equilibrium failed: {rec.message}")
+        self._before_commit(0.0, rec)
+        self.problem.commit()
+        return self._record(0.0, rec)
+
+    def run(self, u2_end, control: StepControl, out_dir=None, fields_every=0, echo=None):
+        """Compress to the platen displacement u2_end (m). With ``out_dir`` a history CSV
+        (every increment, flushed) and, if ``fields_every`` > 0, VTX fields are written.
+        Returns (history, step log); a `StepSizeError` keeps the history so far."""
+        writer = fields = None
+        if out_dir is not None:
+            writer = HistoryWriter(f"{out_dir}/history.csv", HISTORY_COLUMNS, self.comm)
+            if fields_every:
+                fields = FieldWriter(self.problem, f"{out_dir}/fields.bp")
+        if not self.history:
+            st = self.equilibrate(echo)
+            if writer:
+                writer.write(st.__dict__)
+        count = [0]
+        log = StepLog()
+
+        def on_commit(lam, rec):
+            st = self._record(lam, rec)
+            if writer:
+                writer.write(st.__dict__)
+            count[0] += 1
+            if fields and count[0] % fields_every == 0:
+                fields.write(lam, log.rows[-1]["d_lambda"])
+            if echo:
+                echo(f"u2 = {lam * 100:.3f} cm: F_v = {st.F_v / 1e3:.2f} kN/m, "
+                     f"sigma_bag = {st.sigma_bag / 1e6:.2f} MPa, {rec.iterations} it")
+
+        try:
+            run_steps(self.problem, u2_end, control, on_commit=on_commit, log=log,
+                      lam_start=self.history[-1].u2, before_commit=self._before_commit,
+                      predictor=self._predictor)
+        finally:
+            if fields:
+                fields.close()
+        return self.history, log
+
+
+PETSC_INF = 1.0e300
