@@ -1,0 +1,105 @@
+"""Frictionless soilbag: bag law, bag coupling Jacobian, global equilibrium (issue 6, WIP)."""
+
+import numpy as np
+import pytest
+
+from soilbag_fenicsx.fem.stepping import StepControl
+from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings, LinearCosseratElastic
+from soilbag_fenicsx.material.truss import BagParameters
+from soilbag_fenicsx.mesh_soilbag import build_mesh
+from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+
+def test_truss_law_elastic_ideally_plastic_no_compression():
+    bag = BagParameters()
+    L_free = 1.0
+    eps_y = bag.sigma_limit / bag.E
+    assert bag.stress(0.99, L_free, 0.0) == 0.0                          # no compression
+    assert bag.stress(1.0 + 0.5 * eps_y, L_free, 0.0) == pytest.approx(0.5 * bag.sigma_limit)
+    assert bag.stress(1.0 + 3 * eps_y, L_free, 0.0) == pytest.approx(bag.sigma_limit)
+    eps_p = bag.plastic_strain(1.0 + 3 * eps_y, L_free, 0.0)
+    assert eps_p == pytest.approx(2 * eps_y)
+    # unloading from the plastic state is elastic with the same modulus
+    assert bag.stress(1.0 + 2.5 * eps_y, L_free, eps_p) == pytest.approx(0.5 * bag.sigma_limit)
+    # incompressible cross section: t L = t0 L_free
+    assert bag.thickness(1.1, 1.0) * 1.1 == pytest.approx(bag.t)
+    for update in (True, False):
+        b = BagParameters(update_section=update)
+        Lf = b.free_length(0.9, 500.0)
+        assert b.tension(0.9, Lf, 0.0) == pytest.approx(500.0)
+
+
+@pytest.mark.parametrize("name", ["E", "t", "sigma_limit"])
+def test_bad_bag_parameters(name):
+    with pytest.raises(ValueError, match=name):
+        BagParameters(**{name: -1.0})
+
+
+def _stadium_scene(coupling="lagrange"):
+    sm = build_mesh("stadium", B0_star=0.10, H0=0.05, h=0.0125)
+    law = LinearCosseratElastic.fluid(1e7, shear_ratio=1e-2, micropolar=False)
+    return Soilbag(sm, law, p_init=1e4, initial="pretensioned", bag_coupling=coupling,
+                   bag=BagParameters(update_section=True))
+
+
+def test_bag_coupling_jacobian_matches_finite_differences():
+    """Block Jacobian (soil, T, L) of the Lagrange bag coupling against differences."""
+    scene = _stadium_scene()
+    P = scene.problem
+    P.prepare(0.0, 1e-4)
+    snes, x, b, A = P.snes_objects
+    from dolfinx import fem
+
+    rng = np.random.default_rng(3)
+    P.dw.x.array[:] = 1e-6 * rng.standard_normal(P.dw.x.array.size)
+    for bc in P._dirichlet:          # prescribed values exact: no lifting terms in F(x)
+        bc.set(P.dw.x.array)
+    fem.petsc.assign(P.unknowns, x)
+    x0 = x.getArray().copy()
+    x0[P.w_owned_size] += 50.0       # T off its equilibrium value
+    x.setArray(x0)
+    snes.computeFunction(x, b)
+    snes.computeJacobian(x, A)
+    J = A.convert("dense").getDenseArray()
+    n = x0.size
+    Jfd = np.zeros((n, n))
+    for j in range(n):
+        h = 1e-9 if j < P.w_owned_size else 1e-6 * max(1.0, abs(x0[j]))
+        for sgn in (1, -1):
+            xp = x0.copy()
+            xp[j] += sgn * h
+            x.setArray(xp)
+            snes.computeFunction(x, b)
+            Jfd[:, j] += sgn * b.getArray() / (2 * h)
+    # Dirichlet rows are identity in J but not in the raw residual differences
+    free = np.ones(n, bool)
+    for bc in P._dirichlet:
+        dofs, _ = bc.dof_indices()
+        free[dofs] = False
+    err = np.abs(J - Jfd)[np.ix_(free, free)].max() / np.abs(Jfd).max()
+    assert err < 1e-6
+
+
+@pytest.fixture(scope="module")
+def coarse_hypoplastic_run():
+    sm = build_mesh("rounded", h=0.02)
+    law = HypoplasticLaw(settings=IntegratorSettings(polar=False))
+    scene = Soilbag(sm, law, p_init=1e4)
+    hist, log = scene.run(0.001, StepControl(2.5e-4, 1e-6, 5e-4))
+    return scene, hist, log
+
+
+def test_soilbag_global_equilibrium_and_bag_consistency(coarse_hypoplastic_run):
+    scene, hist, log = coarse_hypoplastic_run
+    last = hist[-1]
+    assert last.u2 == pytest.approx(0.001)
+    # top and bottom platen forces balance (no body force)
+    assert abs(last.F_v_bottom / last.F_v - 1) < 1e-3
+    # the uniform tension is the bag law at the current perimeter
+    bag = scene.bag
+    assert last.T == pytest.approx(float(bag.bag.tension(last.L, bag.L_free, bag.eps_p)),
+                                   rel=1e-9)
+    dl = np.array([s.dL_over_L0 for s in hist])
+    assert np.all(np.diff(dl[1:]) > 0) and last.sigma_bag > 0
+    assert abs(last.dV_over_V0) < 0.01
+    assert max(r["iterations"] for r in log.rows if r["converged"]) <= 8
