@@ -180,3 +180,26 @@ def test_non_polar_mode_ignores_curvature_and_antisymmetric_strain():
 
 def test_hi_options():
     assert HypoplasticParameters(hi="consistent").h_i < QUARTZ_SAND.h_i
+
+
+def test_spin_is_applied_to_second_order():
+    """Regression: a single rotation before the integration made the spin error first
+    order in the increment; the symmetric half/half split is second order."""
+    rate_D = np.array([-1.0, 0.4, 0.0, 0.7, -0.3, 60.0, -40.0])
+    w, T = 5.0, 0.02
+    eps = np.array([[rate_D[0], rate_D[3], 0], [rate_D[4], rate_D[1], 0], [0, 0, 0]])
+    kap = np.array([rate_D[5], rate_D[6], 0.0])
+    W = np.array([[0, w, 0], [-w, 0, 0], [0, 0, 0.0]])
+    sol = integrate_path(-P0 * np.eye(3), 0.65, lambda s, m, e: (eps, kap, W), T,
+                         QUARTZ_SAND, True, t_eval=[T])
+    S_ref, _ = to_kernel_layout(sol.y[:, -1])
+    errors = []
+    for n in (10, 30):
+        S, e = S_ISO.copy(), 0.65
+        for _ in range(n):
+            res = update(S, e, rate_D * T / n, w * T / n, tangent=False,
+                         settings=IntegratorSettings(tol=1e-9))
+            S, e = res.S[0], res.e[0]
+        errors.append(np.abs(S[:5] - S_ref[:5]).max() / np.abs(S_ref[:5]).max())
+    order = np.log(errors[0] / errors[1]) / np.log(3.0)
+    assert order > 1.8, errors

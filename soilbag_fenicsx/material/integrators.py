@@ -4,8 +4,9 @@ One increment takes the state (S, e), a generalized strain increment D (constant
 the increment, see `hypoplastic`) and the macro-spin increment dW = W12*dt, and returns the
 state at the end of the increment:
 
-1. sigma and mu are rotated by dW (Hughes-Winget), which makes the update exactly
-   objective for rigid rotations (Eq. 2.37-2.38);
+1. sigma and mu are rotated by dW (Hughes-Winget), half before and half after the
+   integration of the rates: exactly objective for rigid rotations and second order in
+   the spin (Eq. 2.37-2.38; a single rotation before the integration is first order);
 2. the void ratio follows Eq. 2.70 exactly, e(tau) = (1 + e0) exp(tau * d_kk) - 1;
 3. the objective rates (Eq. 2.34-2.35) are integrated over tau in [0, 1] by
    * ``rk23``: embedded Bogacki-Shampine 3(2) with relative error control and step
@@ -243,11 +244,10 @@ def _theta(y, e0, D, p, st, tangent, Y, ws, wj, wt):
 
 
 @numba.njit(cache=True)
-def _linear_part(S, e, dW, p, polar, C, ws, wj, wt):
-    """Tangent at a zero increment: L of the rate at the rotated state (central
-    differences of the rate are exact for its linear part)."""
-    Sr, rp, rm, Dp = ws[0], ws[1], ws[2], ws[3]
-    rotate_state(S, dW, Sr)
+def _linear_part(Sr, e, p, polar, C, ws, wj, wt):
+    """Tangent at a zero increment: L of the rate at the state Sr (central differences of
+    the rate are exact for its linear part)."""
+    rp, rm, Dp = ws[1], ws[2], ws[3]
     d50 = p[P_D50]
     for j in range(ND):
         delta = 1.0e-6 if j < 5 else 1.0e-6 / d50
@@ -261,13 +261,24 @@ def _linear_part(S, e, dW, p, polar, C, ws, wj, wt):
             C[k, j] = (rp[k] - rm[k]) / (2.0 * delta)
 
 
+@numba.njit(cache=True, inline="always")
+def _half_spin_derivative(S, dW, out, rp, rm):
+    """d/d(dW) of the half rotation Q(dW/2) S (central differences; smooth)."""
+    rotate_state(S, 0.5 * (dW + SPIN_FD), rp)
+    rotate_state(S, 0.5 * (dW - SPIN_FD), rm)
+    for k in range(NS):
+        out[k] = (rp[k] - rm[k]) / (2.0 * SPIN_FD)
+
+
 @numba.njit(cache=True)
 def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj, wt):
     """Update one material point; returns (status, e_end, n_substeps).
 
     S (7,), D (7,), dW: see module docstring. On success S_out holds the end state and, if
     ``want_tangent``, C_out (7, 7) = dS_end/dD and cw_out (7,) = dS_end/d(dW).
-    ws (8, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays.
+    The spin is applied symmetrically, half before and half after the integration of the
+    rates (second order in the spin increment, exactly objective).
+    ws (10, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays.
     """
     status = admissibility(S, e, p)
     for k in range(ND):
@@ -278,40 +289,51 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     if status != OK:
         return status, e, 0
     e_end = _void_ratio(e, D[0] + D[1] + D[2], 1.0)
-    rotate_state(S, dW, S_out)
+    Sb = ws[8]               # state after the integration, before the second half spin
+    rotate_state(S, 0.5 * dW, Sb)
     Y = wt[5, :NS]          # dy/d(D, dW), carried through the scheme
+    rp, rm, col = ws[6], ws[7], ws[9]
     if want_tangent:
         for k in range(NS):
             for m in range(NDIR):
                 Y[k, m] = 0.0
-        rp, rm = ws[6], ws[7]
-        rotate_state(S, dW + SPIN_FD, rp)
-        rotate_state(S, dW - SPIN_FD, rm)
+        _half_spin_derivative(S, dW, col, rp, rm)
         for k in range(NS):
-            Y[k, ND] = (rp[k] - rm[k]) / (2.0 * SPIN_FD)
+            Y[k, ND] = col[k]
     zero = True
     for k in range(ND):
         if D[k] != 0.0:
             zero = False
     n = 0
-    if not zero:
+    if zero:
+        if want_tangent:
+            _linear_part(Sb, e, p, st[I_POLAR] > 0.5, C_out, ws, wj, wt)
+            for k in range(NS):
+                for m in range(ND):
+                    Y[k, m] = C_out[k, m]
+    else:
         if int(st[I_SCHEME]) == 0:
-            status, n = _rk23(S_out, e, D, p, st, want_tangent, Y, ws, wj, wt)
+            status, n = _rk23(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)
         else:
-            status, n = _theta(S_out, e, D, p, st, want_tangent, Y, ws, wj, wt)
+            status, n = _theta(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)
         if status != OK:
             return status, e_end, n
+    rotate_state(Sb, 0.5 * dW, S_out)
     if not want_tangent:
         return OK, e_end, n
-    if zero:
+    # second half spin: a linear map of every tangent column, plus its own dW term
+    for m in range(NDIR):
         for k in range(NS):
-            cw_out[k] = Y[k, ND]
-        _linear_part(S, e, dW, p, st[I_POLAR] > 0.5, C_out, ws, wj, wt)
-        return OK, e_end, n
+            rp[k] = Y[k, m]
+        rotate_state(rp, 0.5 * dW, rm)
+        for k in range(NS):
+            if m < ND:
+                C_out[k, m] = rm[k]
+            else:
+                cw_out[k] = rm[k]
+    _half_spin_derivative(Sb, dW, col, rp, rm)
     for k in range(NS):
-        for m in range(ND):
-            C_out[k, m] = Y[k, m]
-        cw_out[k] = Y[k, ND]
+        cw_out[k] += col[k]
     return OK, e_end, n
 
 
@@ -319,7 +341,7 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
 def update_points(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
                   nsub):
     """Vectorized `update_point` over n points (arrays with leading dimension n)."""
-    ws = np.empty((8, NS))
+    ws = np.empty((10, NS))
     wj = np.zeros((4, NS, JAC_COLS))
     wt = np.zeros((6, 16, NDIR))
     for i in range(S.shape[0]):
