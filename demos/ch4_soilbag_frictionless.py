@@ -1,0 +1,204 @@
+"""Thesis section 4.2.1: the soilbag with a frictionless interface, FE against analytical.
+
+Runs the FE soilbag (40 x 10 cm, r = 2 cm, quartz sand e0 = 0.60, micro-polar
+hypoplasticity, bag E = 533 MPa, t = 0.3 mm, sigma_limit = 70 MPa) between rigid
+frictionless platens and writes into ``--out``:
+
+* history.csv (every increment, flushed: a killed run keeps what it had), log.csv,
+* fields_*.bp (ParaView: u, omega, e, stresses, strain-rate measures) if --fields > 0,
+* fig4_14_bag.png (dL/L0 and sigma_bag vs u2, Fig. 4.14), fig4_15_pv_volume.png
+  (p_v and dV/V0 vs u2, Fig. 4.15) with the Matsuoka-Liu and semicircle (A) models,
+  deformed_e.png (deformed mesh coloured by the void ratio, cf. Fig. 4.16c/4.20),
+* summary.txt: u2 at which sigma_limit is first reached (or the last u2), against the
+  thesis value 1.9 cm.
+
+Progress is printed per increment. A run that stops (step below the minimum) keeps its
+history and figures up to the last converged increment and says why.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from soilbag_fenicsx import analytical
+from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
+from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
+from soilbag_fenicsx.material.truss import BagParameters
+from soilbag_fenicsx.mesh_soilbag import build_mesh
+from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+THESIS_U2_LIMIT = 0.019   # m, frictionless FE of the thesis (section 4.2.1)
+
+
+def parse(argv):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("results/ch4_soilbag_frictionless"))
+    ap.add_argument("--h", type=float, default=0.005, help="element size (m); thesis 0.002")
+    ap.add_argument("--u2", type=float, default=0.025, help="final platen displacement (m)")
+    ap.add_argument("--du", type=float, default=5e-4, help="first increment (m)")
+    ap.add_argument("--p-init", type=float, default=1e4, help="initial isotropic pressure (Pa)")
+    ap.add_argument("--e0", type=float, default=0.60)
+    ap.add_argument("--non-polar", action="store_true", help="non-polar law (Eq. 2.44)")
+    ap.add_argument("--coupling", choices=("lagrange", "penalty"), default="lagrange")
+    ap.add_argument("--fields", type=int, default=0, help="write fields every N increments")
+    return ap.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse(argv)
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    sm = build_mesh("rounded", h=args.h)
+    rank0 = sm.comm.rank == 0
+    echo = print if rank0 else None
+    stats = sm.statistics()
+    if rank0:
+        print(f"mesh: {stats['cells']} cells, h = {args.h * 100:.2f} cm, L0 = "
+              f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
+    law = HypoplasticLaw(settings=IntegratorSettings(polar=not args.non_polar))
+    scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
+                    bag_coupling=args.coupling)
+    control = StepControl(args.du, 1e-6, 2e-3)
+    t0 = time.perf_counter()
+    stop = "reached the final displacement"
+    try:
+        hist, log = scene.run(args.u2, control, out_dir=out, fields_every=args.fields,
+                              echo=echo)
+        rows = log.rows
+    except StepSizeError as err:
+        hist, rows = scene.history, err.history.rows
+        stop = f"stopped: {err}"
+    wall = time.perf_counter() - t0
+    if rank0:
+        _write_log(out / "log.csv", rows)
+        _figures(out, hist, sm)
+        _deformed(out / "deformed_e.png", scene)
+        _summary(out / "summary.txt", hist, stop, wall, stats)
+        print((out / "summary.txt").read_text())
+    elif sm.comm.size > 1:
+        _deformed(None, scene)   # collective gather
+    return hist
+
+
+def _write_log(path, rows):
+    if not rows:
+        return
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _limit_u2(hist):
+    for st in hist:
+        if st.sigma_bag >= 0.999 * BagParameters().sigma_limit:
+            return st.u2
+    return None
+
+
+def _summary(path, hist, stop, wall, stats):
+    last = hist[-1]
+    u2_lim = _limit_u2(hist)
+    lines = [
+        f"run: {stop}",
+        f"mesh: {stats['cells']} cells (h = {stats['h'] * 100:.2f} cm), wall time {wall:.0f} s",
+        f"last u2 = {last.u2 * 100:.3f} cm: F_v = {last.F_v / 1e3:.1f} kN/m, p_v = "
+        f"{last.p_v / 1e3:.0f} kPa, sigma_bag = {last.sigma_bag / 1e6:.2f} MPa, "
+        f"dL/L0 = {last.dL_over_L0:.4f}, dV/V0 = {last.dV_over_V0:.2e}",
+        ("sigma_limit first reached at u2 = "
+         f"{u2_lim * 100:.2f} cm (thesis FE: {THESIS_U2_LIMIT * 100:.1f} cm)")
+        if u2_lim is not None else
+        f"sigma_limit not reached up to u2 = {last.u2 * 100:.2f} cm (thesis FE: "
+        f"{THESIS_U2_LIMIT * 100:.1f} cm)",
+    ]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _figures(out, hist, sm):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    u2 = np.array([s.u2 for s in hist])
+    ua = np.linspace(1e-6, max(u2.max(), 1e-4), 200)
+    B0, H0 = sm.B0, sm.H0
+    ml = analytical.matsuoka_liu(ua, B0, H0)
+    sc = analytical.semicircle(ua, analytical.semicircle_initial_state(B0, H0, "A").B0_star, H0)
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].plot(u2 * 100, [s.dL_over_L0 for s in hist], "k-o", ms=3, label="FE")
+    ax[0].plot(ua * 100, ml.dL_over_L0, "b--", label="Matsuoka & Liu")
+    ax[0].plot(ua * 100, sc.dL_over_L0, "g:", label="semicircle A")
+    ax[0].set(xlabel="u2 (cm)", ylabel="dL/L0", title="(a) perimeter")
+    ax[1].plot(u2 * 100, [s.sigma_bag / 1e6 for s in hist], "k-o", ms=3, label="FE")
+    ax[1].plot(ua * 100, ml.sigma_bag / 1e6, "b--", label="Matsuoka & Liu")
+    ax[1].plot(ua * 100, sc.sigma_bag / 1e6, "g:", label="semicircle A")
+    ax[1].set(xlabel="u2 (cm)", ylabel="sigma_bag (MPa)", title="(b) bag stress")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend()
+    fig.suptitle("Frictionless soilbag (cf. thesis Fig. 4.14)")
+    fig.tight_layout()
+    fig.savefig(out / "fig4_14_bag.png", dpi=130)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].plot(u2 * 100, [s.p_v / 1e3 for s in hist], "k-o", ms=3, label="FE top, mean")
+    ax[0].plot(u2 * 100, [s.p_v_bottom / 1e3 for s in hist], "r-", lw=1, label="FE bottom")
+    ax[0].plot(ua * 100, ml.p_v / 1e3, "b--", label="Matsuoka & Liu (K = 3)")
+    ax[0].plot(ua * 100, sc.p_v / 1e3, "g:", label="semicircle A (K = 3)")
+    ax[0].set(xlabel="u2 (cm)", ylabel="p_v (kPa)", title="(a) vertical pressure")
+    ax[1].plot(u2 * 100, [s.dV_over_V0 * 100 for s in hist], "k-o", ms=3)
+    ax[1].set(xlabel="u2 (cm)", ylabel="dV/V0 (%)", title="(b) volume change")
+    for a in ax:
+        a.grid(alpha=0.3)
+    ax[0].legend()
+    fig.suptitle("Frictionless soilbag (cf. thesis Fig. 4.15)")
+    fig.tight_layout()
+    fig.savefig(out / "fig4_15_pv_volume.png", dpi=130)
+    plt.close(fig)
+
+
+def _deformed(path, scene):
+    """Deformed mesh coloured by the cell-mean void ratio (gathered on rank 0)."""
+    from soilbag_fenicsx.fem.output import cell_averages
+
+    P = scene.problem
+    msh = P.mesh
+    x = msh.geometry.x[:, :2]
+    cells = msh.geometry.dofmaps[0][: P.rule.cells.size]
+    e = cell_averages(P.rule, P.e_n)[:, 0]
+    tri = x[cells]
+    parts = msh.comm.gather((tri, e), root=0)
+    if path is None or msh.comm.rank != 0:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PolyCollection
+
+    tri = np.concatenate([p[0] for p in parts])
+    e = np.concatenate([p[1] for p in parts])
+    fig, ax = plt.subplots(figsize=(10, 3.2))
+    pc = PolyCollection(tri * 100, array=e, cmap="viridis", edgecolors="face", linewidths=0.2)
+    ax.add_collection(pc)
+    ax.autoscale()
+    ax.set_aspect("equal")
+    ax.set(xlabel="x1 (cm)", ylabel="x2 (cm)",
+           title=f"void ratio at u2 = {scene.history[-1].u2 * 100:.2f} cm")
+    fig.colorbar(pc, ax=ax, label="e")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,17 @@
+"""Smoke test of the frictionless soilbag demo on a very coarse mesh."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "demos"))
+import ch4_soilbag_frictionless as demo  # noqa: E402
+
+
+def test_demo_writes_history_figures_and_summary(tmp_path):
+    hist = demo.main(["--h", "0.02", "--u2", "0.001", "--du", "5e-4", "--out", str(tmp_path)])
+    for name in ("history.csv", "log.csv", "summary.txt", "fig4_14_bag.png",
+                 "fig4_15_pv_volume.png", "deformed_e.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    rows = (tmp_path / "history.csv").read_text().splitlines()
+    assert len(rows) == len(hist) + 1
+    assert hist[-1].u2 == 0.001 and hist[-1].F_v > 0
