@@ -27,6 +27,7 @@ E_ABOVE_EI = 2      # e > e_i at the current pressure
 TENSION = 3         # tr(sigma) >= 0
 NOT_FINITE = 4      # NaN or inf in the state or the increment
 SUBSTEP_FAILURE = 5  # integrator could not meet its tolerance above the smallest sub-step
+SUBSTEP_CAP = 6      # integrator needed more than max_substeps sub-steps
 
 STATUS_MESSAGES = {
     OK: "ok",
@@ -35,6 +36,7 @@ STATUS_MESSAGES = {
     TENSION: "tr(sigma) >= 0 (tension or zero stress: the law is singular there)",
     NOT_FINITE: "non-finite value in state or increment",
     SUBSTEP_FAILURE: "point integrator failed: sub-step below the smallest allowed",
+    SUBSTEP_CAP: "point integrator failed: more sub-steps than max_substeps",
 }
 
 #: Relative slack on e_i and e_d that absorbs round-off of a state lying on a bound.

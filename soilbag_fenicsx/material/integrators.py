@@ -32,10 +32,10 @@ import math
 import numba
 import numpy as np
 
-from .hypoplastic import (JAC_COLS, JAC_D, JAC_E, NOT_FINITE, OK, SUBSTEP_FAILURE,
-                          admissibility, objective_rate, rotate_state)
-from .parameters import (I_EPS_TIME, I_EPS_TOL, I_MAX_SUB, I_NITER, I_POLAR, I_SCHEME,
-                         I_THETA, I_TOL, P_D50)
+from .hypoplastic import (JAC_COLS, JAC_D, JAC_E, NOT_FINITE, OK, SUBSTEP_CAP,
+                          SUBSTEP_FAILURE, admissibility, objective_rate, rotate_state)
+from .parameters import (I_ATOL, I_EPS_TIME, I_EPS_TOL, I_MAX_SUB, I_NITER, I_POLAR,
+                         I_SCHEME, I_THETA, I_TOL, P_D50)
 
 NS = 7           # stress components in S
 ND = 7           # components of the increment D
@@ -90,6 +90,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     """
     polar = st[I_POLAR] > 0.5
     tol = st[I_TOL]
+    atol = st[I_ATOL]
     hmin = st[I_EPS_TIME]
     max_sub = int(st[I_MAX_SUB])
     d50 = p[P_D50]
@@ -126,7 +127,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
             for k in range(NS):
                 kerr[k] = h * (_RK_E1 * k1[k] + _RK_E2 * k2[k] + _RK_E3 * k3[k]
                                + _RK_E4 * k4[k])
-            err = _scaled_norm(kerr, d50) / max(_scaled_norm(ytmp, d50), 1.0e-300)
+            err = _scaled_norm(kerr, d50) / max(_scaled_norm(ytmp, d50), atol, 1.0e-300)
             if not math.isfinite(err):
                 status = NOT_FINITE
         if status == OK and err <= tol:
@@ -156,7 +157,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
             tau += h
             n += 1
             if n > max_sub:
-                return SUBSTEP_FAILURE, n
+                return SUBSTEP_CAP, n
             h *= 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * (tol / err) ** (1.0 / 3.0)))
         else:
             h *= 0.25 if status != OK else max(0.1, 0.9 * (tol / err) ** (1.0 / 3.0))
@@ -234,7 +235,7 @@ def _theta(y, e0, D, p, st, tangent, Y, ws, wj, wt):
             tau += h
             n += 1
             if n > max_sub:
-                return SUBSTEP_FAILURE, n
+                return SUBSTEP_CAP, n
             h = 2.0 * h
         else:
             h = 0.5 * h

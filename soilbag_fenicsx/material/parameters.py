@@ -103,8 +103,8 @@ SCHEMES = ("rk23", "theta")
 SCHEME_CODE = {"rk23": 0, "theta": 1}
 
 #: Positions in the packed integrator settings array.
-I_SCHEME, I_TOL, I_THETA, I_EPS_TOL, I_NITER, I_EPS_TIME, I_MAX_SUB, I_POLAR = range(8)
-N_SETTINGS = 8
+I_SCHEME, I_TOL, I_THETA, I_EPS_TOL, I_NITER, I_EPS_TIME, I_MAX_SUB, I_POLAR, I_ATOL = range(9)
+N_SETTINGS = 9
 
 
 @dataclass(frozen=True)
@@ -116,6 +116,9 @@ class IntegratorSettings:
              ``"theta"``: the thesis generalized theta method with fixed-point iteration
              and sub-stepping by halving (Eq. 2.70-2.74, Fig. 2.5).
     tol      relative local error tolerance of ``rk23`` (dimensionless).
+    atol     absolute stress scale of the ``rk23`` error control (Pa): the local error is
+             measured against max(||S||, atol), so that states near zero stress (where
+             the law is singular) are not driven to ever smaller sub-steps.
     theta, eps_tol, niter, eps_time
              parameters of the theta method (Eq. 2.72-2.74): implicitness, fixed-point
              tolerance, iterations before halving, smallest sub-step as a fraction of the
@@ -127,6 +130,7 @@ class IntegratorSettings:
 
     scheme: str = "rk23"
     tol: float = 1.0e-5
+    atol: float = 100.0
     theta: float = 0.5
     eps_tol: float = 1.0e-8
     niter: int = 20
@@ -137,6 +141,7 @@ class IntegratorSettings:
     def __post_init__(self) -> None:
         _require(self.scheme in SCHEMES, "scheme", f"must be one of {SCHEMES}, got {self.scheme!r}")
         _require(0.0 < self.tol < 1.0, "tol", f"must lie in (0, 1), got {self.tol}")
+        _require(self.atol >= 0.0, "atol", f"must be >= 0 (Pa), got {self.atol}")
         _require(0.0 <= self.theta <= 1.0, "theta", f"must lie in [0, 1], got {self.theta}")
         _require(0.0 < self.eps_tol < 1.0, "eps_tol", f"must lie in (0, 1), got {self.eps_tol}")
         _require(int(self.niter) >= 1, "niter", f"must be >= 1, got {self.niter}")
@@ -150,4 +155,5 @@ class IntegratorSettings:
         s[I_NITER], s[I_EPS_TIME] = self.niter, self.eps_time
         s[I_MAX_SUB] = self.max_substeps
         s[I_POLAR] = 1.0 if self.polar else 0.0
+        s[I_ATOL] = self.atol
         return s
