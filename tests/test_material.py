@@ -203,3 +203,30 @@ def test_spin_is_applied_to_second_order():
         errors.append(np.abs(S[:5] - S_ref[:5]).max() / np.abs(S_ref[:5]).max())
     order = np.log(errors[0] / errors[1]) / np.log(3.0)
     assert order > 1.8, errors
+
+
+def test_stiffness_floor_is_off_by_default_and_exact_in_its_jacobian():
+    low = np.array([-300.0, -200.0, -250.0, 40.0, 30.0, 0.01, 0.0])
+    D = np.array([1e-5, -2e-5, 0.0, 1e-5, -0.5e-5, 0.02, 0.01])
+    plain = update(low, 0.62, D, 0.0)
+    floored_params = dataclasses.replace(QUARTZ_SAND, p_min=1e3)
+    floored = update(low, 0.62, D, 0.0, params=floored_params)
+    assert plain.ok and floored.ok
+    # the floor stiffens the response at p << p_min, and its tangent stays consistent
+    assert np.abs(floored.S[0] - low).max() > 2 * np.abs(plain.S[0] - low).max()
+    C_fd, _ = _central_difference_tangent_params(low, 0.62, D, floored_params)
+    assert np.abs(floored.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
+
+
+def _central_difference_tangent_params(S, e, D, params, h=1e-10):
+    tight = IntegratorSettings(tol=1e-12)
+    C = np.zeros((7, 7))
+    scale = np.where(np.arange(7) < 5, 1.0, 1.0 / params.d50)
+    for j in range(7):
+        dp, dm = D.copy(), D.copy()
+        dp[j] += h * scale[j]
+        dm[j] -= h * scale[j]
+        C[:, j] = (update(S, e, dp, params=params, settings=tight, tangent=False).S[0]
+                   - update(S, e, dm, params=params, settings=tight, tangent=False).S[0]
+                   ) / (2 * h * scale[j])
+    return C, None

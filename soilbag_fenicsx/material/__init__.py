@@ -1,5 +1,11 @@
 """Constitutive kernels: micro-polar hypoplasticity (thesis chapter 2). No dolfinx here."""
 
+from ._numba_cache import configure_cache
+
+configure_cache()   # before the jitted modules are imported
+
+# isort: split
+
 from .hypoplastic import STATUS_MESSAGES, density_factor
 from .laws import HypoplasticLaw, LinearCosseratElastic
 from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings

@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 from .parameters import (P_AM, P_ALPHA, P_BETA, P_D50, P_EC0, P_ED0, P_EI0, P_HI, P_HS, P_N,
-                         P_SINPHI)
+                         P_PRMIN, P_SINPHI)
 
 #: Status codes of a point update (0 = success).
 OK = 0
@@ -146,7 +146,9 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     hh = 0.0
     for k in range(5):
         hh += h[k] * h[k]
-    fs = (ei / e) ** beta * p[P_HS] * (1.0 + ei) / (nn * p[P_HI] * hh * ei) * (pr / prn)
+    floored = pr < p[P_PRMIN]        # optional stiffness floor (p_min), off by default
+    barotropy = p[P_PRMIN] ** (1.0 - nn) if floored else pr / prn
+    fs = (ei / e) ** beta * p[P_HS] * (1.0 + ei) / (nn * p[P_HI] * hh * ei) * barotropy
     fd = ((e - ed) / (ec - ed)) ** alpha
 
     norm2 = ks1 * ks1 + ks2 * ks2
@@ -195,7 +197,8 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
             gm[1, m] = 0.0
     # f_s and f_d through pr = -tr/h_s (d pr/d s_kk = -1/h_s), hh and e
     dlnei = -nn * prn / pr                          # d ln e_i / d pr
-    dlnfs_dpr = (beta - 1.0) * dlnei + dlnei * ei / (1.0 + ei) + (1.0 - nn) / pr
+    dlnfs_dpr = (beta - 1.0) * dlnei + dlnei * ei / (1.0 + ei) + (0.0 if floored else
+                                                                  (1.0 - nn) / pr)
     dlnfd_dpr = alpha * nn * prn / pr * e / (e - ed)
     for m in range(8):
         dhh = 0.0

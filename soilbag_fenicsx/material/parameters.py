@@ -13,8 +13,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 #: Positions in the packed parameter array passed to the kernels.
-P_PHIC, P_HS, P_N, P_EI0, P_ED0, P_EC0, P_ALPHA, P_BETA, P_D50, P_AM, P_HI, P_SINPHI = range(12)
-N_PARAMS = 12
+P_PHIC, P_HS, P_N, P_EI0, P_ED0, P_EC0, P_ALPHA, P_BETA, P_D50, P_AM, P_HI, P_SINPHI, P_PRMIN = range(13)
+N_PARAMS = 13
 
 HI_OPTIONS = ("thesis", "consistent")
 
@@ -36,6 +36,11 @@ class HypoplasticParameters:
     * ``"consistent"``: h_i = 3 a_iso^2 + 1 - sqrt(3) a_iso f_d(e_i) with
       a_iso = sqrt(8/3) sin phi_c / (3 - sin phi_c), i.e. (3 - sin phi_c), which makes
       isotropic compression from e = e_i follow Eq. 2.41 exactly (von Wolffersdorff 1996).
+
+    ``p_min`` (Pa) is a numerical floor, not a constant of the thesis: the barotropy factor
+    (-tr(sigma)/h_s)^(1-n) of f_s (Eq. 2.39) is evaluated at a mean pressure of at least
+    p_min, which keeps the stiffness finite in nearly stress-free zones (e.g. where a
+    soilbag corner leaves the platen). The default 0 is the law exactly as written.
     """
 
     phi_c: float = 30.0
@@ -49,9 +54,11 @@ class HypoplasticParameters:
     d50: float = 0.5e-3
     a_m: float = 1.0
     hi: str = "thesis"
+    p_min: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("phi_c", "h_s", "n", "e_i0", "e_d0", "e_c0", "alpha", "beta", "d50", "a_m"):
+        for name in ("phi_c", "h_s", "n", "e_i0", "e_d0", "e_c0", "alpha", "beta", "d50", "a_m",
+                     "p_min"):
             value = getattr(self, name)
             _require(isinstance(value, (int, float)) and math.isfinite(value), name,
                      f"must be a finite number, got {value!r}")
@@ -66,6 +73,7 @@ class HypoplasticParameters:
         _require(self.d50 > 0.0, "d50", f"must be > 0 (m), got {self.d50}")
         _require(self.a_m > 0.0, "a_m", f"must be > 0, got {self.a_m}")
         _require(self.hi in HI_OPTIONS, "hi", f"must be one of {HI_OPTIONS}, got {self.hi!r}")
+        _require(self.p_min >= 0.0, "p_min", f"must be >= 0 (Pa), got {self.p_min}")
 
     @property
     def h_i(self) -> float:
@@ -85,6 +93,7 @@ class HypoplasticParameters:
         p[P_D50], p[P_AM] = self.d50, self.a_m
         p[P_HI] = self.h_i
         p[P_SINPHI] = math.sin(p[P_PHIC])
+        p[P_PRMIN] = 3.0 * self.p_min / self.h_s
         return p
 
     def limit_void_ratios(self, trace_sigma):
