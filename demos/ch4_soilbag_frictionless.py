@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -29,7 +30,7 @@ import numpy as np
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx import analytical
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
-from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
+from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
@@ -45,6 +46,8 @@ def parse(argv):
     ap.add_argument("--du", type=float, default=5e-4, help="first increment (m)")
     ap.add_argument("--p-init", type=float, default=1e4, help="initial isotropic pressure (Pa)")
     ap.add_argument("--e0", type=float, default=0.60)
+    ap.add_argument("--p-min", type=float, default=0.0,
+                    help="stiffness floor of f_s (Pa); 0 = the thesis law as written")
     ap.add_argument("--non-polar", action="store_true", help="non-polar law (Eq. 2.44)")
     ap.add_argument("--coupling", choices=("lagrange", "penalty"), default="lagrange")
     ap.add_argument("--fields", type=int, default=0, help="write fields every N increments")
@@ -62,7 +65,8 @@ def main(argv=None):
     if rank0:
         print(f"mesh: {stats['cells']} cells, h = {args.h * 100:.2f} cm, L0 = "
               f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
-    law = HypoplasticLaw(settings=IntegratorSettings(polar=not args.non_polar))
+    params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min)
+    law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
                     bag_coupling=args.coupling)
     control = StepControl(args.du, 1e-6, 2e-3)
