@@ -80,11 +80,12 @@ def main(argv=None):
         hist, rows = scene.history, err.history.rows
         stop = f"stopped: {err}"
     wall = time.perf_counter() - t0
+    bands = _bands(scene)
     if rank0:
         _write_log(out / "log.csv", rows)
         _figures(out, hist, sm)
         _deformed(out / "deformed_e.png", scene)
-        _summary(out / "summary.txt", hist, stop, wall, stats)
+        _summary(out / "summary.txt", hist, stop, wall, stats, bands)
         print((out / "summary.txt").read_text())
     elif sm.comm.size > 1:
         _deformed(None, scene)   # collective gather
@@ -107,7 +108,22 @@ def _limit_u2(hist):
     return None
 
 
-def _summary(path, hist, stop, wall, stats):
+def _bands(scene):
+    """Shear-band estimate from the void ratio field (collective; result on rank 0)."""
+    from soilbag_fenicsx import shear_bands
+    from soilbag_fenicsx.fem.output import projected_cell_gradient
+
+    e, g = projected_cell_gradient(scene.problem, scene.problem.e_n)
+    comm = scene.comm
+    parts = comm.gather((e, g), root=0)
+    if comm.rank != 0:
+        return None
+    e = np.concatenate([p[0] for p in parts])
+    g = np.concatenate([p[1] for p in parts])
+    return shear_bands.estimate(e, g)
+
+
+def _summary(path, hist, stop, wall, stats, bands=None):
     last = hist[-1]
     u2_lim = _limit_u2(hist)
     lines = [
@@ -122,6 +138,13 @@ def _summary(path, hist, stop, wall, stats):
         f"sigma_limit not reached up to u2 = {last.u2 * 100:.2f} cm (thesis FE: "
         f"{THESIS_U2_LIMIT * 100:.1f} cm)",
     ]
+    if bands is not None:
+        d50 = QUARTZ_SAND.d50
+        lines.append(
+            f"shear bands (void ratio, see soilbag_fenicsx.shear_bands): inclination "
+            f"{bands.inclination_deg:.1f} deg (thesis 51-59), thickness "
+            f"{bands.thickness * 1e3:.1f} mm = {bands.thickness / d50:.1f} d50 (thesis "
+            f"12.5-16 d50), e background {bands.e_background:.3f}, peak {bands.e_peak:.3f}")
     path.write_text("\n".join(lines) + "\n")
 
 

@@ -103,3 +103,25 @@ class FieldWriter:
     def close(self) -> None:
         self._point.close()
         self._cells.close()
+
+
+def projected_cell_gradient(problem, values) -> tuple[np.ndarray, np.ndarray]:
+    """L2 projection of point values (n,) onto P1 and its gradient per owned cell.
+
+    Returns (cell means of the values (n_cells,), gradients (n_cells, 2) in 1/m).
+    """
+    import ufl
+    from dolfinx.fem.petsc import LinearProblem
+
+    rule = problem.rule
+    q = rule.function((), "projected")
+    rule.write(q, np.asarray(values).reshape(-1, 1))
+    V = fem.functionspace(problem.mesh, ("Lagrange", 1))
+    u, v = ufl.TrialFunction(V), ufl.TestFunction(V)
+    lp = LinearProblem(u * v * rule.dx, q * v * rule.dx, petsc_options_prefix="proj_",
+                       petsc_options={"ksp_type": "preonly", "pc_type": "lu",
+                                      "pc_factor_mat_solver_type": "mumps"})
+    p1 = lp.solve()
+    centre = np.array([[1.0 / 3.0, 1.0 / 3.0]])
+    grad = fem.Expression(ufl.grad(p1), centre).eval(problem.mesh, rule.cells)
+    return cell_averages(rule, values)[:, 0], grad.reshape(-1, 2)
