@@ -1,0 +1,24 @@
+"""Run under mpirun: a short frictionless soilbag compression; prints JSON on rank 0."""
+
+import json
+
+from mpi4py import MPI
+
+from soilbag_fenicsx.fem.stepping import StepControl
+from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
+from soilbag_fenicsx.mesh_soilbag import build_mesh
+from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+
+def run():
+    sm = build_mesh("rounded", h=0.02)
+    scene = Soilbag(sm, HypoplasticLaw(settings=IntegratorSettings(polar=True)), p_init=1e4)
+    hist, log = scene.run(0.001, StepControl(2.5e-4, 1e-6, 2.5e-4))
+    return {k: v for k, v in hist[-1].__dict__.items() if k not in ("seconds",)} | {
+        "ranks": MPI.COMM_WORLD.size, "iterations": [r["iterations"] for r in log.rows]}
+
+
+if __name__ == "__main__":
+    out = run()
+    if MPI.COMM_WORLD.rank == 0:
+        print("RESULT " + json.dumps(out))
