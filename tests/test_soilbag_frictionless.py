@@ -94,7 +94,9 @@ def test_soilbag_global_equilibrium_and_bag_consistency(coarse_hypoplastic_run):
     last = hist[-1]
     assert last.u2 == pytest.approx(0.001)
     # top and bottom platen forces balance (no body force)
-    assert abs(last.F_v_bottom / last.F_v - 1) < 1e-3
+    # exact to solver tolerance (regression: junction vertices of flats and corners were
+    # counted twice, which left a 1 % imbalance at u2 = 7 mm)
+    assert abs(last.F_v_bottom / last.F_v - 1) < 1e-6
     # the uniform tension is the bag law at the current perimeter
     bag = scene.bag
     assert last.T == pytest.approx(float(bag.bag.tension(last.L, bag.L_free, bag.eps_p)),

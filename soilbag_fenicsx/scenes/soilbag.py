@@ -118,7 +118,9 @@ class Soilbag:
         V2, _ = U2.collapse()
         curved = np.setdiff1d(ft.indices, np.concatenate(list(flats.values())))
         w_dofs, v_dofs = fem.locate_dofs_topological((U2, V2), 1, curved)
-        owned = w_dofs < P.w_owned_size
+        # the vertices where a flat meets a corner belong to both: they are prescribed
+        prescribed = np.concatenate(list(self._flat_dofs.values()))
+        owned = (w_dofs < P.w_owned_size) & ~np.isin(w_dofs, prescribed)
         self._contact_w = w_dofs[owned]
         self._contact_v = v_dofs[owned]
         self._V2 = V2
@@ -159,7 +161,7 @@ class Soilbag:
         r = P.residual_at_solution()
         x, y = self._heights()
         du2 = P.dw.x.array[self._contact_w]
-        tol = 1e-9 * self.H0
+        tol = 1e-7 * self.H0
         top = np.abs(y + du2 - (self.H0 - lam)) < tol
         bot = np.abs(y + du2) < tol
         rc = r[self._contact_w]
