@@ -140,8 +140,161 @@ class UniformTensionBag:
 
     # -- report ----------------------------------------------------------------------------
     def state(self) -> dict:
-        """Bag quantities after the last commit (SI): L, dL/L0, T, T/T_limit, sigma_bag."""
+        """Bag quantities after the last commit (SI): L, dL/L0, T, T/T_limit, sigma_bag (and
+        its min and max, equal for a uniform tension)."""
         t = float(self.bag.thickness(self.L_n, self.L_free))
+        sigma = self.T_n / t
         return dict(L=self.L_n, dL_over_L0=self.L_n / self.L0 - 1.0, T=self.T_n,
-                    T_over_T_limit=self.T_n / self.bag.T_limit, sigma_bag=self.T_n / t,
-                    eps_p=self.eps_p)
+                    T_over_T_limit=self.T_n / self.bag.T_limit, sigma_bag=sigma,
+                    sigma_bag_min=sigma, sigma_bag_max=sigma)
+
+
+class InterlockedBag:
+    """Interlocked interface: the bag shares the soil's boundary nodes (thesis 4.2.3).
+
+    The bag is a truss along the soil boundary whose tension T(s) varies along it. Its
+    stretch against the stress-free initial bag follows from the original coordinates X0
+    carried by the nodes (a P1 Function; the mesh moves, X0 stays material):
+
+        lambda = |F tau_n| / |grad_n X0 tau_n|,   eps = lambda - 1,
+        T = sigma_bag(eps, eps_p) t,  t = t0 / lambda (incompressible) or t0,
+
+    and the bag's virtual work is int_Gamma_n T d|F tau_n| ds_n. The plastic strain eps_p is
+    kept per boundary cell (DG0; a cell with two bag facets shares one value) and updated
+    from the facet mean of eps after each converged increment.
+
+    The Cosserat rotation of the soil at the boundary is tied to the rotation of the bag
+    (of its tangent) by a penalty  k/2 int (d omega - d theta)^2 ds  with
+    d theta = atan2(tau_n x F tau_n, tau_n . F tau_n), k = ``rotation_penalty`` (N/m).
+    """
+
+    def __init__(self, problem, ds, bag, rotation_penalty=None):
+        if not problem.micropolar:
+            raise ValueError("the interlocked bag ties the Cosserat rotation: it needs a "
+                             "micro-polar law")
+        self.bag = bag
+        self.ds = ds
+        msh = problem.mesh
+        self.comm = msh.comm
+        self.unknowns = []
+        V1 = fem.functionspace(msh, ("Lagrange", 1, (2,)))
+        self.X0 = fem.Function(V1, name="X0")
+        self.X0.interpolate(lambda x: x[:2])
+        D0 = fem.functionspace(msh, ("DG", 0))
+        self.eps_p = fem.Function(D0, name="bag_eps_p")
+        self._test0 = ufl.TestFunction(D0)
+        n = ufl.FacetNormal(msh)
+        self._tau = ufl.as_vector([-n[1], n[0]])
+        du = problem._du
+        self._F = ufl.Identity(2) + ufl.grad(du) if problem.large else ufl.Identity(2)
+        Ft = ufl.dot(self._F, self._tau)
+        self._stretch_n = ufl.sqrt(ufl.dot(Ft, Ft))                      # |F tau_n|
+        g0 = ufl.dot(ufl.grad(self.X0), self._tau)
+        self._ref = ufl.sqrt(ufl.dot(g0, g0))                             # |grad X0 tau_n|
+        self.stretch = self._stretch_n / self._ref
+        self.strain = self.stretch - 1.0
+        self._dtheta = ufl.atan2(self._tau[0] * Ft[1] - self._tau[1] * Ft[0],
+                                 ufl.dot(self._tau, Ft))
+        k = rotation_penalty if rotation_penalty is not None else 1e2 * bag.E * bag.t
+        self._k = fem.Constant(msh, PETSc.ScalarType(k))
+        self._dom = problem._dom
+        self._eps_form = fem.form(self.strain * self._test0 * ds)
+        self._len_form = fem.form(self._test0 * ds)
+        self._L_form = fem.form(self._stretch_n * ds)
+        self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ds)))
+        self._last = self._measure()
+        problem.add_coupling(self)
+
+    def tension(self):
+        """UFL tension T(s) (N/m) of the current iterate."""
+        stretch = self.stretch
+        sig = self.bag.stress(stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value)
+        return sig * self.bag.thickness(stretch, 1.0)
+
+    def residuals(self, problem):
+        dwv = ufl.TestFunction(problem.W)
+        work = self.tension() * ufl.derivative(self._stretch_n, problem.dw, dwv) * self.ds
+        mismatch = self._dom - self._dtheta
+        tie = self._k * mismatch * ufl.derivative(mismatch, problem.dw, dwv) * self.ds
+        return work + tie, []
+
+    def prepare(self, problem, lam0, dlam):
+        pass
+
+    def update_iterate(self, problem):
+        pass
+
+    def commit(self, problem):
+        """Record the bag state and update the plastic strain from the facet-mean bag
+        strain of the converged increment (called before the mesh moves)."""
+        self._last = self._measure()
+        eps = fem.assemble_vector(self._eps_form)
+        length = fem.assemble_vector(self._len_form)
+        for v in (eps, length):
+            v.scatter_reverse(la_insert_add())
+        arr = self.eps_p.x.array
+        has = length.array > 0
+        mean = np.zeros_like(arr)
+        mean[has] = eps.array[has] / length.array[has]
+        arr[has] = np.maximum(arr[has], mean[has] - self.bag.sigma_limit / self.bag.E)
+        self.eps_p.x.scatter_forward()
+
+    def _facet_means(self, expr):
+        """Facet means of a UFL expression per boundary cell (DG0 over the bag facets)."""
+        num = fem.assemble_vector(fem.form(expr * self._test0 * self.ds))
+        den = fem.assemble_vector(self._len_form)
+        for v in (num, den):
+            v.scatter_reverse(la_insert_add())
+        has = den.array > 0
+        n_owned = self.eps_p.function_space.dofmap.index_map.size_local
+        has[n_owned:] = False
+        return num.array[has] / den.array[has], np.flatnonzero(has)
+
+    def distribution(self):
+        """(x1, x2 of the boundary cells, sigma_bag) along the bag, owned part (Pa)."""
+        sig = self.tension() / self.bag.thickness(self.stretch, 1.0)
+        values, cells = self._facet_means(sig)
+        from dolfinx import mesh as dmesh
+
+        msh = self.eps_p.function_space.mesh
+        x = dmesh.compute_midpoints(msh, msh.topology.dim, cells.astype(np.int32))[:, :2]
+        return x, values
+
+    def state(self) -> dict:
+        """Bag quantities after the last commit (SI): L, dL/L0, T and sigma_bag (mean
+        over the length, min, max), T_max / T_limit."""
+        return self._last
+
+    def _measure(self) -> dict:
+        """`state` of the current increment iterate (evaluate before the mesh moves)."""
+        L = self.comm.allreduce(fem.assemble_scalar(self._L_form))
+        T_int = self.comm.allreduce(fem.assemble_scalar(fem.form(self.tension() * self.ds)))
+        sig = self.tension() / self.bag.thickness(self.stretch, 1.0)
+        s_int = self.comm.allreduce(fem.assemble_scalar(fem.form(sig * self.ds)))
+        T_cells, _ = self._facet_means(self.tension())
+        s_cells, _ = self._facet_means(sig)
+        big = 1e300
+        T_max = self.comm.allreduce(T_cells.max() if T_cells.size else -big, op=_mpi_max())
+        s_min = self.comm.allreduce(s_cells.min() if s_cells.size else big, op=_mpi_min())
+        s_max = self.comm.allreduce(s_cells.max() if s_cells.size else -big, op=_mpi_max())
+        return dict(L=L, dL_over_L0=L / self.L0 - 1.0, T=T_int / self.L0,
+                    T_over_T_limit=T_max / self.bag.T_limit, sigma_bag=s_int / self.L0,
+                    sigma_bag_min=s_min, sigma_bag_max=s_max)
+
+
+def _mpi_max():
+    from mpi4py import MPI
+
+    return MPI.MAX
+
+
+def _mpi_min():
+    from mpi4py import MPI
+
+    return MPI.MIN
+
+
+def la_insert_add():
+    from dolfinx import la
+
+    return la.InsertMode.add

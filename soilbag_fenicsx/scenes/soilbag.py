@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from dolfinx import fem
 
-from ..fem.bag import UniformTensionBag
+from ..fem.bag import InterlockedBag, UniformTensionBag
 from ..fem.output import FieldWriter, HistoryWriter
 from ..fem.parallel import global_max, global_min, global_sum
 from ..fem.problem import CosseratProblem
@@ -39,7 +39,7 @@ from ..material.truss import BagParameters
 
 HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top",
                    "contact_bottom", "L", "dL_over_L0", "T", "T_over_T_limit", "sigma_bag",
-                   "dV_over_V0", "iterations", "seconds")
+                   "sigma_bag_min", "sigma_bag_max", "dV_over_V0", "iterations", "seconds")
 
 
 @dataclass
@@ -55,9 +55,11 @@ class SoilbagState:
     contact_bottom: float
     L: float
     dL_over_L0: float
-    T: float
-    T_over_T_limit: float
-    sigma_bag: float
+    T: float              # uniform tension, or its mean along the bag (interlocked)
+    T_over_T_limit: float  # largest T over T_limit
+    sigma_bag: float      # mean over the bag length
+    sigma_bag_min: float
+    sigma_bag_max: float
     dV_over_V0: float
     iterations: int
     seconds: float
@@ -73,8 +75,9 @@ class Soilbag:
     """
 
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
-                 bag=BagParameters(), bag_coupling="lagrange", large=True, u_degree=2,
-                 w_degree=1, quad_degree=2, petsc_options=None):
+                 bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
+                 rotation_penalty=None, large=True, u_degree=2, w_degree=1, quad_degree=2,
+                 petsc_options=None):
         if p_init < 0:
             raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
         self.sm = sm
@@ -100,7 +103,16 @@ class Soilbag:
             # p_init on the bag holds it, and the bag starts stress free
             P.add_pressure(lambda lam: p_init, sm.ds("bag"))
         T0 = p_init * sm.r if initial == "pretensioned" else 0.0
-        self.bag = UniformTensionBag(P, sm.ds("bag"), bag, T0=T0, coupling=bag_coupling)
+        if interface == "frictionless":
+            self.bag = UniformTensionBag(P, sm.ds("bag"), bag, T0=T0, coupling=bag_coupling)
+        elif interface == "interlocked":
+            if T0:
+                raise ValueError("the interlocked bag starts stress free: use initial="
+                                 "'confined'")
+            self.bag = InterlockedBag(P, sm.ds("bag"), bag, rotation_penalty)
+        else:
+            raise ValueError(f"interface must be 'frictionless' or 'interlocked', got "
+                             f"{interface!r}")
         U1, U2 = P.u_space(0), P.u_space(1)
         # the flat top and bottom stay on the platens during compression: u2 prescribed
         # there (frictionless: u1 free); the VI bounds act on the rest of the boundary,
@@ -208,6 +220,7 @@ class Soilbag:
             p_v_bottom=F_bot / w_bot if w_bot > 0 else math.nan,
             contact_top=w_top, contact_bottom=w_bot, L=b["L"], dL_over_L0=b["dL_over_L0"],
             T=b["T"], T_over_T_limit=b["T_over_T_limit"], sigma_bag=b["sigma_bag"],
+            sigma_bag_min=b["sigma_bag_min"], sigma_bag_max=b["sigma_bag_max"],
             dV_over_V0=self.sm.area() / self.V0 - 1.0, iterations=rec.iterations,
             seconds=rec.seconds)
         self.history.append(st)
