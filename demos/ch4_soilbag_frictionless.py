@@ -1,4 +1,7 @@
-"""Thesis section 4.2.1: the soilbag with a frictionless interface, FE against analytical.
+"""Thesis sections 4.2.1 and 4.2.3: the FE soilbag, FE against analytical.
+
+``--interface frictionless`` (default, section 4.2.1) or ``interlocked`` (section 4.2.3;
+see ``demos/ch4_soilbag_interlocked.py``).
 
 Runs the FE soilbag (40 x 10 cm, r = 2 cm, quartz sand e0 = 0.60, micro-polar
 hypoplasticity, bag E = 533 MPa, t = 0.3 mm, sigma_limit = 70 MPa) between rigid
@@ -49,7 +52,10 @@ def parse(argv):
     ap.add_argument("--p-min", type=float, default=0.0,
                     help="stiffness floor of f_s (Pa); 0 = the thesis law as written")
     ap.add_argument("--non-polar", action="store_true", help="non-polar law (Eq. 2.44)")
-    ap.add_argument("--coupling", choices=("lagrange", "penalty"), default="lagrange")
+    ap.add_argument("--coupling", choices=("lagrange", "penalty"), default="lagrange",
+                    help="frictionless bag: Lagrange multiplier or lagged penalty")
+    ap.add_argument("--interface", choices=("frictionless", "interlocked"),
+                    default="frictionless")
     ap.add_argument("--fields", type=int, default=0, help="write fields every N increments")
     return ap.parse_args(argv)
 
@@ -68,7 +74,7 @@ def main(argv=None):
     params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min)
     law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
-                    bag_coupling=args.coupling)
+                    interface=args.interface, bag_coupling=args.coupling)
     control = StepControl(args.du, 1e-6, 2e-3)
     t0 = time.perf_counter()
     stop = "reached the final displacement"
@@ -81,10 +87,12 @@ def main(argv=None):
         stop = f"stopped: {err}"
     wall = time.perf_counter() - t0
     bands = _bands(scene)
+    dist = _gather_distribution(scene)
     if rank0:
         _write_log(out / "log.csv", rows)
         _figures(out, hist, sm)
         _deformed(out / "deformed_e.png", scene)
+        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
         _summary(out / "summary.txt", hist, stop, wall, stats, bands)
         print((out / "summary.txt").read_text())
     elif sm.comm.size > 1:
@@ -102,8 +110,9 @@ def _write_log(path, rows):
 
 
 def _limit_u2(hist):
+    """u2 at which the largest bag stress first reaches sigma_limit (None if never)."""
     for st in hist:
-        if st.sigma_bag >= 0.999 * BagParameters().sigma_limit:
+        if st.sigma_bag_max >= 0.999 * BagParameters().sigma_limit:
             return st.u2
     return None
 
@@ -123,6 +132,45 @@ def _bands(scene):
     return shear_bands.estimate(e, g)
 
 
+def _gather_distribution(scene):
+    """sigma_bag along the bag (interlocked) or None (uniform); gathered on rank 0."""
+    if not hasattr(scene.bag, "distribution"):
+        return None
+    x, s = scene.bag.distribution()
+    parts = scene.comm.gather((x, s), root=0)
+    if scene.comm.rank != 0:
+        return None
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _bag_distribution(path, dist, scene):
+    """sigma_bag against the position along the circumference (cf. Figs. 4.13, 4.28)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    last = scene.history[-1]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if dist is None:
+        ax.axhline(last.sigma_bag / 1e6, color="k", label="frictionless: uniform")
+        ax.set_xlim(-180, 180)
+    else:
+        x, s = dist
+        H0 = scene.H0
+        angle = np.degrees(np.arctan2(x[:, 1] - H0 / 2, x[:, 0]))
+        order = np.argsort(angle)
+        ax.plot(angle[order], s[order] / 1e6, "k.-", ms=3, label="interlocked")
+    ax.axhline(BagParameters().sigma_limit / 1e6, color="r", ls="--", label="sigma_limit")
+    ax.set(xlabel="position angle around the centre (deg; 0 = right side, 90 = top)",
+           ylabel="sigma_bag (MPa)", title=f"bag stress at u2 = {last.u2 * 100:.2f} cm")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def _summary(path, hist, stop, wall, stats, bands=None):
     last = hist[-1]
     u2_lim = _limit_u2(hist)
@@ -130,7 +178,8 @@ def _summary(path, hist, stop, wall, stats, bands=None):
         f"run: {stop}",
         f"mesh: {stats['cells']} cells (h = {stats['h'] * 100:.2f} cm), wall time {wall:.0f} s",
         f"last u2 = {last.u2 * 100:.3f} cm: F_v = {last.F_v / 1e3:.1f} kN/m, p_v = "
-        f"{last.p_v / 1e3:.0f} kPa, sigma_bag = {last.sigma_bag / 1e6:.2f} MPa, "
+        f"{last.p_v / 1e3:.0f} kPa, sigma_bag = {last.sigma_bag / 1e6:.2f} MPa (min "
+        f"{last.sigma_bag_min / 1e6:.2f}, max {last.sigma_bag_max / 1e6:.2f}), "
         f"dL/L0 = {last.dL_over_L0:.4f}, dV/V0 = {last.dV_over_V0:.2e}",
         ("sigma_limit first reached at u2 = "
          f"{u2_lim * 100:.2f} cm (thesis FE: {THESIS_U2_LIMIT * 100:.1f} cm)")

@@ -15,3 +15,15 @@ def test_demo_writes_history_figures_and_summary(tmp_path):
     rows = (tmp_path / "history.csv").read_text().splitlines()
     assert len(rows) == len(hist) + 1
     assert hist[-1].u2 == 0.001 and hist[-1].F_v > 0
+
+
+def test_interlocked_demo_runs_and_bag_stress_varies(tmp_path):
+    import ch4_soilbag_interlocked as inter
+
+    hist = inter.main(["--h", "0.02", "--u2", "0.001", "--du", "5e-4", "--out", str(tmp_path)])
+    assert (tmp_path / "bag_stress_along_circumference.png").stat().st_size > 0
+    last = hist[-1]
+    assert abs(last.F_v_bottom / last.F_v - 1) < 1e-6
+    # interlocked: the tension varies along the bag, highest on the loaded flats
+    assert last.sigma_bag_max > 2 * last.sigma_bag_min >= 0
+    assert last.sigma_bag_min <= last.sigma_bag <= last.sigma_bag_max
