@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test test-slow bench clean
+.PHONY: venv demo soilbag test test-slow bench clean
 
 $(STAMP): pyproject.toml
 	@test -x "$(PYTHON)" || { echo "error: Python 3.12 not found at '$(PYTHON)'; set PYTHON=/path/to/python3.12" >&2; exit 1; }
@@ -18,6 +18,10 @@ venv: $(STAMP)
 ## Main job: the chapter-4 analytical soilbag models (figures + CSV in results/ch4_analytical/)
 demo: $(STAMP)
 	$(PY) demos/ch4_analytical.py --out results/ch4_analytical
+
+## FE soilbag, frictionless interface (results/ch4_soilbag_frictionless/)
+soilbag: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(PY) demos/ch4_soilbag_frictionless.py --h 0.005 --out results/ch4_soilbag_frictionless
 
 ## Default test target (fast; < 20 min)
 test: $(STAMP)
