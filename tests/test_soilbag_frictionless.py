@@ -132,3 +132,18 @@ def test_soilbag_on_two_ranks_equals_serial():
     assert par["ranks"] == 2
     for key in ("F_v", "F_v_bottom", "T", "L", "dV_over_V0", "contact_top"):
         assert par[key] == pytest.approx(serial[key], rel=1e-7, abs=1e-12), key
+
+
+def test_lagrange_and_lagged_penalty_bag_couplings_agree():
+    """Same increments, same solution; the lagged penalty converges only linearly."""
+    out = {}
+    for coupling in ("lagrange", "penalty"):
+        sm = build_mesh("rounded", h=0.02)
+        scene = Soilbag(sm, HypoplasticLaw(settings=IntegratorSettings(polar=False)),
+                        p_init=1e4, bag_coupling=coupling)
+        hist, log = scene.run(5e-4, StepControl(1e-4, 1e-7, 1e-4, grow=1.0))
+        out[coupling] = (hist[-1], max(r["iterations"] for r in log.rows))
+    (a, it_a), (b, it_b) = out["lagrange"], out["penalty"]
+    assert b.F_v == pytest.approx(a.F_v, rel=1e-6)
+    assert b.T == pytest.approx(a.T, rel=1e-6)
+    assert it_a <= 5 < it_b          # measured: 4 against about 20
