@@ -1,0 +1,292 @@
+"""Thesis chapter 3, case 1: shearing of a granular layer against a rough base (1D column).
+
+The layer (h0 = 4 cm, elements of 1.25 mm as in the thesis) is sheared by the base to
+u1B/h0 = 1.4 under a constant top pressure p0, zero couple stress at the base (section 3.2).
+Two parameter studies, as in the thesis:
+
+* initial void ratio and grain size at p0 = 100 kPa (Figs. 3.5, 3.6): e0 in (0.6, 0.9) x
+  d50 in (0.5, 1) mm, plus the two further combinations of the thesis table
+  (e0, d50) = (0.55, 0.5 mm) and (0.72, 0.5 mm);
+* vertical pressure (Figs. 3.7, 3.8): p0 = 100, 200, 400 kPa at e0 = 0.6, d50 = 1 mm.
+
+Written into ``--out``:
+
+* ``history_<case>.csv`` (every increment: u1B/h0, height, sigma12, sigma22, phi_m,
+  omega at the base, Newton iterations, band location/thickness, largest e) and
+  ``profile_<case>.csv`` (nodal u1, omega and quadrature-point e, e_c, stresses and shear
+  strain rate across the final column);
+* ``fig3_5_profiles_e0_d50.png`` (u1/h0 and omega across the height), ``fig3_6_phi_m_e0_d50.png``,
+  ``fig3_7_profiles_p0.png``, ``fig3_8_sigma12_phi_m_p0.png``, ``fig3_4_void_ratio.png``
+  (e and e_c across the height, the 1D counterpart of the contour plot of Fig. 3.4);
+* ``summary.csv`` and ``summary.md``: band thickness (three measures, in d50) and
+  location, peak and final phi_m, e in the band, omega at the base, next to the thesis
+  values, with the wall time and Newton statistics of each run.
+
+A run that stops (step below the minimum) keeps what it reached, and the summary says
+where and why. ``--quick`` shears to u1B/h0 = 0.4 with steps of h0/250 (a smoke run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
+from soilbag_fenicsx.scenes.shear_layer import ShearColumn, thesis_law
+
+H0 = 0.04
+#: thesis section 3.2 (case 1: zero couple stress at the interface), e0 = 0.6, d50 = 1 mm,
+#: p0 = 100 kPa: band about 7 d50 close to the base, e in the band about e_c = 0.76,
+#: phi_m peaks and then tends towards phi_c = 30 deg.
+THESIS = dict(thickness_d50=7.0, e_band=0.76, phi_c=30.0)
+
+STUDY_E0_D50 = [(0.6, 0.5e-3), (0.6, 1.0e-3), (0.9, 0.5e-3), (0.9, 1.0e-3),
+                (0.55, 0.5e-3), (0.72, 0.5e-3)]
+STUDY_P0 = [100e3, 200e3, 400e3]
+
+
+def case_name(e0, d50, p0):
+    return f"e{e0:.2f}_d{d50 * 1e3:.1f}mm_p{p0 / 1e3:.0f}kPa"
+
+
+def parse(argv):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("results/ch3_shear_layer"))
+    ap.add_argument("--quick", action="store_true",
+                    help="u1B/h0 = 0.4 with steps of h0/250 (smoke run)")
+    ap.add_argument("--end", type=float, default=None, help="final u1B/h0 (thesis 1.4)")
+    ap.add_argument("--steps-per-h0", type=float, default=None,
+                    help="largest increment h0/N of u1B (default 1000, quick 250)")
+    ap.add_argument("--element-size", type=float, default=1.25e-3, help="m (thesis 1.25 mm)")
+    ap.add_argument("--K0", default="jaky",
+                    help="initial sigma11/sigma22: 'jaky' (1 - sin phi_c) or a number (1 = "
+                         "isotropic)")
+    ap.add_argument("--cases", choices=("all", "base"), default="all",
+                    help="'base': only e0 = 0.6, d50 = 1 mm, p0 = 100 kPa")
+    return ap.parse_args(argv)
+
+
+def run_case(e0, d50, p0, end, steps_per_h0, element_size, K0, echo=None):
+    scene = ShearColumn(thesis_law(d50), e0, p0, h0=H0, element_size=element_size, K0=K0)
+    dmax = H0 / steps_per_h0
+    control = StepControl(dmax, H0 * 1e-7, dmax)
+    t0 = time.perf_counter()
+    stop = "reached u1B/h0 = %.2f" % end
+    rows = None
+    try:
+        res = scene.run(end * H0, control, echo=echo)
+        rows = res.log.rows
+        profile = res.profiles[-1]
+    except StepSizeError as err:
+        stop = f"stopped at u1B/h0 = {scene.u1B / H0:.3f}: {err}"
+        rows = err.history.rows
+        profile = scene.profile()
+    wall = time.perf_counter() - t0
+    return dict(e0=e0, d50=d50, p0=p0, scene=scene, history=scene.history.arrays(),
+                profile=profile, band=scene.band(profile), stop=stop, wall=wall,
+                attempts=len(rows), failed=sum(not r["converged"] for r in rows))
+
+
+def main(argv=None):
+    args = parse(argv)
+    end = args.end if args.end is not None else (0.4 if args.quick else 1.4)
+    steps = args.steps_per_h0 or (250 if args.quick else 1000)
+    K0 = None if args.K0 == "jaky" else float(args.K0)
+    out = args.out
+    from mpi4py import MPI
+
+    rank0 = MPI.COMM_WORLD.rank == 0
+    if rank0:
+        out.mkdir(parents=True, exist_ok=True)
+    specs = [(0.6, 1.0e-3, 100e3)]
+    if args.cases == "all":
+        specs = [(e0, d50, 100e3) for e0, d50 in STUDY_E0_D50] + [
+            (0.6, 1.0e-3, p0) for p0 in STUDY_P0 if p0 != 100e3]
+    results = {}
+    for e0, d50, p0 in specs:
+        name = case_name(e0, d50, p0)
+        r = run_case(e0, d50, p0, end, steps, args.element_size, K0)
+        results[(e0, d50, p0)] = r
+        if rank0:
+            h, b = r["history"], r["band"]
+            print(f"{name}: {r['stop']}; {r['wall']:.1f} s, {len(h['u1B']) - 1} increments, "
+                  f"Newton mean {h['iterations'][1:].mean():.2f} max {h['iterations'].max():.0f}"
+                  f"; peak phi_m {h['phi_m'].max():.2f}, final {h['phi_m'][-1]:.2f} deg; band "
+                  f"{b.thickness_d50:.1f} d50 (rate), {b.thickness_e_d50:.1f} d50 (e) at "
+                  f"{b.location * 1e3:.2f} mm; e_center {b.e_center:.3f} (e_c "
+                  f"{b.e_c_center:.3f}), e_max {b.e_max:.3f}", flush=True)
+            _write_history(out / f"history_{name}.csv", h)
+            _write_profile(out / f"profile_{name}.csv", r["profile"])
+    if rank0:
+        _summary(out, results, end, steps, args)
+        _figures(out, results, args.cases == "all")
+        print((out / "summary.md").read_text())
+    return results
+
+
+def _write_history(path, h):
+    keys = list(h)
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["u1B_over_h0"] + keys)
+        for i in range(len(h["u1B"])):
+            w.writerow([f"{h['u1B'][i] / H0:.6g}"] + [f"{h[k][i]:.10g}" for k in keys])
+
+
+def _write_profile(path, pr):
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["kind", "x2", "u1_over_h0", "u2", "omega", "e", "e_c", "s11", "s22", "s33",
+                    "s12", "s21", "m31", "m32", "shear_rate"])
+        for x, u1, u2 in zip(pr.x2_u, pr.u1, pr.u2):
+            w.writerow(["node_u", f"{x:.8g}", f"{u1 / H0:.8g}", f"{u2:.8g}"] + [""] * 11)
+        for x, om in zip(pr.x2_w, pr.omega):
+            w.writerow(["node_omega", f"{x:.8g}", "", "", f"{om:.8g}"] + [""] * 10)
+        for i, x in enumerate(pr.x2_q):
+            w.writerow(["qp", f"{x:.8g}", "", "", "", f"{pr.e[i]:.8g}", f"{pr.e_c[i]:.8g}"]
+                       + [f"{v:.8g}" for v in pr.S[i]] + [f"{pr.rate[i]:.8g}"])
+
+
+def _summary(out, results, end, steps, args):
+    cols = ["case", "e0", "d50_mm", "p0_kPa", "u1B_over_h0_reached", "band_rate_d50",
+            "band_gamma_d50", "band_e_d50", "band_location_mm", "on_base", "phi_m_peak",
+            "u1B_over_h0_at_peak", "phi_m_final", "e_center", "e_c_center", "e_max",
+            "x2_e_max_mm", "omega_base", "height_mm", "increments", "newton_mean",
+            "newton_max", "failed_attempts", "wall_s", "stop"]
+    rows = []
+    for (e0, d50, p0), r in results.items():
+        h, b = r["history"], r["band"]
+        i = int(np.argmax(h["phi_m"]))
+        rows.append([case_name(e0, d50, p0), e0, d50 * 1e3, p0 / 1e3, h["u1B"][-1] / H0,
+                     b.thickness_d50, b.thickness_gamma_d50, b.thickness_e_d50,
+                     b.location * 1e3, b.on_base, h["phi_m"][i], h["u1B"][i] / H0,
+                     h["phi_m"][-1], b.e_center, b.e_c_center, b.e_max, b.x2_e_max * 1e3,
+                     h["omega_B"][-1], h["h"][-1] * 1e3, len(h["u1B"]) - 1,
+                     h["iterations"][1:].mean(), h["iterations"].max(), r["failed"],
+                     r["wall"], r["stop"]])
+    with (out / "summary.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for row in rows:
+            w.writerow([f"{v:.6g}" if isinstance(v, float) else v for v in row])
+    lines = [
+        f"# Chapter 3, case 1: sheared layer (1D column), u1B/h0 = {end}, largest step "
+        f"h0/{steps:g}, elements {args.element_size * 1e3:g} mm, K0 = {args.K0}",
+        "",
+        "Band thickness in d50: *rate* = zone where the shear strain rate of the last "
+        "increment is at least half its peak (primary); *gamma* = same for the accumulated "
+        "shear strain |du1/dx2|; *e* = zone where e has moved at least half-way from the "
+        "far-field value to e_c. e_center: void ratio at the peak of the rate (the band "
+        "centre), e_max: the largest void ratio (at the band edge for dense sand).",
+        "",
+        "| case | reached | band rate / gamma / e (d50) | at (mm) | peak phi_m (at u1B/h0) "
+        "| final phi_m | e_center (e_c) | e_max (at mm) | omega_B (rad) | Newton mean/max | "
+        "wall (s) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r[0]} | {r[4]:.2f} | {r[5]:.1f} / {r[6]:.1f} / {r[7]:.1f} | {r[8]:.2f} | "
+            f"{r[10]:.2f} ({r[11]:.3f}) | {r[12]:.2f} | {r[13]:.3f} ({r[14]:.3f}) | "
+            f"{r[15]:.3f} ({r[16]:.1f}) | {r[17]:.2f} | {r[20]:.2f}/{r[21]:.0f} | {r[23]:.0f} |")
+    lines += [
+        "",
+        f"Thesis (e0 = 0.6, d50 = 1 mm, p0 = 100 kPa, u1B/h0 = 1.4): band about "
+        f"{THESIS['thickness_d50']:.0f} d50 close to the base, e in the band about e_c = "
+        f"{THESIS['e_band']}, phi_m peaks then tends towards phi_c = {THESIS['phi_c']:.0f} "
+        "deg; thicker band for larger e0, d50 and p0; omega at the base larger for smaller "
+        "e0, d50 and p0; peak phi_m higher for denser sand and lower p0, independent of d50 "
+        "at e0 = 0.6; stationary phi_m independent of p0.",
+    ]
+    for r in rows:
+        if not r[-1].startswith("reached"):
+            lines.append(f"\n{r[0]}: {r[-1]}")
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+
+
+def _figures(out, results, full):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = [("e0_d50", [k for k in results if k[2] == 100e3], "3_5", "3_6"),
+              ("p0", [k for k in results if k[0] == 0.6 and k[1] == 1e-3], "3_7", "3_8")]
+    for tag, keys, fprof, fphi in groups:
+        if not keys:
+            continue
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4.5), sharey=True)
+        for k in keys:
+            pr = results[k]["profile"]
+            lab = _label(k, tag)
+            ax[0].plot(pr.u1 / H0, pr.x2_u * 100, label=lab)
+            ax[1].plot(pr.omega, pr.x2_w * 100, label=lab)
+        ax[0].set(xlabel="u1 / h0", ylabel="x2 (cm)", title="(a) horizontal displacement")
+        ax[1].set(xlabel="omega_3^c (rad)", title="(b) Cosserat rotation")
+        for a in ax:
+            a.grid(alpha=0.3)
+        ax[0].legend(fontsize=8)
+        fig.suptitle(f"Fig. {fprof.replace('_', '.')}: profiles at the final u1B")
+        fig.tight_layout()
+        fig.savefig(out / f"fig{fprof}_profiles_{tag}.png", dpi=130)
+        plt.close(fig)
+
+        ncol = 2 if tag == "p0" else 1
+        fig, ax = plt.subplots(1, ncol, figsize=(5.5 * ncol, 4.2), squeeze=False)
+        ax = ax[0]
+        for k in keys:
+            h = results[k]["history"]
+            if tag == "p0":
+                ax[0].plot(h["u1B"] / H0, -h["sigma12"] / 1e3, label=_label(k, tag))
+            ax[-1].plot(h["u1B"] / H0, h["phi_m"], label=_label(k, tag))
+        ax[-1].axhline(THESIS["phi_c"], color="k", ls=":", lw=1, label="phi_c")
+        ax[-1].set(xlabel="u1B / h0", ylabel="phi_m = arctan(sigma12/sigma22) (deg)")
+        if tag == "p0":
+            ax[0].set(xlabel="u1B / h0", ylabel="-sigma12 (kPa)", title="(a) shear stress")
+            ax[1].set(title="(b) mobilized friction angle")
+        for a in ax:
+            a.grid(alpha=0.3)
+            a.legend(fontsize=8)
+        fig.suptitle(f"Fig. {fphi.replace('_', '.')}")
+        fig.tight_layout()
+        fig.savefig(out / f"fig{fphi}_{'sigma12_phi_m' if tag == 'p0' else 'phi_m'}_{tag}.png",
+                    dpi=130)
+        plt.close(fig)
+
+    base = (0.6, 1e-3, 100e3)
+    if base in results:
+        pr = results[base]["profile"]
+        b = results[base]["band"]
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4.5), sharey=True)
+        ax[0].plot(pr.e, pr.x2_q * 1e3, "k.-", ms=3, label="e")
+        ax[0].plot(pr.e_c, pr.x2_q * 1e3, "r--", label="e_c (Eq. 2.41)")
+        ax[0].set(xlabel="void ratio", ylabel="x2 (mm)", ylim=(0, 20),
+                  title="(a) void ratio (cf. Fig. 3.4: e ~ e_c = 0.76 in the band)")
+        ax[1].plot(pr.rate / pr.rate.max(), pr.x2_q * 1e3, "b.-", ms=3,
+                   label="shear strain rate / peak")
+        ax[1].axhline(b.thickness * 1e3, color="b", ls=":", label="half-peak zone (rate)")
+        ax[1].axhline(b.thickness_e * 1e3, color="k", ls=":", label="half-way zone (e)")
+        ax[1].set(xlabel="normalized", title="(b) band measures")
+        for a in ax:
+            a.grid(alpha=0.3)
+            a.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "fig3_4_void_ratio.png", dpi=130)
+        plt.close(fig)
+
+
+def _label(k, tag):
+    e0, d50, p0 = k
+    if tag == "p0":
+        return f"p0 = {p0 / 1e3:.0f} kPa"
+    return f"e0 = {e0}, d50 = {d50 * 1e3:g} mm"
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
