@@ -113,5 +113,16 @@ class HomogeneousBlock:
             hist.F_v.append(-P.internal_work(self._top_dir))
             hist.iterations.append(rec.iterations)
 
-        log = run_steps(P, strain, control, on_commit=record, log=StepLog(echo=echo))
+        log = run_steps(P, strain, control, on_commit=record, log=StepLog(echo=echo),
+                        predictor=self._predictor)
         return hist, log
+
+    def _predictor(self, lam0, dlam):
+        """Homogeneous axial compression as the first Newton guess (with only the platen
+        displacement applied, the top-layer elements start in extension)."""
+        P = self.problem
+        V2, dofs = P.u_space(1).collapse()
+        y = V2.tabulate_dof_coordinates()[:, 1]
+        guess = np.zeros_like(P.dw.x.array)
+        guess[np.ravel(dofs)] = -dlam / (1.0 + 0.5 * dlam) * y
+        return guess
