@@ -267,7 +267,8 @@ def test_band_at_the_base_reaches_the_critical_void_ratio(base_case):
     centre (peak shear strain rate) e tends to e_c of Eq. 2.41 at the local stress trace:
     |e - e_c| 0.09 at u1B/h0 = 0.2, 0.002 at 0.7, 2e-4 at 1.4 (measured). The band is
     resolved: about 4.4 d50 = 3.5 elements of 1.25 mm by the strain rate (converged: the
-    same to 0.01 d50 on 0.3125 mm), omega spreads over 8 elements."""
+    same to 0.01 d50 on 0.3125 mm); omega falls to a tenth of its base value within
+    about 7.5 mm (6 elements)."""
     scene, res = base_case
     bands = [scene.band(pr) for pr in res.profiles]
     gaps = [abs(b.e_center - b.e_c_center) for b in bands]
@@ -286,7 +287,8 @@ def test_band_at_the_base_reaches_the_critical_void_ratio(base_case):
 def test_band_is_thicker_for_larger_grains(base_case):
     """Thesis Fig. 3.5: the localized zone is thicker for a larger d50 (in m), and omega at
     the interface is larger for the smaller d50. At u1B/h0 = 0.7: 3.8 mm (d50 = 1 mm)
-    against 2.0 mm (0.5 mm) by the strain rate, 9.1 mm against 4.9 mm by the void ratio."""
+    against 2.1 mm (0.5 mm) by the strain rate, 9.1 mm against 5.0 mm by the void ratio;
+    omega_B 2.5 against 5.3 rad."""
     scene1, res1 = base_case
     scene05, res05 = shear(0.5e-3, 0.7)
     b1 = scene1.band(res1.profiles[1])
