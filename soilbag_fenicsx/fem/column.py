@@ -5,7 +5,9 @@ d/dx1 = 0 everywhere (section 3.1: the periodic side constraints imply it), so t
 problem of `problem.CosseratProblem` reduces to a column. The mesh is a dolfinx interval
 mesh whose coordinate x stands for x2 (0 = base, h = top; m); the unknowns of an
 increment are du1(x2), du2(x2) (Lagrange degree ``u_degree``, a blocked 2-vector) and
-domega(x2) (degree ``w_degree``). The law enters only through
+domega(x2) (degree ``w_degree``; default P2, which measured an order more accurate than
+P1 at the same cost and free of the Gauss-point zig-zag of e that P1 gives in a band, see
+docs/shear_layer.md). The law enters only through
 ``law.update(S, e, dE, dW, tangent)`` at the quadrature points, as in the 2D problem.
 
 Kinematics (updated Lagrangian on the last converged column x_n, primes = d/dx2 on x_n).
