@@ -230,3 +230,23 @@ def _central_difference_tangent_params(S, e, D, params, h=1e-10):
                    - update(S, e, dm, params=params, settings=tight, tangent=False).S[0]
                    ) / (2 * h * scale[j])
     return C, None
+
+
+@pytest.mark.parametrize("scale", [1.0, 30.0, 300.0])
+def test_tangent_exact_when_the_update_takes_several_substeps(scale):
+    """Regression: continuous rk23 step-size control made the schedule depend smoothly on
+    the increment, so the frozen-schedule tangent was not the derivative (Newton became
+    linear). Dyadic sub-steps make the schedule piecewise constant."""
+    D = D_POLAR * scale
+    res = update(S_SHEARED, 0.62, D, 0.0)
+    assert res.ok
+    h = 1e-7 * np.linalg.norm(D[:5])
+    C = np.zeros((7, 7))
+    for j in range(7):
+        sc = 1.0 if j < 5 else 1.0 / QUARTZ_SAND.d50
+        dp, dm = D.copy(), D.copy()
+        dp[j] += h * sc
+        dm[j] -= h * sc
+        C[:, j] = (update(S_SHEARED, 0.62, dp, tangent=False).S[0]
+                   - update(S_SHEARED, 0.62, dm, tangent=False).S[0]) / (2 * h * sc)
+    assert np.abs(res.C[0] - C).max() / np.abs(C).max() < 1e-6, res.substeps

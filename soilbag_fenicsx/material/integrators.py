@@ -9,8 +9,8 @@ state at the end of the increment:
    the spin (Eq. 2.37-2.38; a single rotation before the integration is first order);
 2. the void ratio follows Eq. 2.70 exactly, e(tau) = (1 + e0) exp(tau * d_kk) - 1;
 3. the objective rates (Eq. 2.34-2.35) are integrated over tau in [0, 1] by
-   * ``rk23``: embedded Bogacki-Shampine 3(2) with relative error control and step
-     adaptation (the usual explicit scheme of hypoplastic UMATs), or
+   * ``rk23``: embedded Bogacki-Shampine 3(2) with relative error control and dyadic
+     step adaptation (sub-steps halve or double only), or
    * ``theta``: the thesis generalized theta method with fixed-point iteration and
      sub-stepping by halving (Eq. 2.72-2.74, Fig. 2.5); after a converged sub-step the
      next one may double again.
@@ -158,9 +158,12 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
             n += 1
             if n > max_sub:
                 return SUBSTEP_CAP, n
-            h *= 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * (tol / err) ** (1.0 / 3.0)))
+            # dyadic step sizes (halving/doubling only): the schedule is then piecewise
+            # constant in the input and the frozen-schedule tangent is exact
+            if err <= tol / 8.0:
+                h *= 2.0
         else:
-            h *= 0.25 if status != OK else max(0.1, 0.9 * (tol / err) ** (1.0 / 3.0))
+            h *= 0.25 if status != OK or err > 8.0 * tol else 0.5
             if h < hmin:
                 return (status if status != OK else SUBSTEP_FAILURE), n
     return OK, n
