@@ -219,7 +219,9 @@ def test_stiffness_floor_is_off_by_default_and_exact_in_its_jacobian():
 
 
 def _central_difference_tangent_params(S, e, D, params, h=1e-10):
-    tight = IntegratorSettings(tol=1e-12)
+    # same settings as the update: its dyadic sub-step schedule is piecewise constant, so
+    # tiny perturbations do not switch it (a tight tolerance would, at these low stresses)
+    tight = IntegratorSettings()
     C = np.zeros((7, 7))
     scale = np.where(np.arange(7) < 5, 1.0, 1.0 / params.d50)
     for j in range(7):

@@ -81,6 +81,21 @@ def _chain(J, Y, de_dD, hD, out):
             out[k, m] = acc
 
 
+@numba.njit(cache=True, inline="always")
+def _dyadic_factor(err, tol):
+    """Step-size factor 2^k nearest below the usual 0.9 (tol/err)^(1/3), k in [-6, 2].
+
+    Dyadic sizes keep the sub-step schedule piecewise constant in the input (k is an
+    integer-valued function of the error), so the frozen-schedule tangent is exact; a
+    continuous factor would make the schedule depend smoothly on the increment and the
+    tangent would miss that dependence.
+    """
+    if err <= 0.0:
+        return 4.0
+    k = math.floor(math.log2(0.9 * (tol / err) ** (1.0 / 3.0)))
+    return 2.0 ** max(-6, min(2, k))
+
+
 @numba.njit(cache=True)
 def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     """Bogacki-Shampine 3(2) over tau in [0, 1] from y (overwritten with the end state).
@@ -158,12 +173,9 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
             n += 1
             if n > max_sub:
                 return SUBSTEP_CAP, n
-            # dyadic step sizes (halving/doubling only): the schedule is then piecewise
-            # constant in the input and the frozen-schedule tangent is exact
-            if err <= tol / 8.0:
-                h *= 2.0
+            h *= _dyadic_factor(err, tol)
         else:
-            h *= 0.25 if status != OK or err > 8.0 * tol else 0.5
+            h *= 0.25 if status != OK else _dyadic_factor(err, tol)
             if h < hmin:
                 return (status if status != OK else SUBSTEP_FAILURE), n
     return OK, n
