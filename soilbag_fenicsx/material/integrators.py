@@ -119,24 +119,30 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     n = 0
     err = 0.0
     e2 = e3 = e0
+    g = 1.0 + e0
+    gt = 1.0            # exp(tau ev); Eq. 2.70 at the stages with one exp per attempt
     status = objective_rate(y, e0, D, p, polar, k1, J1, tangent, rw)
     if status != OK:
         return status, n
     while tau < 1.0 - 1.0e-14:
         h = min(h, 1.0 - tau)
+        q = math.exp(0.25 * h * ev)        # stage fractions 1/2, 3/4, 1 = 2, 3, 4 quarters
+        q2 = q * q
+        q3 = q2 * q
+        q4 = q2 * q2
         for k in range(NS):
             ytmp[k] = y[k] + _RK_A2 * h * k1[k]
-        e2 = _void_ratio(e0, ev, tau + _RK_A2 * h)
+        e2 = g * gt * q2 - 1.0
         status = objective_rate(ytmp, e2, D, p, polar, k2, J2, tangent, rw)
         if status == OK:
             for k in range(NS):
                 ytmp[k] = y[k] + _RK_A3 * h * k2[k]
-            e3 = _void_ratio(e0, ev, tau + _RK_A3 * h)
+            e3 = g * gt * q3 - 1.0
             status = objective_rate(ytmp, e3, D, p, polar, k3, J3, tangent, rw)
         if status == OK:
             for k in range(NS):
                 ytmp[k] = y[k] + h * (_RK_B1 * k1[k] + _RK_B2 * k2[k] + _RK_B3 * k3[k])
-            status = objective_rate(ytmp, _void_ratio(e0, ev, tau + h), D, p, polar, k4, J4,
+            status = objective_rate(ytmp, g * gt * q4 - 1.0, D, p, polar, k4, J4,
                                     tangent, rw)
         if status == OK:
             for k in range(NS):
@@ -147,18 +153,15 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
                 status = NOT_FINITE
         if status == OK and err <= tol:
             if tangent:
-                g = 1.0 + e0
-                _chain(J1, Y, g * math.exp(tau * ev) * tau, 1.0, dk1)
+                _chain(J1, Y, g * gt * tau, 1.0, dk1)
                 for k in range(NS):
                     for m in range(NDIR):
                         dyt[k, m] = Y[k, m] + _RK_A2 * h * dk1[k, m]
-                _chain(J2, dyt, g * math.exp((tau + _RK_A2 * h) * ev) * (tau + _RK_A2 * h),
-                       1.0, dk2)
+                _chain(J2, dyt, g * gt * q2 * (tau + _RK_A2 * h), 1.0, dk2)
                 for k in range(NS):
                     for m in range(NDIR):
                         dyt[k, m] = Y[k, m] + _RK_A3 * h * dk2[k, m]
-                _chain(J3, dyt, g * math.exp((tau + _RK_A3 * h) * ev) * (tau + _RK_A3 * h),
-                       1.0, dk3)
+                _chain(J3, dyt, g * gt * q3 * (tau + _RK_A3 * h), 1.0, dk3)
                 for k in range(NS):
                     for m in range(NDIR):
                         Y[k, m] += h * (_RK_B1 * dk1[k, m] + _RK_B2 * dk2[k, m]
@@ -170,6 +173,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
                 y[k] = ytmp[k]
                 k1[k] = k4[k]
             tau += h
+            gt *= q4
             n += 1
             if n > max_sub:
                 return SUBSTEP_CAP, n
@@ -296,12 +300,19 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     rates (second order in the spin increment, exactly objective).
     ws (10, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays.
     """
-    status = admissibility(S, e, p)
+    zero = True
+    status = OK
     for k in range(ND):
         if not math.isfinite(D[k]):
             status = NOT_FINITE
+        if D[k] != 0.0:
+            zero = False
     if not math.isfinite(dW):
         status = NOT_FINITE
+    rk23 = int(st[I_SCHEME]) == 0
+    if (zero or not rk23) and status == OK:
+        # rk23 checks its first state (S, e) itself; theta starts at e_theta, not e
+        status = admissibility(S, e, p)
     if status != OK:
         return status, e, 0
     e_end = _void_ratio(e, D[0] + D[1] + D[2], 1.0)
@@ -316,10 +327,6 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
         _half_spin_derivative(S, dW, col, rp, rm)
         for k in range(NS):
             Y[k, ND] = col[k]
-    zero = True
-    for k in range(ND):
-        if D[k] != 0.0:
-            zero = False
     n = 0
     if zero:
         if want_tangent:
@@ -328,7 +335,7 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
                 for m in range(ND):
                     Y[k, m] = C_out[k, m]
     else:
-        if int(st[I_SCHEME]) == 0:
+        if rk23:
             status, n = _rk23(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)
         else:
             status, n = _theta(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)

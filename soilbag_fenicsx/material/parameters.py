@@ -138,7 +138,7 @@ class IntegratorSettings:
     """
 
     scheme: str = "rk23"
-    tol: float = 1.0e-5
+    tol: float = 1.0e-4
     atol: float = 100.0
     theta: float = 0.5
     eps_tol: float = 1.0e-8
