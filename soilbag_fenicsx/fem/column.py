@@ -48,17 +48,13 @@ history after convergence, accumulates u and omega and moves the nodes in x2 by 
 
 from __future__ import annotations
 
-import time
-
-import basix.ufl
 import numpy as np
 import ufl
 from dolfinx import fem, mesh
-from dolfinx.fem.petsc import NonlinearProblem, assemble_jacobian, assemble_residual
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from .problem import DEFAULT_PETSC_OPTIONS, IncrementBC, IncrementRecord, _reason_text
+from .law_snes import DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, nonlinear_problem
 from .quadrature import QuadratureRule
 
 #: Order of the six stress components that enter the weak form, in the 7-component S.
@@ -87,7 +83,7 @@ def column_work(stress6, v, eta, du, large: bool):
     return w * F22
 
 
-class CosseratColumn:
+class CosseratColumn(QuadratureLawProblem):
     """1D Cosserat column in quadrature space (see module docstring).
 
     msh       dolfinx interval mesh, x in [0, h] standing for x2 (m); moved in place if
@@ -110,22 +106,7 @@ class CosseratColumn:
         self.law = law
         self.large = large
         self.rule = QuadratureRule(msh, quad_degree)
-        cell = msh.basix_cell()
-        Pu = basix.ufl.element("Lagrange", cell, u_degree, shape=(2,))
-        self.micropolar = bool(getattr(law, "micropolar", True))
-        if self.micropolar:
-            Pw = basix.ufl.element("Lagrange", cell, w_degree)
-            self.W = fem.functionspace(msh, basix.ufl.mixed_element([Pu, Pw]))
-            self.Vu, u_map = self.W.sub(0).collapse()
-            self.Vw, w_map = self.W.sub(1).collapse()
-            self._u_map, self._w_map = np.ravel(u_map), np.ravel(w_map)
-            self.omega = fem.Function(self.Vw, name="omega")
-        else:
-            self.W = self.Vu = fem.functionspace(msh, Pu)
-            self._u_map, self._w_map = slice(None), None
-            self.omega = None
-        self.dw = fem.Function(self.W, name="increment")
-        self.u = fem.Function(self.Vu, name="u")
+        self._init_spaces(u_degree, w_degree)
 
         self._x_expr = self.rule.expression(ufl.SpatialCoordinate(msh)[0])
         xq = self.points()
@@ -137,9 +118,7 @@ class CosseratColumn:
         self.C_q = self.rule.function((6, 6), "C")
         self.Cw_q = self.rule.function((6,), "C_spin")
         self.rule.write(self.S_q, self.S_n)
-        self.S_trial, self.e_trial = self.S_n.copy(), self.e_n.copy()
-        self._kin_trial = None
-        self.last_increment = None   # [dE, dW] (n, 7) of the last committed increment
+        self._init_law_state()
 
         if self.micropolar:
             du, dom = ufl.split(self.dw)
@@ -157,24 +136,11 @@ class CosseratColumn:
             dW, self.dw, trial)
         self._J_material = column_work(dS, v, eta, du, large) * dx
         self._du, self._v, self._eta = du, v, eta
-        self.bcs: list[IncrementBC] = []
         self.tractions = []          # (callable lambda -> t2 in Pa, Constant, measure)
         self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
         self.prefix = prefix
-        self._snes_problem = None
-        self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
-        self.last_failure = ""
-        self._geometry_map = None
 
     # ----- set-up ------------------------------------------------------------------------
-    def u_space(self, i: int):
-        """Sub-space of u_i (i = 0: u1, 1: u2) in W."""
-        return (self.W.sub(0) if self.micropolar else self.W).sub(i)
-
-    @property
-    def omega_space(self):
-        return self.W.sub(1) if self.micropolar else None
-
     def end_dofs(self, space, end: str):
         """Dofs of a sub-space at the end "base" (x = min) or "top" (x = max) of the
         initial column (call before the mesh moves)."""
@@ -186,14 +152,6 @@ class CosseratColumn:
         facets = mesh.locate_entities_boundary(self.mesh, 0,
                                                lambda y: np.abs(y[0] - target) < tol)
         return fem.locate_dofs_topological(space, 0, facets), facets
-
-    def add_bc(self, space, dofs, rate=0.0, value_fn=None) -> IncrementBC:
-        """Increment value rate * d_lambda (or value_fn(lambda0, d_lambda)) on ``dofs``."""
-        bc = IncrementBC(space, dofs, rate, value_fn)
-        bc.value = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
-        self.bcs.append(bc)
-        self._snes_problem = None
-        return bc
 
     def add_traction(self, t2, end="top"):
         """Traction t2(lambda) (Pa, e.g. -p0 on the top: sigma22 = -p0 there) in x2 at an
@@ -213,76 +171,9 @@ class CosseratColumn:
             F = F - sign * const * self._v[1] * ds
         self._dirichlet = [fem.dirichletbc(bc.value, bc.dofs, bc.space) for bc in self.bcs]
         J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
-        options = dict(self.petsc_options)
-        db = PETSc.Options()
-        for key in [k for k in options if k.startswith("mat_mumps")]:
-            db[f"{self.prefix}{key}"] = options.pop(key)
-        problem = NonlinearProblem(F, self.dw, bcs=self._dirichlet, J=J,
-                                   petsc_options_prefix=self.prefix, petsc_options=options)
-        snes = problem.solver
-        fctx = {"u": self.dw, "residual": problem.F, "jacobian": problem.J,
-                "bcs": self._dirichlet}
-        jctx = {"u": self.dw, "jacobian": problem.J, "preconditioner": None,
-                "bcs": self._dirichlet}
-        snes.setFunction(self._residual, problem.b, kargs=fctx)
-        snes.setJacobian(self._jacobian, problem.A, None, kargs=jctx)
-        self._residuals = []
-        snes.setMonitor(lambda _s, _it, rnorm: self._residuals.append(float(rnorm)))
-        self._snes_problem = problem
-        self._x_evaluated = problem.x.duplicate()
-        self._x_work = problem.x.duplicate()
-        self._evaluated = False
-
-    # ----- SNES callbacks ----------------------------------------------------------------
-    def _evaluate_law(self, x):
-        """Kernel at the current iterate; False if any point failed (on any rank)."""
-        x.copy(self._x_evaluated)
-        self._evaluated = True
-        t0 = time.perf_counter()
-        kin = self.rule.evaluate(self._kin_expr)
-        res = self.law.update(self.S_n, self.e_n, np.ascontiguousarray(kin[:, :6]),
-                              np.ascontiguousarray(kin[:, 6]), tangent=True)
-        local_ok = res.ok
-        ok = self.comm.allreduce(local_ok, op=MPI.LAND)
-        if not local_ok:
-            fails = res.failures()
-            i, msg = fails[0]
-            self.last_failure = (f"{msg} at quadrature point {i} (rank {self.comm.rank}, "
-                                 f"{len(fails)} points failed; S = {np.round(self.S_n[i], 1)}"
-                                 f", e = {self.e_n[i]:.4f}, increment = {kin[i]})")
-        if ok:
-            self.S_trial, self.e_trial, self._kin_trial = res.S, res.e, kin
-            self.rule.write(self.S_q, res.S)
-            self.rule.write(self.C_q, res.C.reshape(self.rule.size, 36))
-            self.rule.write(self.Cw_q, res.C_spin)
-        self.timers["law"] += time.perf_counter() - t0
-        return ok
-
-    def _residual(self, snes, x, b, **ctx):
-        x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        fem.petsc.assign(x, self.dw)
-        if not self._evaluate_law(x):
-            b.set(np.inf)
-            return
-        t0 = time.perf_counter()
-        assemble_residual(snes, x, b, **ctx)
-        self.timers["residual"] += time.perf_counter() - t0
-
-    def _evaluated_at(self, x) -> bool:
-        if not self._evaluated:
-            return False
-        self._x_evaluated.copy(self._x_work)
-        self._x_work.axpy(-1.0, x)
-        return self._x_work.norm(PETSc.NormType.NORM_INFINITY) == 0.0
-
-    def _jacobian(self, snes, x, A, P, **ctx):
-        if not self._evaluated_at(x):
-            x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-            fem.petsc.assign(x, self.dw)
-            self._evaluate_law(x)
-        t0 = time.perf_counter()
-        assemble_jacobian(snes, x, A, P, **ctx)
-        self.timers["jacobian"] += time.perf_counter() - t0
+        problem = nonlinear_problem(F, self.dw, J, self._dirichlet, self.prefix,
+                                    self.petsc_options)
+        self._attach_snes(problem, self.dw)
 
     # ----- one increment -----------------------------------------------------------------
     def prepare(self, lam0: float, dlam: float) -> None:
@@ -293,49 +184,16 @@ class CosseratColumn:
         for t2, const, _, _ in self.tractions:
             const.value = t2(lam0 + dlam)
 
-    def solve_increment(self, lam0: float, dlam: float, guess=None) -> IncrementRecord:
-        """Solve the increment lam0 -> lam0 + dlam (state unchanged until `commit`)."""
-        self.prepare(lam0, dlam)
-        self.dw.x.array[:] = 0.0 if guess is None else guess
-        for bc in self._dirichlet:
-            bc.set(self.dw.x.array)
-        self.dw.x.scatter_forward()
-        self._residuals = []
-        self.last_failure = ""
-        self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
-        t0 = time.perf_counter()
-        problem = self._snes_problem
-        snes = problem.solver
-        fem.petsc.assign(self.dw, problem.x)
-        snes.solve(None, problem.x)
-        reason = snes.getConvergedReason()
-        problem.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        fem.petsc.assign(problem.x, self.dw)
-        converged = reason > 0
-        if converged and not self._evaluated_at(problem.x):
-            converged = self._evaluate_law(problem.x)
-        message = "converged" if converged else (self.last_failure or _reason_text(reason))
-        return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
-                               reason, message, time.perf_counter() - t0, dict(self.timers))
-
     def commit(self) -> None:
         """Accept the solved increment: history, total fields, node motion in x2."""
-        self.S_n = self.S_trial.copy()
-        self.e_n = self.e_trial.copy()
-        self.last_increment = self._kin_trial
-        self.u.x.array[:] += self.dw.x.array[self._u_map]
-        if self.micropolar:
-            self.omega.x.array[:] += self.dw.x.array[self._w_map]
+        self._commit_history()
         if self.large:
             self._move_mesh()
 
     def _move_mesh(self):
         if self._geometry_map is None:
             V1 = fem.functionspace(self.mesh, ("Lagrange", 1))
-            gdm = self.mesh.geometry.dofmaps[0]
-            gmap = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
-            gmap[gdm.ravel()] = V1.dofmap.list.ravel()
-            self._geometry_map = (V1, fem.Function(V1), gmap)
+            self._geometry_map = (V1, fem.Function(V1), self._geometry_node_map(V1))
         V1, f, gmap = self._geometry_map
         du = self.dw.sub(0).collapse() if self.micropolar else self.dw
         f.interpolate(du.sub(1).collapse())

@@ -1,0 +1,288 @@
+"""The SNES machinery shared by the incremental problems with a quadrature-space law.
+
+`QuadratureLawProblem` holds what `CosseratProblem` (2D) and `CosseratColumn` (1D) have in
+common: the law evaluated at the quadrature points inside the SNES residual callback (and
+again in the Jacobian callback only if the iterate changed), the failure report of a
+material point, the solve of one increment and the commit of the history.
+
+A subclass provides, before `_attach_snes` is called: ``mesh``, ``law``, ``rule`` (a
+`QuadratureRule`), ``S_n``/``e_n`` (history), ``S_q``/``C_q``/``Cw_q`` (quadrature
+Functions), ``_kin_expr`` (the [dE, dW] Expression), ``dw`` (increment Function),
+``u``/``omega`` with ``_u_map``/``_w_map``, ``micropolar``, ``large``, ``bcs`` and the
+methods ``prepare(lam0, dlam)`` and ``_move_mesh()``. Hooks: ``_before_assembly()`` (per
+iterate) and ``_before_solve(lam0, dlam)`` (per increment).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from dolfinx import fem
+from dolfinx.fem.petsc import NonlinearProblem, assemble_jacobian, assemble_residual
+from mpi4py import MPI
+from petsc4py import PETSc
+
+DEFAULT_PETSC_OPTIONS = {
+    "snes_type": "newtonls",
+    "snes_linesearch_type": "basic",
+    "snes_rtol": 1.0e-10,
+    "snes_atol": 1.0e-10,
+    "snes_stol": 0.0,
+    "snes_max_it": 25,
+    "ksp_type": "preonly",
+    "pc_type": "lu",
+    "pc_factor_mat_solver_type": "mumps",
+    "mat_mumps_icntl_14": 200,   # extra MUMPS workspace (VI reduced systems, dense bag rows)
+}
+
+
+@dataclass
+class IncrementBC:
+    """Dirichlet condition on the increment on ``dofs`` of the sub-space ``space`` (e.g.
+    `CosseratProblem.u_space(1)` for du2): value = rate * d_lambda, or
+    value_fn(lambda0, d_lambda) if given (m or rad), times ``profile(x)`` if given (then
+    ``dofs`` is the pair located on (space, space.collapse()[0]))."""
+
+    space: object
+    dofs: object
+    rate: float = 0.0
+    value_fn: object = None
+    profile: object = None
+    value: object = field(init=False)
+
+    def __post_init__(self):
+        if self.profile is None:
+            self.value = None
+            return
+        V, _ = self.space.collapse()
+        self.value = fem.Function(V)
+        self.value.interpolate(self.profile)
+        self._shape = self.value.x.array.copy()
+
+    def increment_value(self, lam0: float, dlam: float) -> float:
+        return self.value_fn(lam0, dlam) if self.value_fn is not None else self.rate * dlam
+
+    def set_increment(self, lam0: float, dlam: float) -> None:
+        if self.profile is None:
+            self.value.value = self.increment_value(lam0, dlam)
+        else:
+            self.value.x.array[:] = self._shape * self.increment_value(lam0, dlam)
+
+
+@dataclass
+class IncrementRecord:
+    """Outcome of one attempted increment."""
+
+    converged: bool
+    iterations: int
+    residuals: list
+    reason: int
+    message: str
+    seconds: float
+    timers: dict      # seconds spent in: law (kernel + quadrature bookkeeping), residual and
+                      # jacobian assembly; the rest of ``seconds`` is mostly the linear solve
+
+
+def reason_text(reason: int) -> str:
+    names = {v: k for k, v in PETSc.SNES.ConvergedReason.__dict__.items() if isinstance(v, int)}
+    return f"SNES diverged ({names.get(reason, reason)})"
+
+
+def nonlinear_problem(F, u, J, bcs, prefix, options, kind=None) -> NonlinearProblem:
+    """`NonlinearProblem` whose factor-matrix options (``mat_mumps_*``) survive: they are
+    read at the first PC set-up, after NonlinearProblem has removed its options again, so
+    they are kept in the database under the prefix."""
+    options = dict(options)
+    db = PETSc.Options()
+    for key in [k for k in options if k.startswith("mat_mumps")]:
+        db[f"{prefix}{key}"] = options.pop(key)
+    return NonlinearProblem(F, u, bcs=bcs, J=J, kind=kind, petsc_options_prefix=prefix,
+                            petsc_options=options)
+
+
+class QuadratureLawProblem:
+    """Base class: the law in the SNES callbacks, one increment, commit (see module)."""
+
+    def _init_spaces(self, u_degree, w_degree):
+        """W = P(u_degree)^2 x P(w_degree) for a micro-polar law, else the displacement
+        space alone (the rotation is left out); total fields u, omega and increment dw."""
+        import basix.ufl
+
+        msh = self.mesh
+        cell = msh.basix_cell()
+        Pu = basix.ufl.element("Lagrange", cell, u_degree, shape=(2,))
+        self.micropolar = bool(getattr(self.law, "micropolar", True))
+        if self.micropolar:
+            Pw = basix.ufl.element("Lagrange", cell, w_degree)
+            self.W = fem.functionspace(msh, basix.ufl.mixed_element([Pu, Pw]))
+            self.Vu, u_map = self.W.sub(0).collapse()
+            self.Vw, w_map = self.W.sub(1).collapse()
+            self._u_map, self._w_map = np.ravel(u_map), np.ravel(w_map)
+            self.omega = fem.Function(self.Vw, name="omega")
+        else:
+            self.W = self.Vu = fem.functionspace(msh, Pu)
+            self._u_map, self._w_map = slice(None), None
+            self.omega = None
+        self.dw = fem.Function(self.W, name="increment")
+        self.u = fem.Function(self.Vu, name="u")
+        self.bcs: list[IncrementBC] = []
+
+    def u_space(self, i: int):
+        """Sub-space of the displacement component u_i (i = 0, 1) in W."""
+        return (self.W.sub(0) if self.micropolar else self.W).sub(i)
+
+    @property
+    def omega_space(self):
+        """Sub-space of the Cosserat rotation in W (None for a classical continuum)."""
+        return self.W.sub(1) if self.micropolar else None
+
+    def add_bc(self, space, dofs, rate=0.0, value_fn=None, profile=None) -> IncrementBC:
+        """Dirichlet condition on the increment (see `IncrementBC`)."""
+        bc = IncrementBC(space, dofs, rate, value_fn, profile)
+        if profile is None:
+            bc.value = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+        self.bcs.append(bc)
+        self._snes_problem = None
+        return bc
+
+    def _init_law_state(self):
+        self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
+        self.last_failure = ""
+        self.S_trial = self.S_n.copy()
+        self.e_trial = self.e_n.copy()
+        self._kin_trial = None
+        self.last_increment = None   # [dE, dW] (n, 7) of the last committed increment
+        self._snes_problem = None
+        self._geometry_map = None
+
+    def _attach_snes(self, problem, u_ctx):
+        """Route the SNES callbacks of ``problem`` through the law evaluation."""
+        snes = problem.solver
+        fctx = {"u": u_ctx, "residual": problem.F, "jacobian": problem.J,
+                "bcs": self._dirichlet}
+        if (blocks := problem.b.getAttr("_blocks")) is not None:
+            fctx["_blocks"] = blocks
+        jctx = {"u": u_ctx, "jacobian": problem.J, "preconditioner": None,
+                "bcs": self._dirichlet}
+        self._u_ctx = u_ctx
+        snes.setFunction(self._residual, problem.b, kargs=fctx)
+        snes.setJacobian(self._jacobian, problem.A, None, kargs=jctx)
+        self._residuals = []
+        snes.setMonitor(lambda _s, _it, rnorm: self._residuals.append(float(rnorm)))
+        self._snes_problem = problem
+        self._x_evaluated = problem.x.duplicate()
+        self._x_work = problem.x.duplicate()
+        self._evaluated = False
+
+    @property
+    def snes_objects(self):
+        """(SNES, solution vector, residual vector, Jacobian matrix), after `prepare`."""
+        p = self._snes_problem
+        return p.solver, p.x, p.b, p.A
+
+    # ----- SNES callbacks ----------------------------------------------------------------
+    def _evaluate_law(self, x):
+        """Law at the current iterate; returns False if any point failed (all ranks)."""
+        x.copy(self._x_evaluated)
+        self._evaluated = True
+        t0 = time.perf_counter()
+        kin = self.rule.evaluate(self._kin_expr)
+        res = self.law.update(self.S_n, self.e_n, np.ascontiguousarray(kin[:, :6]),
+                              np.ascontiguousarray(kin[:, 6]), tangent=True)
+        comm = self.mesh.comm
+        local_ok = res.ok
+        ok = comm.allreduce(local_ok, op=MPI.LAND)
+        if not local_ok:
+            fails = res.failures()
+            i, msg = fails[0]
+            self.last_failure = (f"{msg} at quadrature point {i} (rank {comm.rank}, "
+                                 f"{len(fails)} points failed; S = {np.round(self.S_n[i], 1)}"
+                                 f", e = {self.e_n[i]:.4f}, increment = {kin[i]})")
+        if ok:
+            self.S_trial, self.e_trial, self._kin_trial = res.S, res.e, kin
+            self.rule.write(self.S_q, res.S)
+            self.rule.write(self.C_q, res.C.reshape(self.rule.size, 36))
+            self.rule.write(self.Cw_q, res.C_spin)
+        self.timers["law"] += time.perf_counter() - t0
+        return ok
+
+    def _before_assembly(self):
+        """Hook per iterate, after the law and before the residual assembly."""
+
+    def _before_solve(self, lam0, dlam):
+        """Hook per increment, just before SNES starts (e.g. VI bounds)."""
+
+    def _residual(self, snes, x, b, **ctx):
+        x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        fem.petsc.assign(x, self._u_ctx)
+        if not self._evaluate_law(x):
+            b.set(np.inf)
+            return
+        self._before_assembly()
+        t0 = time.perf_counter()
+        assemble_residual(snes, x, b, **ctx)
+        self.timers["residual"] += time.perf_counter() - t0
+
+    def _evaluated_at(self, x) -> bool:
+        """True if the quadrature fields belong to the iterate x."""
+        if not self._evaluated:
+            return False
+        self._x_evaluated.copy(self._x_work)
+        self._x_work.axpy(-1.0, x)
+        return self._x_work.norm(PETSc.NormType.NORM_INFINITY) == 0.0
+
+    def _jacobian(self, snes, x, A, P, **ctx):
+        if not self._evaluated_at(x):
+            x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            fem.petsc.assign(x, self._u_ctx)
+            self._evaluate_law(x)
+        t0 = time.perf_counter()
+        assemble_jacobian(snes, x, A, P, **ctx)
+        self.timers["jacobian"] += time.perf_counter() - t0
+
+    # ----- one increment -----------------------------------------------------------------
+    def solve_increment(self, lam0: float, dlam: float, guess=None) -> IncrementRecord:
+        """Solve for the increment from load factor lam0 to lam0 + dlam (state unchanged
+        until `commit`). ``guess``: initial increment array (e.g. a scaled predictor)."""
+        self.prepare(lam0, dlam)
+        self.dw.x.array[:] = 0.0 if guess is None else guess
+        for bc in self._dirichlet:
+            bc.set(self.dw.x.array)
+        self.dw.x.scatter_forward()
+        self._residuals = []
+        self.last_failure = ""
+        self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
+        t0 = time.perf_counter()
+        problem = self._snes_problem
+        snes = problem.solver
+        fem.petsc.assign(self._u_ctx, problem.x)
+        self._before_solve(lam0, dlam)
+        snes.solve(None, problem.x)
+        reason = snes.getConvergedReason()
+        problem.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        fem.petsc.assign(problem.x, self._u_ctx)
+        converged = reason > 0
+        if converged and not self._evaluated_at(problem.x):
+            # the stored trial state must belong to the converged iterate
+            converged = self._evaluate_law(problem.x)
+        message = "converged" if converged else (self.last_failure or reason_text(reason))
+        return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
+                               reason, message, time.perf_counter() - t0, dict(self.timers))
+
+    def _commit_history(self) -> None:
+        """History and total fields of the solved increment."""
+        self.S_n = self.S_trial.copy()
+        self.e_n = self.e_trial.copy()
+        self.last_increment = self._kin_trial
+        self.u.x.array[:] += self.dw.x.array[self._u_map]
+        if self.micropolar:
+            self.omega.x.array[:] += self.dw.x.array[self._w_map]
+
+    def _geometry_node_map(self, V1):
+        """Map from geometry nodes to the dofs of a P1 space (same cell-wise layout)."""
+        gdm = self.mesh.geometry.dofmaps[0]
+        gmap = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
+        gmap[gdm.ravel()] = V1.dofmap.list.ravel()
+        return gmap
