@@ -110,32 +110,7 @@ class CosseratColumn(QuadratureLawProblem):
 
         self._x_expr = self.rule.expression(ufl.SpatialCoordinate(msh)[0])
         xq = self.points()
-        self.S_n = np.array(S0(xq) if callable(S0) else np.broadcast_to(S0, (xq.size, 7)),
-                            dtype=float).reshape(self.rule.size, 7).copy()
-        self.e_n = np.array(e0(xq) if callable(e0) else np.broadcast_to(e0, (xq.size,)),
-                            dtype=float).copy()
-        self.S_q = self.rule.function((7,), "S")
-        self.C_q = self.rule.function((6, 6), "C")
-        self.Cw_q = self.rule.function((6,), "C_spin")
-        self.rule.write(self.S_q, self.S_n)
-        self._init_law_state()
-
-        if self.micropolar:
-            du, dom = ufl.split(self.dw)
-            v, eta = ufl.TestFunctions(self.W)
-        else:
-            du, dom = self.dw, None
-            v, eta = ufl.TestFunction(self.W), None
-        trial = ufl.TrialFunction(self.W)
-        dE, dW = column_strain_increment(du, dom, large)
-        self._kin_expr = self.rule.expression(ufl.as_vector([*dE, dW]))
-        S6 = ufl.as_vector([self.S_q[k] for k in WEAK_FORM_COMPONENTS])
-        dx = self.rule.dx
-        self._F_internal = column_work(S6, v, eta, du, large) * dx
-        dS = self.C_q * ufl.derivative(dE, self.dw, trial) + self.Cw_q * ufl.derivative(
-            dW, self.dw, trial)
-        self._J_material = column_work(dS, v, eta, du, large) * dx
-        self._du, self._v, self._eta = du, v, eta
+        self._init_state_and_forms(S0, e0, xq, column_strain_increment, column_work)
         self.tractions = []          # (callable lambda -> t2 in Pa, Constant, measure)
         self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
         self.prefix = prefix

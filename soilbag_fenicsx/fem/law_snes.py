@@ -147,6 +147,42 @@ class QuadratureLawProblem:
         self._snes_problem = None
         return bc
 
+    def _init_state_and_forms(self, S0, e0, xq, strain_increment, work):
+        """History from S0, e0 (arrays, or callables of the point coordinates xq), the
+        quadrature Functions, and the internal residual and material Jacobian forms built
+        from the kinematics ``strain_increment(du, dom, large) -> (dE, dW)`` and the
+        virtual work ``work(stress6, v, eta, du, large)`` (UFL)."""
+        import ufl
+
+        from .kinematics import WEAK_FORM_COMPONENTS
+
+        n = self.rule.size
+        S = S0(xq) if callable(S0) else np.broadcast_to(S0, (n, 7))
+        e = e0(xq) if callable(e0) else np.broadcast_to(e0, (n,))
+        self.S_n = np.array(S, dtype=float).reshape(n, 7).copy()
+        self.e_n = np.array(e, dtype=float).reshape(n).copy()
+        self.S_q = self.rule.function((7,), "S")
+        self.C_q = self.rule.function((6, 6), "C")
+        self.Cw_q = self.rule.function((6,), "C_spin")
+        self.rule.write(self.S_q, self.S_n)
+        self._init_law_state()
+        if self.micropolar:
+            du, dom = ufl.split(self.dw)
+            v, eta = ufl.TestFunctions(self.W)
+        else:
+            du, dom = self.dw, None
+            v, eta = ufl.TestFunction(self.W), None
+        trial = ufl.TrialFunction(self.W)
+        dE, dW = strain_increment(du, dom, self.large)
+        self._kin_expr = self.rule.expression(ufl.as_vector([*dE, dW]))
+        S6 = ufl.as_vector([self.S_q[k] for k in WEAK_FORM_COMPONENTS])
+        dx = self.rule.dx
+        self._F_internal = work(S6, v, eta, du, self.large) * dx
+        dS = self.C_q * ufl.derivative(dE, self.dw, trial) + self.Cw_q * ufl.derivative(
+            dW, self.dw, trial)
+        self._J_material = work(dS, v, eta, du, self.large) * dx
+        self._du, self._dom, self._v, self._eta = du, dom, v, eta
+
     def _init_law_state(self):
         self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
         self.last_failure = ""

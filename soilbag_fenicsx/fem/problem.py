@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import ufl
 from dolfinx import fem
 from petsc4py import PETSc
@@ -61,31 +60,8 @@ class CosseratProblem(QuadratureLawProblem):
 
         X = ufl.SpatialCoordinate(msh)
         xq = self.rule.evaluate(self.rule.expression(X))
-        self.S_n = np.array(S0(xq) if callable(S0) else S0, dtype=float).reshape(self.rule.size, 7)
-        self.e_n = np.array(e0(xq) if callable(e0) else np.broadcast_to(e0, (self.rule.size,)),
-                            dtype=float).copy()
-        self.S_q = self.rule.function((7,), "S")
-        self.C_q = self.rule.function((6, 6), "C")
-        self.Cw_q = self.rule.function((6,), "C_spin")
-        self.rule.write(self.S_q, self.S_n)
-        self._init_law_state()
-
-        if self.micropolar:
-            du, dom = ufl.split(self.dw)
-            v, eta = ufl.TestFunctions(self.W)
-        else:
-            du, dom = self.dw, None
-            v, eta = ufl.TestFunction(self.W), None
-        trial = ufl.TrialFunction(self.W)
-        dE, dW = generalized_strain_increment(du, dom, large)
-        self._kin_expr = self.rule.expression(ufl.as_vector([*dE, dW]))
-        S6 = ufl.as_vector([self.S_q[k] for k in WEAK_FORM_COMPONENTS])
-        dx = self.rule.dx
-        self._F_internal = stress_vector_work(S6, v, eta, du, large) * dx
-        dS = self.C_q * ufl.derivative(dE, self.dw, trial) + self.Cw_q * ufl.derivative(
-            dW, self.dw, trial)
-        self._J_material = stress_vector_work(dS, v, eta, du, large) * dx
-        self._du, self._dom, self._v, self._eta = du, dom, v, eta
+        self._init_state_and_forms(S0, e0, xq, generalized_strain_increment,
+                                   stress_vector_work)
         self.pressures: list[Pressure] = []
         self.couplings = []
         self.bounds = None
