@@ -27,3 +27,21 @@ def test_interlocked_demo_runs_and_bag_stress_varies(tmp_path):
     # interlocked: the tension varies along the bag, highest on the loaded flats
     assert last.sigma_bag_max > 2 * last.sigma_bag_min >= 0
     assert last.sigma_bag_min <= last.sigma_bag <= last.sigma_bag_max
+
+
+def test_compare_demo_from_histories(tmp_path):
+    """ch4_compare reads the two demos' histories and writes figures and a table."""
+    import ch4_compare
+    import ch4_soilbag_frictionless as fr
+    import ch4_soilbag_interlocked as inter
+
+    args = ["--h", "0.02", "--u2", "5e-4", "--du", "5e-4"]
+    fr.main(args + ["--out", str(tmp_path / "f")])
+    inter.main(args + ["--out", str(tmp_path / "i")])
+    ch4_compare.main(["--frictionless", str(tmp_path / "f" / "history.csv"),
+                      "--interlocked", str(tmp_path / "i" / "history.csv"),
+                      "--out", str(tmp_path / "c")])
+    for name in ("compare_pv.png", "compare_bag.png", "compare.csv"):
+        assert (tmp_path / "c" / name).stat().st_size > 0
+    rows = (tmp_path / "c" / "compare.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 2          # header + (initial, 1 increment) per run
