@@ -98,6 +98,6 @@ def update_plane_strain(S, e, dE, dW=0.0, params: HypoplasticParameters = QUARTZ
     res = update(S, e, D, dW, params, settings, tangent)
     if tangent:
         idx = PLANE_STRAIN_INDEX
-        res.C = np.ascontiguousarray(res.C[:, idx][:, :, idx])
+        res.C = np.ascontiguousarray(res.C[:, idx[:, None], idx[None, :]])   # one gather
         res.C_spin = np.ascontiguousarray(res.C_spin[:, idx])
     return res
