@@ -1,0 +1,343 @@
+"""The ``soilbag`` command line (issue 9); see docs/cli.md.
+
+    soilbag run [SCENE.toml] [--out DIR] [--np N]   FE soilbag from a scene file
+    soilbag analytic [--out DIR]                    chapter-4 analytical models
+    soilbag element-test TEST --e0 --p0 --strain [--steps] [--polar] [--out FILE.csv]
+    soilbag mesh [--kind] [--h] --out FILE.msh      write a gmsh mesh, print statistics
+    soilbag report DIR                              DIR/report.md from a run's files
+
+Errors in the input (scene file, missing files, bad values) print one line to stderr and
+exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import importlib.util
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from soilbag_fenicsx.scene_file import SceneError, load_scene, write_scene
+
+DEMOS = Path(__file__).resolve().parents[1] / "demos"
+VERSIONS_FILE = "versions.txt"
+
+
+class CliError(Exception):
+    """A user error outside the scene file (missing file, bad value)."""
+
+
+def _load_demo(name: str):
+    """A private copy of ``demos/<name>.py`` (its helpers build the figures)."""
+    path = DEMOS / f"{name}.py"
+    if not path.is_file():
+        raise CliError(f"demo module not found: {path} (needs a source checkout)")
+    spec = importlib.util.spec_from_file_location(f"_soilbag_cli_{name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+# ---------------------------------------------------------------------------------------
+# run
+# ---------------------------------------------------------------------------------------
+
+def versions() -> dict[str, str]:
+    """Versions of the interpreter, the main packages and the git commit (if any)."""
+    from importlib import metadata
+
+    info = {"python": platform.python_version(), "platform": platform.platform(),
+            "soilbag_fenicsx": soilbag_fenicsx.__version__}
+    for pkg in ("fenics-dolfinx", "dolfinx-solver-real", "numba", "numpy", "scipy",
+                "mpi4py", "petsc4py", "gmsh"):
+        try:
+            info[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            pass
+    try:
+        import dolfinx
+
+        info["dolfinx"] = dolfinx.__version__
+    except Exception:  # noqa: BLE001
+        info["dolfinx"] = "unavailable"
+    repo = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"],
+                                capture_output=True, text=True, timeout=10)
+        if commit.returncode == 0:
+            info["git_commit"] = commit.stdout.strip()
+            dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain"],
+                                   capture_output=True, text=True, timeout=10)
+            info["git_dirty"] = "yes" if dirty.stdout.strip() else "no"
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return info
+
+
+def _mpi_size() -> int:
+    from mpi4py import MPI
+
+    return MPI.COMM_WORLD.size
+
+
+def cmd_run(args) -> int:
+    scene = load_scene(args.scene)
+    out = args.out or Path("results") / (Path(args.scene).stem if args.scene else "default")
+    if args.np < 1:
+        raise CliError(f"--np must be >= 1, got {args.np}")
+    if args.np > 1 and _mpi_size() == 1:
+        mpirun = Path(sys.executable).parent / "mpirun"
+        if not mpirun.exists():
+            raise CliError(f"mpirun not found next to the interpreter: {mpirun}")
+        cmd = [str(mpirun), "-n", str(args.np), sys.executable, "-m", "soilbag_fenicsx.cli",
+               "run", "--out", str(out)] + ([str(args.scene)] if args.scene else [])
+        env = dict(os.environ)
+        env.setdefault("NUMBA_NUM_THREADS", "1")
+        print(" ".join(cmd), flush=True)
+        return subprocess.run(cmd, env=env).returncode
+    run_scene(scene, Path(out), source=args.scene)
+    return 0
+
+
+def run_scene(scene: dict, out: Path, source=None):
+    """Run the FE soilbag of a resolved scene into ``out`` (collective under MPI).
+
+    Writes scene.toml and versions.txt, then history.csv, log.csv, the figures and
+    summary.txt of ``demos/ch4_soilbag_frictionless.py``. Returns the history."""
+    from mpi4py import MPI
+
+    from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
+    from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
+    from soilbag_fenicsx.material.truss import BagParameters
+    from soilbag_fenicsx.mesh_soilbag import build_mesh
+    from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+    comm = MPI.COMM_WORLD
+    rank0 = comm.rank == 0
+    g, m, b, ld = scene["geometry"], scene["material"], scene["bag"], scene["loading"]
+    # the bag and sand parameters are built (and validated) before anything is written
+    try:
+        bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"])
+        params = dataclasses.replace(QUARTZ_SAND, p_min=m["p_min"], d50=m["d50"])
+        control = StepControl(ld["du_first"], min(1e-6, ld["du_first"]),
+                              max(2e-3, ld["du_first"]))
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    demo = _load_demo("ch4_soilbag_frictionless")
+    # the demo's summary and bag-stress figure use its module globals for the bag
+    # strength and d50: point this private copy at the scene's values
+    demo.BagParameters = lambda: bag
+    demo.QUARTZ_SAND = params
+    if rank0:
+        out.mkdir(parents=True, exist_ok=True)
+        write_scene(out / "scene.toml", scene,
+                    header=f"resolved scene (source: {source or 'defaults'})")
+        info = versions()
+        info["mpi_ranks"] = str(comm.size)
+        (out / VERSIONS_FILE).write_text("".join(f"{k} = {v}\n" for k, v in info.items()))
+    comm.barrier()
+    if g["kind"] == "stadium":
+        sm = build_mesh("stadium", B0_star=g["B0"] - g["H0"], H0=g["H0"], h=g["h"])
+    else:
+        sm = build_mesh("rounded", B0=g["B0"], H0=g["H0"], r=g["r"], h=g["h"])
+    stats = sm.statistics()
+    echo = print if rank0 else None
+    if rank0:
+        print(f"mesh: {stats['cells']} cells ({g['kind']}), h = {g['h'] * 100:.2f} cm, "
+              f"L0 = {sm.L0 * 100:.2f} cm, ranks = {comm.size}", flush=True)
+    law = HypoplasticLaw(params, IntegratorSettings(polar=m["polar"]))
+    fe = Soilbag(sm, law, e0=m["e0"], p_init=m["p_init"], bag=bag,
+                 interface=b["interface"], bag_coupling=b["coupling"])
+    t0 = time.perf_counter()
+    stop = "reached the final displacement"
+    try:
+        hist, log = fe.run(ld["u2_end"], control, out_dir=out,
+                           fields_every=scene["output"]["fields_every"], echo=echo)
+        rows = log.rows
+    except StepSizeError as err:
+        hist, rows = fe.history, err.history.rows
+        stop = f"stopped: {err}"
+    wall = time.perf_counter() - t0
+    bands = demo._bands(fe)
+    dist = demo._gather_distribution(fe)
+    if rank0:
+        demo._write_log(out / "log.csv", rows)
+        demo._figures(out, hist, sm)
+        demo._deformed(out / "deformed_e.png", fe)
+        demo._bag_distribution(out / "bag_stress_along_circumference.png", dist, fe)
+        demo._summary(out / "summary.txt", hist, stop, wall, stats, bands)
+        print((out / "summary.txt").read_text(), flush=True)
+    elif comm.size > 1:
+        demo._deformed(None, fe)   # collective gather
+    return hist
+
+
+# ---------------------------------------------------------------------------------------
+# the other commands
+# ---------------------------------------------------------------------------------------
+
+def cmd_analytic(args) -> int:
+    demo = _load_demo("ch4_analytical")
+    argv = [] if args.out is None else ["--out", str(args.out)]
+    rc = demo.main(argv)
+    return int(rc or 0)
+
+
+def cmd_element_test(args) -> int:
+    from soilbag_fenicsx import element_test
+
+    try:
+        rec = element_test.run(args.test, args.e0, args.p0, args.strain, steps=args.steps,
+                               polar=args.polar)
+    except ValueError as err:
+        raise CliError(str(err)) from None
+    cols, data = rec.as_table()
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        with args.out.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(cols)
+            w.writerows([[repr(float(v)) for v in row] for row in data])
+        print(f"wrote {args.out} ({len(data)} rows)")
+    last = dict(zip(cols, data[-1]))
+    print(" ".join(f"{k} = {v:.6g}" for k, v in last.items()))
+    return 0
+
+
+def cmd_mesh(args) -> int:
+    from soilbag_fenicsx.mesh_soilbag import write_msh
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        geo, stats = write_msh(args.out, kind=args.kind, h=args.h)
+    except ValueError as err:
+        raise CliError(str(err)) from None
+    info = {"file": str(args.out), "kind": geo.kind, "h": geo.h, "B0": geo.B0,
+            "H0": geo.H0, "r": geo.r, "L0": geo.L0, "A0": geo.A0, **stats}
+    print(json.dumps(info))
+    return 0
+
+
+def _read_history(path: Path):
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    if len(rows) < 2:
+        raise CliError(f"{path} has no data rows")
+    return rows[0], rows[-1], len(rows) - 1
+
+
+def build_report(directory: Path) -> Path:
+    """Write ``directory/report.md`` from the files of a run; returns its path."""
+    directory = Path(directory)
+    hist = directory / "history.csv"
+    if not directory.is_dir():
+        raise CliError(f"not a directory: {directory}")
+    if not hist.is_file():
+        raise CliError(f"{directory} has no history.csv (not a soilbag run directory?)")
+    header, last, n = _read_history(hist)
+    lines = [f"# Soilbag run report: {directory.name}", ""]
+    summary = directory / "summary.txt"
+    if summary.is_file():
+        lines += ["## Summary", ""] + [f"    {s}" for s in summary.read_text().splitlines()]
+        lines.append("")
+    scene = directory / "scene.toml"
+    if scene.is_file():
+        lines += ["## Scene", "", "```toml", scene.read_text().rstrip(), "```", ""]
+    lines += [f"## Last history row ({n} increments, [history.csv](history.csv))", "",
+              "| quantity | value |", "|---|---|"]
+    lines += [f"| {k} | {v} |" for k, v in zip(header, last)]
+    lines.append("")
+    figures = sorted(directory.glob("*.png"))
+    if figures:
+        lines += ["## Figures", ""]
+        for fig in figures:
+            lines += [f"![{fig.stem}]({fig.name})", ""]
+    others = [p.name for p in (directory / VERSIONS_FILE, directory / "log.csv")
+              if p.is_file()]
+    if others:
+        lines += ["## Files", ""] + [f"* [{name}]({name})" for name in others] + [""]
+    out = directory / "report.md"
+    out.write_text("\n".join(lines))
+    return out
+
+
+def cmd_report(args) -> int:
+    out = build_report(args.dir)
+    print(f"wrote {out}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
+# parser and entry point
+# ---------------------------------------------------------------------------------------
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="soilbag", description=__doc__.splitlines()[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="See docs/cli.md for the scene file keys.")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("run", help="run the FE soilbag described by a scene file")
+    p.add_argument("scene", nargs="?", type=Path, default=None,
+                   help="scene file (TOML); default: the frictionless thesis soilbag")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output directory (default results/<scene name>)")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks (re-launches under mpirun)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("analytic", help="chapter-4 analytical soilbag models")
+    p.add_argument("--out", type=Path, default=None)
+    p.set_defaults(func=cmd_analytic)
+
+    from soilbag_fenicsx.element_test import TESTS
+
+    p = sub.add_parser("element-test", help="homogeneous element test on the kernel")
+    p.add_argument("test", choices=TESTS)
+    p.add_argument("--e0", type=float, required=True, help="initial void ratio")
+    p.add_argument("--p0", type=float, required=True, help="initial pressure (Pa)")
+    p.add_argument("--strain", type=float, required=True, help="total loading strain")
+    p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--polar", action="store_true", help="micro-polar law")
+    p.add_argument("--out", type=Path, default=None, help="CSV file")
+    p.set_defaults(func=cmd_element_test)
+
+    from soilbag_fenicsx.mesh_soilbag import KINDS
+
+    p = sub.add_parser("mesh", help="write the soilbag section as a gmsh .msh file")
+    p.add_argument("--kind", choices=KINDS, default="rounded")
+    p.add_argument("--h", type=float, default=0.005, help="element size (m)")
+    p.add_argument("--out", type=Path, required=True, help=".msh file")
+    p.set_defaults(func=cmd_mesh)
+
+    p = sub.add_parser("report", help="write DIR/report.md from a run directory")
+    p.add_argument("dir", type=Path)
+    p.set_defaults(func=cmd_report)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = parser()
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as exc:   # --help (0) or a usage error (2, message printed)
+        return int(exc.code or 0)
+    if args.command is None:
+        ap.print_help()
+        return 0
+    try:
+        return args.func(args)
+    except (SceneError, CliError, FileNotFoundError) as err:
+        print(f"soilbag {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

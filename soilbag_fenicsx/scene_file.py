@@ -1,0 +1,222 @@
+"""Scene files: a TOML description of one soilbag FE run (issue 9).
+
+Sections and keys (SI units: m, Pa); every key has a default, so an empty file (or no
+file) is the frictionless soilbag of thesis section 4.2.1 on the demo mesh (h = 5 mm,
+u2_end = 2.5 cm)::
+
+    [geometry]  kind = "rounded"|"stadium", B0, H0, r, h
+    [material]  e0, p_init, p_min, polar, d50
+    [bag]       E, t, sigma_limit, interface = "frictionless"|"interlocked",
+                coupling = "lagrange"|"penalty"
+    [loading]   u2_end, du_first
+    [output]    fields_every
+
+For ``kind = "stadium"`` ``B0`` is the total width (flat part ``B0* = B0 - H0`` plus two
+semicircles of diameter ``H0``) and ``r`` is ``H0/2`` (leave it out or give exactly that).
+
+:func:`load_scene` reads and validates a file, :func:`resolve_scene` validates a dict,
+:func:`write_scene` / :func:`dumps_scene` write the resolved scene back as TOML. Every
+problem raises :class:`SceneError` (a ValueError) naming the key, e.g.
+``bag.interface must be one of ['frictionless', 'interlocked'], got 'glued'``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+
+class SceneError(ValueError):
+    """An invalid scene file or value; the message names the offending key."""
+
+
+# (default, kind, constraint): kind is "float", "int", "bool" or "str";
+# constraint: "positive" (> 0), "nonneg" (>= 0), or a tuple of allowed strings.
+SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
+    "geometry": {
+        "kind": ("rounded", "str", ("rounded", "stadium")),
+        "B0": (0.40, "float", "positive"),
+        "H0": (0.10, "float", "positive"),
+        "r": (0.02, "float", "nonneg"),
+        "h": (0.005, "float", "positive"),
+    },
+    "material": {
+        "e0": (0.60, "float", "positive"),
+        "p_init": (1.0e4, "float", "nonneg"),
+        "p_min": (0.0, "float", "nonneg"),
+        "polar": (True, "bool", None),
+        "d50": (0.5e-3, "float", "positive"),
+    },
+    "bag": {
+        "E": (533.0e6, "float", "positive"),
+        "t": (0.3e-3, "float", "positive"),
+        "sigma_limit": (70.0e6, "float", "positive"),
+        "interface": ("frictionless", "str", ("frictionless", "interlocked")),
+        "coupling": ("lagrange", "str", ("lagrange", "penalty")),
+    },
+    "loading": {
+        "u2_end": (0.025, "float", "positive"),
+        "du_first": (5.0e-4, "float", "positive"),
+    },
+    "output": {
+        "fields_every": (0, "int", "nonneg"),
+    },
+}
+
+DESCRIPTIONS = {
+    "geometry.kind": "cross-section shape",
+    "geometry.B0": "width (m); total width for a stadium",
+    "geometry.H0": "height (m)",
+    "geometry.r": "corner radius (m), <= min(B0, H0)/2; H0/2 for a stadium",
+    "geometry.h": "element size (m); thesis 0.002",
+    "material.e0": "initial void ratio",
+    "material.p_init": "initial isotropic pressure (Pa)",
+    "material.p_min": "stiffness floor of f_s (Pa); 0 = the thesis law",
+    "material.polar": "micro-polar law (false: non-polar, Eq. 2.44)",
+    "material.d50": "mean grain diameter (m)",
+    "bag.E": "plane-strain modulus of the bag (Pa)",
+    "bag.t": "bag thickness (m)",
+    "bag.sigma_limit": "bag tensile strength (Pa)",
+    "bag.interface": "bag-soil interface",
+    "bag.coupling": "frictionless bag: Lagrange multiplier or lagged penalty",
+    "loading.u2_end": "final platen displacement (m)",
+    "loading.du_first": "first increment (m)",
+    "output.fields_every": "write ParaView fields every N increments (0 = never)",
+}
+
+
+def defaults() -> dict[str, dict[str, Any]]:
+    """The default scene (frictionless thesis soilbag, h = 5 mm)."""
+    return {sec: {k: spec[0] for k, spec in keys.items()} for sec, keys in SCHEMA.items()}
+
+
+def _check_value(name: str, value: Any, kind: str, constraint: Any) -> Any:
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SceneError(f"{name} must be a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise SceneError(f"{name} must be finite, got {value!r}")
+    elif kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SceneError(f"{name} must be an integer, got {value!r}")
+    elif kind == "bool":
+        if not isinstance(value, bool):
+            raise SceneError(f"{name} must be true or false, got {value!r}")
+    elif kind == "str":
+        if not isinstance(value, str):
+            raise SceneError(f"{name} must be a string, got {value!r}")
+    if constraint == "positive" and not value > 0:
+        raise SceneError(f"{name} must be > 0, got {value!r}")
+    if constraint == "nonneg" and not value >= 0:
+        raise SceneError(f"{name} must be >= 0, got {value!r}")
+    if isinstance(constraint, tuple) and value not in constraint:
+        raise SceneError(f"{name} must be one of {list(constraint)}, got {value!r}")
+    return value
+
+
+def resolve_scene(data: dict | None = None) -> dict[str, dict[str, Any]]:
+    """Validate ``data`` (as parsed from TOML) and return the full scene with defaults."""
+    data = {} if data is None else data
+    if not isinstance(data, dict):
+        raise SceneError(f"a scene must be a table, got {type(data).__name__}")
+    scene = defaults()
+    for sec, values in data.items():
+        if sec not in SCHEMA:
+            raise SceneError(f"unknown section [{sec}]; allowed: {list(SCHEMA)}")
+        if not isinstance(values, dict):
+            raise SceneError(f"{sec} must be a section [{sec}], got {values!r}")
+        for key, value in values.items():
+            if key not in SCHEMA[sec]:
+                raise SceneError(f"unknown key {sec}.{key}; allowed in [{sec}]: "
+                                 f"{list(SCHEMA[sec])}")
+            _, kind, constraint = SCHEMA[sec][key]
+            scene[sec][key] = _check_value(f"{sec}.{key}", value, kind, constraint)
+    _cross_checks(scene, data)
+    return scene
+
+
+def _cross_checks(scene, data):
+    g = scene["geometry"]
+    if g["kind"] == "stadium":
+        if g["B0"] < g["H0"]:
+            raise SceneError(f"geometry.B0 must be >= geometry.H0 = {g['H0']!r} for a "
+                             f"stadium, got {g['B0']!r}")
+        given = data.get("geometry", {}).get("r")
+        if given is not None and not math.isclose(float(given), 0.5 * g["H0"]):
+            raise SceneError(f"geometry.r must be H0/2 = {0.5 * g['H0']!r} for a stadium "
+                             f"(or left out), got {given!r}")
+        g["r"] = 0.5 * g["H0"]
+    elif g["r"] > 0.5 * min(g["B0"], g["H0"]) * (1 + 1e-12):
+        raise SceneError(f"geometry.r must be <= min(B0, H0)/2 = "
+                         f"{0.5 * min(g['B0'], g['H0'])!r}, got {g['r']!r}")
+    if g["h"] > min(g["B0"], g["H0"]):
+        raise SceneError(f"geometry.h must be <= min(B0, H0) = {min(g['B0'], g['H0'])!r}, "
+                         f"got {g['h']!r}")
+    ld = scene["loading"]
+    if ld["du_first"] > ld["u2_end"]:
+        raise SceneError(f"loading.du_first must be <= loading.u2_end = {ld['u2_end']!r}, "
+                         f"got {ld['du_first']!r}")
+    if ld["u2_end"] >= g["H0"]:
+        raise SceneError(f"loading.u2_end must be < geometry.H0 = {g['H0']!r}, "
+                         f"got {ld['u2_end']!r}")
+
+
+def loads_scene(text: str) -> dict[str, dict[str, Any]]:
+    """Parse and validate TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"not valid TOML: {err}") from None
+    return resolve_scene(data)
+
+
+def load_scene(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
+    """Read and validate a scene file; ``None`` gives the default scene."""
+    if path is None:
+        return resolve_scene({})
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"scene file not found: {path}")
+    try:
+        return loads_scene(path.read_text())
+    except SceneError as err:
+        raise SceneError(f"{path}: {err}") from None
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)   # a valid TOML basic string for these values
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def dumps_scene(scene: dict, header: str | None = None) -> str:
+    """The scene as TOML text (``key = value`` lines, one table per section)."""
+    lines = []
+    if header:
+        lines += [f"# {line}" for line in header.splitlines()] + [""]
+    for sec in SCHEMA:
+        if sec not in scene:
+            continue
+        lines.append(f"[{sec}]")
+        for key, value in scene[sec].items():
+            lines.append(f"{key} = {_toml_value(value)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_scene(path: str | Path, scene: dict, header: str | None = None) -> Path:
+    """Write the (resolved) scene to ``path`` as TOML; returns the path."""
+    path = Path(path)
+    path.write_text(dumps_scene(copy.deepcopy(scene), header))
+    return path
