@@ -22,23 +22,17 @@ history and figures up to the last converged increment and says why.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import sys
-import time
 from pathlib import Path
 
-import numpy as np
-
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
-from soilbag_fenicsx import analytical
-from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
+from soilbag_fenicsx.fem.stepping import StepControl
 from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
-
-THESIS_U2_LIMIT = 0.019   # m, frictionless FE of the thesis (section 4.2.1)
+from soilbag_fenicsx.soilbag_report import run_and_report
 
 
 def parse(argv):
@@ -62,218 +56,18 @@ def parse(argv):
 
 def main(argv=None):
     args = parse(argv)
-    out = args.out
-    out.mkdir(parents=True, exist_ok=True)
     sm = build_mesh("rounded", h=args.h)
-    rank0 = sm.comm.rank == 0
-    echo = print if rank0 else None
-    stats = sm.statistics()
-    if rank0:
-        print(f"mesh: {stats['cells']} cells, h = {args.h * 100:.2f} cm, L0 = "
-              f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
+    echo = print if sm.comm.rank == 0 else None
+    if echo:
+        stats = sm.statistics()
+        echo(f"mesh: {stats['cells']} cells, h = {args.h * 100:.2f} cm, L0 = "
+             f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
     params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min)
     law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
                     interface=args.interface, bag_coupling=args.coupling)
-    control = StepControl(args.du, 1e-6, 2e-3)
-    t0 = time.perf_counter()
-    stop = "reached the final displacement"
-    try:
-        hist, log = scene.run(args.u2, control, out_dir=out, fields_every=args.fields,
-                              echo=echo)
-        rows = log.rows
-    except StepSizeError as err:
-        hist, rows = scene.history, err.history.rows
-        stop = f"stopped: {err}"
-    wall = time.perf_counter() - t0
-    bands = _bands(scene)
-    dist = _gather_distribution(scene)
-    if rank0:
-        _write_log(out / "log.csv", rows)
-        _figures(out, hist, sm)
-        _deformed(out / "deformed_e.png", scene)
-        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
-        _summary(out / "summary.txt", hist, stop, wall, stats, bands)
-        print((out / "summary.txt").read_text())
-    elif sm.comm.size > 1:
-        _deformed(None, scene)   # collective gather
-    return hist
-
-
-def _write_log(path, rows):
-    if not rows:
-        return
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-
-
-def _limit_u2(hist):
-    """u2 at which the largest bag stress first reaches sigma_limit (None if never)."""
-    for st in hist:
-        if st.sigma_bag_max >= 0.999 * BagParameters().sigma_limit:
-            return st.u2
-    return None
-
-
-def _bands(scene):
-    """Shear-band estimate from the void ratio field (collective; result on rank 0)."""
-    from soilbag_fenicsx import shear_bands
-    from soilbag_fenicsx.fem.output import projected_cell_gradient
-
-    e, g = projected_cell_gradient(scene.problem, scene.problem.e_n)
-    comm = scene.comm
-    parts = comm.gather((e, g), root=0)
-    if comm.rank != 0:
-        return None
-    e = np.concatenate([p[0] for p in parts])
-    g = np.concatenate([p[1] for p in parts])
-    return shear_bands.estimate(e, g)
-
-
-def _gather_distribution(scene):
-    """sigma_bag along the bag (interlocked) or None (uniform); gathered on rank 0."""
-    if not hasattr(scene.bag, "distribution"):
-        return None
-    x, s = scene.bag.distribution()
-    parts = scene.comm.gather((x, s), root=0)
-    if scene.comm.rank != 0:
-        return None
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-
-
-def _bag_distribution(path, dist, scene):
-    """sigma_bag against the position along the circumference (cf. Figs. 4.13, 4.28)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    last = scene.history[-1]
-    fig, ax = plt.subplots(figsize=(7, 4))
-    if dist is None:
-        ax.axhline(last.sigma_bag / 1e6, color="k", label="frictionless: uniform")
-        ax.set_xlim(-180, 180)
-    else:
-        x, s = dist
-        H0 = scene.H0
-        angle = np.degrees(np.arctan2(x[:, 1] - H0 / 2, x[:, 0]))
-        order = np.argsort(angle)
-        ax.plot(angle[order], s[order] / 1e6, "k.-", ms=3, label="interlocked")
-    ax.axhline(BagParameters().sigma_limit / 1e6, color="r", ls="--", label="sigma_limit")
-    ax.set(xlabel="position angle around the centre (deg; 0 = right side, 90 = top)",
-           ylabel="sigma_bag (MPa)", title=f"bag stress at u2 = {last.u2 * 100:.2f} cm")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-
-
-def _summary(path, hist, stop, wall, stats, bands=None):
-    last = hist[-1]
-    u2_lim = _limit_u2(hist)
-    lines = [
-        f"run: {stop}",
-        f"mesh: {stats['cells']} cells (h = {stats['h'] * 100:.2f} cm), wall time {wall:.0f} s",
-        f"last u2 = {last.u2 * 100:.3f} cm: F_v = {last.F_v / 1e3:.1f} kN/m, p_v = "
-        f"{last.p_v / 1e3:.0f} kPa, sigma_bag = {last.sigma_bag / 1e6:.2f} MPa (min "
-        f"{last.sigma_bag_min / 1e6:.2f}, max {last.sigma_bag_max / 1e6:.2f}), "
-        f"dL/L0 = {last.dL_over_L0:.4f}, dV/V0 = {last.dV_over_V0:.2e}",
-        ("sigma_limit first reached at u2 = "
-         f"{u2_lim * 100:.2f} cm (thesis FE: {THESIS_U2_LIMIT * 100:.1f} cm)")
-        if u2_lim is not None else
-        f"sigma_limit not reached up to u2 = {last.u2 * 100:.2f} cm (thesis FE: "
-        f"{THESIS_U2_LIMIT * 100:.1f} cm)",
-    ]
-    if bands is not None:
-        d50 = QUARTZ_SAND.d50
-        lines.append(
-            f"shear bands (void ratio, see soilbag_fenicsx.shear_bands): inclination "
-            f"{bands.inclination_deg:.1f} deg (thesis 51-59), thickness "
-            f"{bands.thickness * 1e3:.1f} mm = {bands.thickness / d50:.1f} d50 (thesis "
-            f"12.5-16 d50), e background {bands.e_background:.3f}, peak {bands.e_peak:.3f}")
-    path.write_text("\n".join(lines) + "\n")
-
-
-def _figures(out, hist, sm):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    u2 = np.array([s.u2 for s in hist])
-    ua = np.linspace(1e-6, max(u2.max(), 1e-4), 200)
-    B0, H0 = sm.B0, sm.H0
-    ml = analytical.matsuoka_liu(ua, B0, H0)
-    sc = analytical.semicircle(ua, analytical.semicircle_initial_state(B0, H0, "A").B0_star, H0)
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].plot(u2 * 100, [s.dL_over_L0 for s in hist], "k-o", ms=3, label="FE")
-    ax[0].plot(ua * 100, ml.dL_over_L0, "b--", label="Matsuoka & Liu")
-    ax[0].plot(ua * 100, sc.dL_over_L0, "g:", label="semicircle A")
-    ax[0].set(xlabel="u2 (cm)", ylabel="dL/L0", title="(a) perimeter")
-    ax[1].plot(u2 * 100, [s.sigma_bag / 1e6 for s in hist], "k-o", ms=3, label="FE")
-    ax[1].plot(ua * 100, ml.sigma_bag / 1e6, "b--", label="Matsuoka & Liu")
-    ax[1].plot(ua * 100, sc.sigma_bag / 1e6, "g:", label="semicircle A")
-    ax[1].set(xlabel="u2 (cm)", ylabel="sigma_bag (MPa)", title="(b) bag stress")
-    for a in ax:
-        a.grid(alpha=0.3)
-        a.legend()
-    fig.suptitle("Frictionless soilbag (cf. thesis Fig. 4.14)")
-    fig.tight_layout()
-    fig.savefig(out / "fig4_14_bag.png", dpi=130)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].plot(u2 * 100, [s.p_v / 1e3 for s in hist], "k-o", ms=3, label="FE top, mean")
-    ax[0].plot(u2 * 100, [s.p_v_bottom / 1e3 for s in hist], "r-", lw=1, label="FE bottom")
-    ax[0].plot(ua * 100, ml.p_v / 1e3, "b--", label="Matsuoka & Liu (K = 3)")
-    ax[0].plot(ua * 100, sc.p_v / 1e3, "g:", label="semicircle A (K = 3)")
-    ax[0].set(xlabel="u2 (cm)", ylabel="p_v (kPa)", title="(a) vertical pressure")
-    ax[1].plot(u2 * 100, [s.dV_over_V0 * 100 for s in hist], "k-o", ms=3)
-    ax[1].set(xlabel="u2 (cm)", ylabel="dV/V0 (%)", title="(b) volume change")
-    for a in ax:
-        a.grid(alpha=0.3)
-    ax[0].legend()
-    fig.suptitle("Frictionless soilbag (cf. thesis Fig. 4.15)")
-    fig.tight_layout()
-    fig.savefig(out / "fig4_15_pv_volume.png", dpi=130)
-    plt.close(fig)
-
-
-def _deformed(path, scene):
-    """Deformed mesh coloured by the cell-mean void ratio (gathered on rank 0)."""
-    from soilbag_fenicsx.fem.output import cell_averages
-
-    P = scene.problem
-    msh = P.mesh
-    x = msh.geometry.x[:, :2]
-    cells = msh.geometry.dofmaps[0][: P.rule.cells.size]
-    e = cell_averages(P.rule, P.e_n)[:, 0]
-    tri = x[cells]
-    parts = msh.comm.gather((tri, e), root=0)
-    if path is None or msh.comm.rank != 0:
-        return
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import PolyCollection
-
-    tri = np.concatenate([p[0] for p in parts])
-    e = np.concatenate([p[1] for p in parts])
-    fig, ax = plt.subplots(figsize=(10, 3.2))
-    pc = PolyCollection(tri * 100, array=e, cmap="viridis", edgecolors="face", linewidths=0.2)
-    ax.add_collection(pc)
-    ax.autoscale()
-    ax.set_aspect("equal")
-    ax.set(xlabel="x1 (cm)", ylabel="x2 (cm)",
-           title=f"void ratio at u2 = {scene.history[-1].u2 * 100:.2f} cm")
-    fig.colorbar(pc, ax=ax, label="e")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    return run_and_report(scene, args.u2, StepControl(args.du, 1e-6, 2e-3), args.out,
+                          fields_every=args.fields, echo=echo)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ import os
 import platform
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
@@ -110,15 +109,16 @@ def cmd_run(args) -> int:
 def run_scene(scene: dict, out: Path, source=None):
     """Run the FE soilbag of a resolved scene into ``out`` (collective under MPI).
 
-    Writes scene.toml and versions.txt, then history.csv, log.csv, the figures and
-    summary.txt of ``demos/ch4_soilbag_frictionless.py``. Returns the history."""
+    Writes scene.toml and versions.txt, then the results of
+    `soilbag_fenicsx.soilbag_report.run_and_report`. Returns the history."""
     from mpi4py import MPI
 
-    from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
+    from soilbag_fenicsx.fem.stepping import StepControl
     from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
     from soilbag_fenicsx.material.truss import BagParameters
     from soilbag_fenicsx.mesh_soilbag import build_mesh
     from soilbag_fenicsx.scenes.soilbag import Soilbag
+    from soilbag_fenicsx.soilbag_report import run_and_report
 
     comm = MPI.COMM_WORLD
     rank0 = comm.rank == 0
@@ -131,11 +131,6 @@ def run_scene(scene: dict, out: Path, source=None):
                               max(2e-3, ld["du_first"]))
     except ValueError as err:
         raise SceneError(str(err)) from None
-    demo = _load_demo("ch4_soilbag_frictionless")
-    # the demo's summary and bag-stress figure use its module globals for the bag
-    # strength and d50: point this private copy at the scene's values
-    demo.BagParameters = lambda: bag
-    demo.QUARTZ_SAND = params
     if rank0:
         out.mkdir(parents=True, exist_ok=True)
         write_scene(out / "scene.toml", scene,
@@ -156,28 +151,8 @@ def run_scene(scene: dict, out: Path, source=None):
     law = HypoplasticLaw(params, IntegratorSettings(polar=m["polar"]))
     fe = Soilbag(sm, law, e0=m["e0"], p_init=m["p_init"], bag=bag,
                  interface=b["interface"], bag_coupling=b["coupling"])
-    t0 = time.perf_counter()
-    stop = "reached the final displacement"
-    try:
-        hist, log = fe.run(ld["u2_end"], control, out_dir=out,
-                           fields_every=scene["output"]["fields_every"], echo=echo)
-        rows = log.rows
-    except StepSizeError as err:
-        hist, rows = fe.history, err.history.rows
-        stop = f"stopped: {err}"
-    wall = time.perf_counter() - t0
-    bands = demo._bands(fe)
-    dist = demo._gather_distribution(fe)
-    if rank0:
-        demo._write_log(out / "log.csv", rows)
-        demo._figures(out, hist, sm)
-        demo._deformed(out / "deformed_e.png", fe)
-        demo._bag_distribution(out / "bag_stress_along_circumference.png", dist, fe)
-        demo._summary(out / "summary.txt", hist, stop, wall, stats, bands)
-        print((out / "summary.txt").read_text(), flush=True)
-    elif comm.size > 1:
-        demo._deformed(None, fe)   # collective gather
-    return hist
+    return run_and_report(fe, ld["u2_end"], control, out,
+                          fields_every=scene["output"]["fields_every"], echo=echo)
 
 
 # ---------------------------------------------------------------------------------------
