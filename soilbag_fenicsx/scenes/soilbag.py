@@ -25,6 +25,7 @@ An equilibration increment at u2 = 0 checks it. F_v is the platen reaction.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -252,6 +253,8 @@ class Soilbag:
                 writer.write(st.__dict__)
         count = [0]
         log = StepLog()
+        t_start = time.perf_counter()
+        u2_start = self.history[-1].u2
 
         def on_commit(lam, rec):
             st = self._record(lam, rec)
@@ -261,8 +264,12 @@ class Soilbag:
             if fields and count[0] % fields_every == 0:
                 fields.write(lam, log.rows[-1]["d_lambda"])
             if echo:
-                echo(f"u2 = {lam * 100:.3f} cm: F_v = {st.F_v / 1e3:.2f} kN/m, "
-                     f"sigma_bag = {st.sigma_bag / 1e6:.2f} MPa, {rec.iterations} it")
+                elapsed = time.perf_counter() - t_start
+                done = (lam - u2_start) / (u2_end - u2_start)
+                left = elapsed * (1.0 - done) / done if done > 0 else math.nan
+                echo(f"u2 = {lam * 100:.3f} cm ({done:.0%}): F_v = {st.F_v / 1e3:.2f} kN/m, "
+                     f"sigma_bag = {st.sigma_bag / 1e6:.2f} MPa, {rec.iterations} it, "
+                     f"{elapsed:.0f} s, about {left:.0f} s left at this pace")
 
         try:
             run_steps(self.problem, u2_end, control, on_commit=on_commit, log=log,
