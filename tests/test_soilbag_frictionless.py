@@ -147,3 +147,13 @@ def test_lagrange_and_lagged_penalty_bag_couplings_agree():
     assert b.F_v == pytest.approx(a.F_v, rel=1e-6)
     assert b.T == pytest.approx(a.T, rel=1e-6)
     assert it_a <= 5 < it_b          # measured: 4 against about 20
+
+
+def test_confinement_release_ramps_the_confining_pressure_to_zero():
+    sm = build_mesh("rounded", h=0.02)
+    scene = Soilbag(sm, HypoplasticLaw(), p_init=1e4, confinement_release=1e-3)
+    P = scene.problem
+    (load,) = P.pressures
+    for lam, expected in ((0.0, 1e4), (5e-4, 5e3), (2e-3, 0.0)):
+        P.prepare(lam, 0.0)
+        assert float(load.constant.value) == pytest.approx(expected)

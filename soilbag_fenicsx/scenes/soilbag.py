@@ -73,12 +73,15 @@ class Soilbag:
     law         point law of `soilbag_fenicsx.material.laws`
     e0, p_init  initial void ratio and isotropic pressure (Pa)
     bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty"
+    confinement_release
+                platen displacement (m) over which the confining pressure of the
+                "confined" initial state is ramped linearly to zero (None: kept)
     """
 
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
-                 rotation_penalty=None, large=True, u_degree=2, w_degree=1, quad_degree=2,
-                 petsc_options=None):
+                 rotation_penalty=None, confinement_release=None, large=True, u_degree=2,
+                 w_degree=1, quad_degree=2, petsc_options=None):
         if p_init < 0:
             raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
         self.sm = sm
@@ -102,7 +105,11 @@ class Soilbag:
         if initial == "confined" and p_init > 0:
             # a uniform tension cannot balance -p_init on flat sides: a confining pressure
             # p_init on the bag holds it, and the bag starts stress free
-            P.add_pressure(lambda lam: p_init, sm.ds("bag"))
+            if confinement_release is None:
+                P.add_pressure(lambda lam: p_init, sm.ds("bag"))
+            else:
+                P.add_pressure(lambda lam: p_init * max(0.0, 1.0 - lam / confinement_release),
+                               sm.ds("bag"))
         T0 = p_init * sm.r if initial == "pretensioned" else 0.0
         if interface == "frictionless":
             self.bag = UniformTensionBag(P, sm.ds("bag"), bag, T0=T0, coupling=bag_coupling)
