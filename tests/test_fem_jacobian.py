@@ -12,6 +12,7 @@ from mpi4py import MPI
 
 from soilbag_fenicsx.fem.problem import CosseratProblem
 from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
+from fd_jacobian import central_difference_jacobian  # noqa: E402
 
 
 @pytest.mark.parametrize("polar,large", [(True, True), (False, True), (True, False)])
@@ -37,15 +38,6 @@ def test_jacobian_matches_finite_differences(polar, large):
     assert np.all(np.isfinite(b.getArray()))
     snes.computeJacobian(x, A)
     J = A.convert("dense").getDenseArray()
-    n = x0.size
-    Jfd = np.zeros((n, n))
-    h = 1e-11
-    for j in range(n):
-        for sgn in (1, -1):
-            xp = x0.copy()
-            xp[j] += sgn * h
-            x.setArray(xp)
-            snes.computeFunction(x, b)
-            Jfd[:, j] += sgn * b.getArray() / (2 * h)
+    Jfd = central_difference_jacobian(snes, x, b, x0, lambda j: 1e-11)
     scale = np.abs(Jfd).max()
     assert np.abs(J - Jfd).max() < 1e-7 * scale    # measured ~1e-9

@@ -30,6 +30,7 @@ from mpi4py import MPI
 from soilbag_fenicsx.fem.column import CosseratColumn, interval_column
 from soilbag_fenicsx.fem.stepping import StepControl, run_steps
 from soilbag_fenicsx.material import LinearCosseratElastic
+from fd_jacobian import central_difference_jacobian  # noqa: E402
 
 MPIRUN = Path(sys.executable).parent / "mpirun"
 
@@ -137,15 +138,7 @@ def test_column_jacobian_matches_finite_differences(polar, large):
     snes.computeFunction(x, b)
     snes.computeJacobian(x, A)
     J = A.convert("dense").getDenseArray()
-    Jfd = np.zeros_like(J)
-    h = 1e-11
-    for j in range(x0.size):
-        for sgn in (1, -1):
-            xp = x0.copy()
-            xp[j] += sgn * h
-            x.setArray(xp)
-            snes.computeFunction(x, b)
-            Jfd[:, j] += sgn * b.getArray() / (2 * h)
+    Jfd = central_difference_jacobian(snes, x, b, x0, lambda j: 1e-11)
     assert np.abs(J - Jfd).max() < 1e-7 * np.abs(Jfd).max()    # measured 1.5e-9 to 4e-9
 
 

@@ -8,6 +8,7 @@ from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings, LinearC
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
+from fd_jacobian import central_difference_jacobian  # noqa: E402
 
 
 def test_truss_law_elastic_ideally_plastic_no_compression():
@@ -62,15 +63,8 @@ def test_bag_coupling_jacobian_matches_finite_differences():
     snes.computeJacobian(x, A)
     J = A.convert("dense").getDenseArray()
     n = x0.size
-    Jfd = np.zeros((n, n))
-    for j in range(n):
-        h = 1e-9 if j < P.w_owned_size else 1e-6 * max(1.0, abs(x0[j]))
-        for sgn in (1, -1):
-            xp = x0.copy()
-            xp[j] += sgn * h
-            x.setArray(xp)
-            snes.computeFunction(x, b)
-            Jfd[:, j] += sgn * b.getArray() / (2 * h)
+    Jfd = central_difference_jacobian(
+        snes, x, b, x0, lambda j: 1e-9 if j < P.w_owned_size else 1e-6 * max(1.0, abs(x0[j])))
     # Dirichlet rows are identity in J but not in the raw residual differences
     free = np.ones(n, bool)
     for bc in P._dirichlet:
