@@ -92,8 +92,11 @@ def _dyadic_factor(err, tol):
     """
     if err <= 0.0:
         return 4.0
-    k = math.floor(math.log2(0.9 * (tol / err) ** (1.0 / 3.0)))
-    return 2.0 ** max(-6, min(2, k))
+    r = 0.9 * (tol / err) ** (1.0 / 3.0)
+    f = 4.0
+    while f > r and f > 1.0 / 64.0:
+        f *= 0.5
+    return f
 
 
 @numba.njit(cache=True)
