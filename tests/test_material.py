@@ -42,21 +42,20 @@ def test_quartz_sand_defaults_are_the_thesis_values():
     assert (p.h_s, p.alpha, p.beta, p.n, p.d50) == (190e6, 0.11, 1.05, 0.4, 0.5e-3)
 
 
-def _central_difference_tangent(S, e, D, dW, settings, h=1e-9):
-    """dS/dD and dS/dW by central differences of the update, at a tight tolerance."""
-    tight = dataclasses.replace(settings, tol=1e-12, eps_tol=1e-13)
+def _central_difference_tangent(S, e, D, dW, settings, h=1e-9, params=QUARTZ_SAND):
+    """dS/dD and dS/dW by central differences of the update with ``settings``."""
     C = np.zeros((7, 7))
-    scale = np.where(np.arange(7) < 5, 1.0, 1.0 / QUARTZ_SAND.d50)
+    scale = np.where(np.arange(7) < 5, 1.0, 1.0 / params.d50)
+
+    def end(Dx, dWx):
+        return update(S, e, Dx, dWx, params=params, settings=settings, tangent=False).S[0]
+
     for j in range(7):
         dp, dm = D.copy(), D.copy()
         dp[j] += h * scale[j]
         dm[j] -= h * scale[j]
-        sp = update(S, e, dp, dW, settings=tight, tangent=False).S[0]
-        sm = update(S, e, dm, dW, settings=tight, tangent=False).S[0]
-        C[:, j] = (sp - sm) / (2 * h * scale[j])
-    sp = update(S, e, D, dW + h, settings=tight, tangent=False).S[0]
-    sm = update(S, e, D, dW - h, settings=tight, tangent=False).S[0]
-    return C, (sp - sm) / (2 * h)
+        C[:, j] = (end(dp, dW) - end(dm, dW)) / (2 * h * scale[j])
+    return C, (end(D, dW + h) - end(D, dW - h)) / (2 * h)
 
 
 @pytest.mark.parametrize("scheme", ["rk23", "theta"])
@@ -67,7 +66,8 @@ def test_consistent_tangent_matches_finite_differences(scheme, polar):
     D, dW = D_POLAR, 2e-5
     res = update(S, 0.62, D, dW, settings=settings)
     assert res.ok
-    C_fd, cw_fd = _central_difference_tangent(S, 0.62, D, dW, settings)
+    tight = dataclasses.replace(settings, tol=1e-12, eps_tol=1e-13)
+    C_fd, cw_fd = _central_difference_tangent(S, 0.62, D, dW, tight)
     scale = np.abs(C_fd).max()
     assert np.abs(res.C[0] - C_fd).max() / scale < 1e-4
     assert np.abs(res.C_spin[0] - cw_fd).max() / np.abs(cw_fd).max() < 1e-4
@@ -214,24 +214,11 @@ def test_stiffness_floor_is_off_by_default_and_exact_in_its_jacobian():
     assert plain.ok and floored.ok
     # the floor stiffens the response at p << p_min, and its tangent stays consistent
     assert np.abs(floored.S[0] - low).max() > 2 * np.abs(plain.S[0] - low).max()
-    C_fd, _ = _central_difference_tangent_params(low, 0.62, D, floored_params)
-    assert np.abs(floored.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
-
-
-def _central_difference_tangent_params(S, e, D, params, h=1e-10):
     # same settings as the update: its dyadic sub-step schedule is piecewise constant, so
     # tiny perturbations do not switch it (a tight tolerance would, at these low stresses)
-    tight = IntegratorSettings()
-    C = np.zeros((7, 7))
-    scale = np.where(np.arange(7) < 5, 1.0, 1.0 / params.d50)
-    for j in range(7):
-        dp, dm = D.copy(), D.copy()
-        dp[j] += h * scale[j]
-        dm[j] -= h * scale[j]
-        C[:, j] = (update(S, e, dp, params=params, settings=tight, tangent=False).S[0]
-                   - update(S, e, dm, params=params, settings=tight, tangent=False).S[0]
-                   ) / (2 * h * scale[j])
-    return C, None
+    C_fd, _ = _central_difference_tangent(low, 0.62, D, 0.0, IntegratorSettings(), h=1e-10,
+                                          params=floored_params)
+    assert np.abs(floored.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
 
 
 @pytest.mark.parametrize("scale", [1.0, 30.0, 300.0])
