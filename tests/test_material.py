@@ -144,18 +144,27 @@ def test_points_are_independent_and_vectorized():
     np.testing.assert_array_equal(res.C[1], single.C[0])
 
 
-@pytest.mark.parametrize("scheme", ["rk23", "theta"])
-def test_polar_strain_path_matches_independent_integration(scheme):
-    """Strain-controlled path with curvature and non-symmetric strain (all polar terms)."""
-    rate_D = np.array([-1.0, 0.4, 0.0, 0.7, -0.3, 60.0, -40.0])   # per unit time, k in 1/m
-    w = 0.2
-    T, steps = 0.02, 100
-    eps = np.array([[rate_D[0], rate_D[3], 0], [rate_D[4], rate_D[1], 0], [0, 0, 0]])
-    kap = np.array([rate_D[5], rate_D[6], 0.0])
+#: strain-rate path with curvature and non-symmetric strain, per unit time (k in 1/m)
+POLAR_RATE = np.array([-1.0, 0.4, 0.0, 0.7, -0.3, 60.0, -40.0])
+
+
+def _reference_polar_path(w, T):
+    """solve_ivp end state of POLAR_RATE with spin rate w over time T from S_ISO, e = 0.65."""
+    r = POLAR_RATE
+    eps = np.array([[r[0], r[3], 0], [r[4], r[1], 0], [0, 0, 0]])
+    kap = np.array([r[5], r[6], 0.0])
     W = np.array([[0, w, 0], [-w, 0, 0], [0, 0, 0.0]])
     sol = integrate_path(-P0 * np.eye(3), 0.65, lambda s, m, e: (eps, kap, W), T,
                          QUARTZ_SAND, True, t_eval=[T])
-    S_ref, e_ref = to_kernel_layout(sol.y[:, -1])
+    return to_kernel_layout(sol.y[:, -1])
+
+
+@pytest.mark.parametrize("scheme", ["rk23", "theta"])
+def test_polar_strain_path_matches_independent_integration(scheme):
+    """Strain-controlled path with curvature and non-symmetric strain (all polar terms)."""
+    w, T, steps = 0.2, 0.02, 100
+    S_ref, e_ref = _reference_polar_path(w, T)
+    rate_D = POLAR_RATE
     S, e = S_ISO.copy(), 0.65
     settings = IntegratorSettings(scheme=scheme)
     for _ in range(steps):
@@ -185,14 +194,9 @@ def test_hi_options():
 def test_spin_is_applied_to_second_order():
     """Regression: a single rotation before the integration made the spin error first
     order in the increment; the symmetric half/half split is second order."""
-    rate_D = np.array([-1.0, 0.4, 0.0, 0.7, -0.3, 60.0, -40.0])
     w, T = 5.0, 0.02
-    eps = np.array([[rate_D[0], rate_D[3], 0], [rate_D[4], rate_D[1], 0], [0, 0, 0]])
-    kap = np.array([rate_D[5], rate_D[6], 0.0])
-    W = np.array([[0, w, 0], [-w, 0, 0], [0, 0, 0.0]])
-    sol = integrate_path(-P0 * np.eye(3), 0.65, lambda s, m, e: (eps, kap, W), T,
-                         QUARTZ_SAND, True, t_eval=[T])
-    S_ref, _ = to_kernel_layout(sol.y[:, -1])
+    S_ref, _ = _reference_polar_path(w, T)
+    rate_D = POLAR_RATE
     errors = []
     for n in (10, 30):
         S, e = S_ISO.copy(), 0.65

@@ -60,18 +60,25 @@ def _finite_status(S, e):
     return OK if math.isfinite(e) else NOT_FINITE
 
 
+@numba.njit(cache=True, inline="always")
+def _stress_status(S, e):
+    """(status, tr sigma): NOT_FINITE, TENSION (tr sigma >= 0) or OK."""
+    status = _finite_status(S, e)
+    tr = S[0] + S[1] + S[2]
+    if status == OK and tr >= 0.0:
+        status = TENSION
+    return status, tr
+
+
 @numba.njit(cache=True)
 def admissibility(S, e, p):
     """Status of the state (S, e): OK, TENSION, E_BELOW_ED, E_ABOVE_EI or NOT_FINITE.
 
     Admissible: tr(sigma) < 0 and e_d <= e <= e_i with Eq. 2.41 at the current pressure.
     """
-    status = _finite_status(S, e)
+    status, tr = _stress_status(S, e)
     if status != OK:
         return status
-    tr = S[0] + S[1] + S[2]
-    if tr >= 0.0:
-        return TENSION
     return _void_ratio_status(e, math.exp(-((-tr / p[P_HS]) ** p[P_N])), p)
 
 
@@ -100,12 +107,9 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     nn = p[P_N]
     alpha = p[P_ALPHA]
     beta = p[P_BETA]
-    status = _finite_status(S, e)
+    status, tr = _stress_status(S, e)
     if status != OK:
         return status
-    tr = S[0] + S[1] + S[2]
-    if tr >= 0.0:
-        return TENSION
     pr = -tr / p[P_HS]
     prn = pr ** nn
     g = math.exp(-prn)
