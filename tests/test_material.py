@@ -20,7 +20,7 @@ D_POLAR = np.array([-1.0e-4, 0.6e-4, 0.0, 0.4e-4, -0.2e-4, 0.05, -0.08])  # k in
 @pytest.mark.parametrize("name,value", [
     ("phi_c", 0.0), ("phi_c", 95.0), ("h_s", -1.0), ("n", 1.2), ("e_d0", -0.1),
     ("e_c0", 0.4), ("e_i0", 0.7), ("alpha", 0.6), ("beta", 0.9), ("d50", 0.0),
-    ("a_m", -1.0), ("hi", "other"), ("h_s", float("nan")),
+    ("a_m", -1.0), ("hi", "other"), ("h_s", float("nan")), ("p_cut", -1.0),
 ])
 def test_bad_parameters_name_the_parameter(name, value):
     with pytest.raises(ValueError, match=name):
@@ -243,3 +243,50 @@ def test_tangent_exact_when_the_update_takes_several_substeps(scale):
         C[:, j] = (update(S_SHEARED, 0.62, dp, tangent=False).S[0]
                    - update(S_SHEARED, 0.62, dm, tangent=False).S[0]) / (2 * h * sc)
     assert np.abs(res.C[0] - C).max() / np.abs(C).max() < 1e-6, res.substeps
+
+
+# ---- tension cut-off (HypoplasticParameters.p_cut) ----
+CUT = dataclasses.replace(QUARTZ_SAND, p_cut=100.0)
+S_LOW = np.array([-10e3, -12e3, -11e3, 500.0, 500.0, 0.2, -0.1])
+D_OPEN = np.array([6e-3, 3e-3, 0.0, 3e-4, 3e-4, 0.0, 0.0])    # extension to zero stress
+
+
+def test_without_cutoff_extension_to_zero_stress_is_the_tension_failure():
+    res = update(S_LOW, 0.6, D_OPEN, 0.0)
+    assert res.status[0] == TENSION
+
+
+def test_cutoff_puts_an_opened_point_at_the_apex_with_zero_tangent():
+    res = update(S_LOW, 0.6, D_OPEN, 1e-3, params=CUT)
+    assert res.ok
+    # (the half spin after the integration rotates the isotropic apex: round-off only)
+    assert np.allclose(res.S[0], [-100.0, -100.0, -100.0, 0.0, 0.0, 0.0, 0.0], rtol=0, atol=1e-10)
+    assert np.all(res.C[0] == 0.0) and np.abs(res.C_spin[0]).max() < 1e-6
+    # the void ratio still follows Eq. 2.70
+    assert res.e[0] == pytest.approx(1.6 * np.exp(D_OPEN[:3].sum()) - 1.0, rel=1e-14)
+    # and a further opening increment keeps it there
+    again = update(res.S, res.e, D_OPEN, 0.0, params=CUT)
+    assert again.ok and np.allclose(again.S, res.S, rtol=0, atol=1e-10)
+
+
+def test_cutoff_does_not_change_increments_that_stay_above_it():
+    D = 0.2 * D_OPEN
+    plain, cut = update(S_LOW, 0.6, D, 2e-4), update(S_LOW, 0.6, D, 2e-4, params=CUT)
+    assert -plain.S[0, :3].sum() / 3 > 5 * CUT.p_cut
+    assert np.array_equal(plain.S, cut.S) and np.array_equal(plain.C, cut.C)
+
+
+def test_compression_from_the_apex_follows_the_law_with_a_consistent_tangent():
+    apex = np.array([-100.0, -100.0, -100.0, 0.0, 0.0, 0.0, 0.0])
+    D = np.array([-2e-4, -1e-4, 0.0, 0.5e-4, 0.3e-4, 0.02, 0.0])
+    cut, plain = update(apex, 0.6, D, 0.0, params=CUT), update(apex, 0.6, D, 0.0)
+    assert cut.ok and -cut.S[0, :3].sum() > 3 * 100.0
+    assert np.array_equal(cut.S, plain.S)
+    C_fd, _ = _central_difference_tangent(apex, 0.6, D, 0.0, IntegratorSettings(), h=1e-10,
+                                          params=CUT)
+    assert np.abs(cut.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
+
+
+def test_cutoff_needs_the_rk23_scheme():
+    with pytest.raises(ValueError, match="p_cut"):
+        update(S_LOW, 0.6, D_OPEN, 0.0, params=CUT, settings=IntegratorSettings(scheme="theta"))

@@ -23,6 +23,13 @@ constant in the input), so the tangent is the derivative of the algorithm actual
 Eight directions are carried: the seven components of D and the spin dW. At a zero
 increment the update is not differentiable (the |D| term); there the tangent is the
 linear part L of the rate (central differences of the rate cancel the |D| term exactly).
+
+Tension cut-off (``HypoplasticParameters.p_cut`` > 0, rk23 only): when a sub-step would end
+below the mean pressure p_cut, or a stage reaches tension at the smallest sub-step, the
+state is put at the apex sigma = -p_cut 1, mu = 0 and the tangent rows are zeroed (the
+apex does not depend on the increment). If the rate at the apex still opens the point
+(tr of the stress rate >= 0), it stays there for the rest of the increment; otherwise the
+integration continues from the apex.
 """
 
 from __future__ import annotations
@@ -33,9 +40,10 @@ import numba
 import numpy as np
 
 from .hypoplastic import (JAC_COLS, JAC_D, JAC_E, NOT_FINITE, OK, SUBSTEP_CAP,
-                          SUBSTEP_FAILURE, admissibility, objective_rate, rotate_state)
+                          SUBSTEP_FAILURE, TENSION, admissibility, objective_rate,
+                          rotate_state)
 from .parameters import (I_ATOL, I_EPS_TIME, I_EPS_TOL, I_MAX_SUB, I_NITER, I_POLAR,
-                         I_SCHEME, I_THETA, I_TOL, P_D50)
+                         I_SCHEME, I_THETA, I_TOL, P_D50, P_PCUT)
 
 NS = 7           # stress components in S
 ND = 7           # components of the increment D
@@ -99,14 +107,33 @@ def _dyadic_factor(err, tol):
     return f
 
 
+@numba.njit(cache=True, inline="always")
+def _set_apex(y, pcut, Y, tangent):
+    """Put the state at the tension cut-off apex sigma = -p_cut 1, mu = 0; zero dy/d(D, dW)."""
+    for k in range(NS):
+        y[k] = -pcut if k < 3 else 0.0
+    if tangent:
+        for k in range(NS):
+            for m in range(NDIR):
+                Y[k, m] = 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _opening(rate):
+    """True if the stress rate does not increase the mean pressure (tr >= 0)."""
+    return rate[0] + rate[1] + rate[2] >= 0.0
+
+
 @numba.njit(cache=True)
 def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     """Bogacki-Shampine 3(2) over tau in [0, 1] from y (overwritten with the end state).
 
     With ``tangent``, Y (7, 8) holds dy/d(D, dW) on entry and on exit. Returns
-    (status, accepted sub-steps).
+    (status, accepted sub-steps). With the tension cut-off p_cut > 0 a point reaching
+    the apex is handled as described in the module docstring.
     """
     polar = st[I_POLAR] > 0.5
+    pcut = p[P_PCUT]
     tol = st[I_TOL]
     atol = st[I_ATOL]
     hmin = st[I_EPS_TIME]
@@ -127,7 +154,17 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     status = objective_rate(y, e0, D, p, polar, k1, J1, tangent, rw)
     if status != OK:
         return status, n
+    apex = pcut > 0.0 and -(y[0] + y[1] + y[2]) <= 3.0 * pcut and _opening(k1)
     while tau < 1.0 - 1.0e-14:
+        if apex:
+            _set_apex(y, pcut, Y, tangent)
+            status = objective_rate(y, g * gt - 1.0, D, p, polar, k1, J1, tangent, rw)
+            if status != OK:
+                return status, n
+            if _opening(k1):
+                return OK, n       # pulled apart: stays at the apex to the end
+            apex = False
+            h = max(h, 1.0 / 64.0)
         h = min(h, 1.0 - tau)
         q = math.exp(0.25 * h * ev)        # stage fractions 1/2, 3/4, 1 = 2, 3, 4 quarters
         q2 = q * q
@@ -181,10 +218,16 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
             if n > max_sub:
                 return SUBSTEP_CAP, n
             h *= _dyadic_factor(err, tol)
+            apex = pcut > 0.0 and -(y[0] + y[1] + y[2]) < 3.0 * pcut
         else:
             h *= 0.25 if status != OK else _dyadic_factor(err, tol)
             if h < hmin:
-                return (status if status != OK else SUBSTEP_FAILURE), n
+                if pcut > 0.0 and status == TENSION:
+                    apex = True    # the apex is reached within the smallest sub-step
+                else:
+                    return (status if status != OK else SUBSTEP_FAILURE), n
+    if apex:
+        _set_apex(y, pcut, Y, tangent)     # the last sub-step ended below p_cut
     return OK, n
 
 

@@ -13,8 +13,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 #: Positions in the packed parameter array passed to the kernels.
-P_PHIC, P_HS, P_N, P_EI0, P_ED0, P_EC0, P_ALPHA, P_BETA, P_D50, P_AM, P_HI, P_SINPHI, P_PRMIN = range(13)
-N_PARAMS = 13
+(P_PHIC, P_HS, P_N, P_EI0, P_ED0, P_EC0, P_ALPHA, P_BETA, P_D50, P_AM, P_HI, P_SINPHI, P_PRMIN,
+ P_PCUT) = range(14)
+N_PARAMS = 14
 
 HI_OPTIONS = ("thesis", "consistent")
 
@@ -41,6 +42,15 @@ class HypoplasticParameters:
     (-tr(sigma)/h_s)^(1-n) of f_s (Eq. 2.39) is evaluated at a mean pressure of at least
     p_min, which keeps the stiffness finite in nearly stress-free zones (e.g. where a
     soilbag corner leaves the platen). The default 0 is the law exactly as written.
+
+    ``p_cut`` (Pa) is a tension cut-off, also not a constant of the thesis. A cohesionless
+    granular material carries no tension, and the rate equations are singular at zero
+    stress. With ``p_cut`` > 0, a point whose integration would reach a mean pressure
+    below p_cut is put at the apex state sigma = -p_cut 1, mu = 0 (stress-free up to
+    p_cut) and stays there while the increment keeps pulling it apart; under compressive
+    loading it follows the law again from the apex. The void ratio always follows
+    Eq. 2.70. Only the ``rk23`` integrator implements it. The default 0 keeps the law as
+    written: reaching tension is the failure status TENSION.
     """
 
     phi_c: float = 30.0
@@ -55,10 +65,11 @@ class HypoplasticParameters:
     a_m: float = 1.0
     hi: str = "thesis"
     p_min: float = 0.0
+    p_cut: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("phi_c", "h_s", "n", "e_i0", "e_d0", "e_c0", "alpha", "beta", "d50", "a_m",
-                     "p_min"):
+                     "p_min", "p_cut"):
             value = getattr(self, name)
             _require(isinstance(value, (int, float)) and math.isfinite(value), name,
                      f"must be a finite number, got {value!r}")
@@ -74,6 +85,7 @@ class HypoplasticParameters:
         _require(self.a_m > 0.0, "a_m", f"must be > 0, got {self.a_m}")
         _require(self.hi in HI_OPTIONS, "hi", f"must be one of {HI_OPTIONS}, got {self.hi!r}")
         _require(self.p_min >= 0.0, "p_min", f"must be >= 0 (Pa), got {self.p_min}")
+        _require(self.p_cut >= 0.0, "p_cut", f"must be >= 0 (Pa), got {self.p_cut}")
 
     @property
     def h_i(self) -> float:
@@ -94,6 +106,7 @@ class HypoplasticParameters:
         p[P_HI] = self.h_i
         p[P_SINPHI] = math.sin(p[P_PHIC])
         p[P_PRMIN] = 3.0 * self.p_min / self.h_s
+        p[P_PCUT] = self.p_cut
         return p
 
     def limit_void_ratios(self, trace_sigma):

@@ -65,6 +65,8 @@ def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
     S (n, 7) = [s11, s22, s33, s12, s21, m31, m32] (Pa, N/m), e (n,),
     D (n, 7) = [d11, d22, d33, d12, d21, k31, k32] (-, 1/m), dW scalar or (n,) (rad).
     """
+    if params.p_cut > 0.0 and settings.scheme != "rk23":
+        raise ValueError(f"p_cut (tension cut-off) needs scheme 'rk23', got {settings.scheme!r}")
     S = _as_points(S, 7, "S")
     n = S.shape[0]
     D = _as_points(D, 7, "D")
