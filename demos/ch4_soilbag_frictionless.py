@@ -45,6 +45,8 @@ def parse(argv):
     ap.add_argument("--e0", type=float, default=0.60)
     ap.add_argument("--p-min", type=float, default=0.0,
                     help="stiffness floor of f_s (Pa); 0 = the thesis law as written")
+    ap.add_argument("--p-cut", type=float, default=0.0,
+                    help="tension cut-off of the soil (Pa, apex -p_cut 1); 0 = off")
     ap.add_argument("--non-polar", action="store_true", help="non-polar law (Eq. 2.44)")
     ap.add_argument("--coupling", choices=("lagrange", "penalty"), default="lagrange",
                     help="frictionless bag: Lagrange multiplier or lagged penalty")
@@ -62,7 +64,7 @@ def main(argv=None):
         stats = sm.statistics()
         echo(f"mesh: {stats['cells']} cells, h = {args.h * 100:.2f} cm, L0 = "
              f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
-    params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min)
+    params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min, p_cut=args.p_cut)
     law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
                     interface=args.interface, bag_coupling=args.coupling)

@@ -290,3 +290,20 @@ def test_compression_from_the_apex_follows_the_law_with_a_consistent_tangent():
 def test_cutoff_needs_the_rk23_scheme():
     with pytest.raises(ValueError, match="p_cut"):
         update(S_LOW, 0.6, D_OPEN, 0.0, params=CUT, settings=IntegratorSettings(scheme="theta"))
+
+
+def test_loose_stress_free_point_compacts_without_stress_until_e_i():
+    apex = np.array([-100.0, -100.0, -100.0, 0.0, 0.0, 0.0, 0.0])
+    e_loose = 1.25                                   # above e_i(p_cut) = 1.194
+    e_i = CUT.limit_void_ratios(-300.0)[0]
+    assert update(apex, e_loose, np.zeros(7)).status[0] == E_ABOVE_EI   # law as written
+    zero = update(apex, e_loose, np.zeros(7), params=CUT)
+    assert zero.ok and np.all(zero.C == 0.0)
+    small = -np.array([1e-3, 1e-3, 0.0, 0, 0, 0, 0])   # e stays above e_i
+    res = update(apex, e_loose, small, params=CUT)
+    assert res.ok and res.e[0] > e_i
+    assert np.allclose(res.S[0], apex, rtol=0, atol=1e-10) and np.all(res.C[0] == 0.0)
+    large = 20 * small                               # compacts past e_i: contact again
+    res = update(apex, e_loose, large, params=CUT)
+    assert res.ok and res.e[0] < e_i
+    assert -res.S[0, :3].sum() > 10 * 3 * CUT.p_cut

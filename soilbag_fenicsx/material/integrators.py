@@ -29,7 +29,10 @@ below the mean pressure p_cut, or a stage reaches tension at the smallest sub-st
 state is put at the apex sigma = -p_cut 1, mu = 0 and the tangent rows are zeroed (the
 apex does not depend on the increment). If the rate at the apex still opens the point
 (tr of the stress rate >= 0), it stays there for the rest of the increment; otherwise the
-integration continues from the apex.
+integration continues from the apex. A stress-free point looser than e_i (Eq. 2.41 at
+p_cut) has no grain contact: it stays at the apex until compaction brings e back to e_i,
+and the law resumes from there (the tangent ignores the dependence of that re-contact
+time on the increment).
 """
 
 from __future__ import annotations
@@ -39,11 +42,11 @@ import math
 import numba
 import numpy as np
 
-from .hypoplastic import (JAC_COLS, JAC_D, JAC_E, NOT_FINITE, OK, SUBSTEP_CAP,
-                          SUBSTEP_FAILURE, TENSION, admissibility, objective_rate,
-                          rotate_state)
+from .hypoplastic import (BOUND_SLACK, E_ABOVE_EI, JAC_COLS, JAC_D, JAC_E, NOT_FINITE, OK,
+                          SUBSTEP_CAP, SUBSTEP_FAILURE, TENSION, admissibility,
+                          objective_rate, rotate_state)
 from .parameters import (I_ATOL, I_EPS_TIME, I_EPS_TOL, I_MAX_SUB, I_NITER, I_POLAR,
-                         I_SCHEME, I_THETA, I_TOL, P_D50, P_PCUT)
+                         I_SCHEME, I_THETA, I_TOL, P_D50, P_EI0, P_HS, P_N, P_PCUT)
 
 NS = 7           # stress components in S
 ND = 7           # components of the increment D
@@ -119,6 +122,18 @@ def _set_apex(y, pcut, Y, tangent):
 
 
 @numba.njit(cache=True, inline="always")
+def _stress_free(y, pcut):
+    """True with the cut-off on and the mean pressure at or below p_cut (the apex)."""
+    return pcut > 0.0 and -(y[0] + y[1] + y[2]) <= 3.0 * pcut * (1.0 + BOUND_SLACK)
+
+
+@numba.njit(cache=True, inline="always")
+def _apex_e_i(pcut, p):
+    """e_i of Eq. 2.41 at the apex pressure p_cut."""
+    return p[P_EI0] * math.exp(-((3.0 * pcut / p[P_HS]) ** p[P_N]))
+
+
+@numba.njit(cache=True, inline="always")
 def _opening(rate):
     """True if the stress rate does not increase the mean pressure (tr >= 0)."""
     return rate[0] + rate[1] + rate[2] >= 0.0
@@ -151,14 +166,24 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     e2 = e3 = e0
     g = 1.0 + e0
     gt = 1.0            # exp(tau ev); Eq. 2.70 at the stages with one exp per attempt
-    status = objective_rate(y, e0, D, p, polar, k1, J1, tangent, rw)
-    if status != OK:
-        return status, n
-    apex = pcut > 0.0 and -(y[0] + y[1] + y[2]) <= 3.0 * pcut and _opening(k1)
+    apex = _stress_free(y, pcut)
+    if not apex:
+        status = objective_rate(y, e0, D, p, polar, k1, J1, tangent, rw)
+        if status != OK:
+            return status, n
     while tau < 1.0 - 1.0e-14:
         if apex:
             _set_apex(y, pcut, Y, tangent)
-            status = objective_rate(y, g * gt - 1.0, D, p, polar, k1, J1, tangent, rw)
+            e_tau = g * gt - 1.0
+            ei_apex = _apex_e_i(pcut, p)
+            if e_tau > ei_apex:
+                # looser than e_i: the grains are out of contact until e = e_i
+                if ev >= 0.0 or g * math.exp(ev) - 1.0 > ei_apex:
+                    return OK, n
+                gt = (1.0 + ei_apex) / g
+                tau = math.log(gt) / ev
+                e_tau = ei_apex
+            status = objective_rate(y, e_tau, D, p, polar, k1, J1, tangent, rw)
             if status != OK:
                 return status, n
             if _opening(k1):
@@ -356,9 +381,13 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     if not math.isfinite(dW):
         status = NOT_FINITE
     rk23 = int(st[I_SCHEME]) == 0
+    loose = False            # stress-free and looser than e_i (tension cut-off only)
     if (zero or not rk23) and status == OK:
         # rk23 checks its first state (S, e) itself; theta starts at e_theta, not e
         status = admissibility(S, e, p)
+        if status == E_ABOVE_EI and _stress_free(S, p[P_PCUT]):
+            status = OK
+            loose = True
     if status != OK:
         return status, e, 0
     e_end = _void_ratio(e, D[0] + D[1] + D[2], 1.0)
@@ -376,7 +405,10 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     n = 0
     if zero:
         if want_tangent:
-            _linear_part(Sb, e, p, st[I_POLAR] > 0.5, C_out, ws, wj, wt)
+            if loose:
+                C_out[:, :] = 0.0
+            else:
+                _linear_part(Sb, e, p, st[I_POLAR] > 0.5, C_out, ws, wj, wt)
             for k in range(NS):
                 for m in range(ND):
                     Y[k, m] = C_out[k, m]
