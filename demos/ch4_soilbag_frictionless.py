@@ -42,10 +42,13 @@ def parse(argv):
     ap.add_argument("--u2", type=float, default=0.025, help="final platen displacement (m)")
     ap.add_argument("--du", type=float, default=5e-4, help="first increment (m)")
     ap.add_argument("--p-init", type=float, default=1e4, help="initial isotropic pressure (Pa)")
+    ap.add_argument("--release", type=float, default=None,
+                    help="platen displacement (m) over which the initial confinement is "
+                         "ramped to zero (default: kept)")
     ap.add_argument("--e0", type=float, default=0.60)
     ap.add_argument("--p-min", type=float, default=0.0,
                     help="stiffness floor of f_s (Pa); 0 = the thesis law as written")
-    ap.add_argument("--p-cut", type=float, default=0.0,
+    ap.add_argument("--p-cut", type=float, default=100.0,
                     help="tension cut-off of the soil (Pa, apex -p_cut 1); 0 = off")
     ap.add_argument("--non-polar", action="store_true", help="non-polar law (Eq. 2.44)")
     ap.add_argument("--coupling", choices=("lagrange", "penalty"), default="lagrange",
@@ -67,7 +70,8 @@ def main(argv=None):
     params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min, p_cut=args.p_cut)
     law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
-                    interface=args.interface, bag_coupling=args.coupling)
+                    interface=args.interface, bag_coupling=args.coupling,
+                    confinement_release=args.release)
     return run_and_report(scene, args.u2, StepControl(args.du, 1e-6, 2e-3), args.out,
                           fields_every=args.fields, echo=echo)
 
