@@ -151,3 +151,50 @@ def test_confinement_release_ramps_the_confining_pressure_to_zero():
     for lam, expected in ((0.0, 1e4), (5e-4, 5e3), (2e-3, 0.0)):
         P.prepare(lam, 0.0)
         assert float(load.constant.value) == pytest.approx(expected)
+
+
+def _frictionless_run(h, p_cut, u2_end):
+    """Polar quartz sand, p_init = 10 kPa, tension cut-off p_cut (Pa); history and error."""
+    import dataclasses
+
+    from soilbag_fenicsx.fem.stepping import StepSizeError
+    from soilbag_fenicsx.material import QUARTZ_SAND
+
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=p_cut))
+    scene = Soilbag(build_mesh("rounded", h=h), law, p_init=1e4)
+    try:
+        hist, _ = scene.run(u2_end, StepControl(5e-4, 1e-6, 2e-3))
+        return hist, None
+    except StepSizeError as err:
+        return scene.history, err
+
+
+def _u2_at_sigma_limit(hist):
+    limit = BagParameters().sigma_limit
+    return next((s.u2 for s in hist if s.sigma_bag >= limit * (1 - 1e-9)), None)
+
+
+def test_coarse_frictionless_run_reaches_sigma_limit():
+    """The whole thesis loading on a 2 cm mesh (252 cells, about 10 s): the bag yields at
+    u2 of 1.5-2.2 cm (thesis FE 1.9 cm; measured 1.86 cm here, 1.88 cm at h = 1 cm) and
+    then stays at sigma_limit; the platen forces balance throughout."""
+    hist, err = _frictionless_run(0.02, 100.0, 0.022)
+    assert err is None
+    u2_limit = _u2_at_sigma_limit(hist)
+    assert u2_limit is not None and 0.015 < u2_limit < 0.022
+    after = [s for s in hist if s.u2 >= u2_limit]
+    assert all(s.sigma_bag == pytest.approx(BagParameters().sigma_limit, rel=1e-9) for s in after)
+    assert all(abs(s.F_v_bottom / s.F_v - 1) < 1e-6 for s in hist[1:])
+    assert abs(hist[-1].dV_over_V0) < 0.02
+
+
+@pytest.mark.slow
+def test_tension_cutoff_carries_the_1cm_mesh_to_sigma_limit():
+    """Regression for the stop at u2 = 5-7 mm: without the cut-off, points in the wedge
+    where a corner leaves a platen reach zero stress and the run stops before 1 cm; with
+    p_cut = 100 Pa it reaches sigma_limit (measured 1.87 cm, thesis 1.9 cm). About 4 min."""
+    hist, err = _frictionless_run(0.01, 0.0, 0.012)
+    assert err is not None and hist[-1].u2 < 0.012
+    hist, err = _frictionless_run(0.01, 100.0, 0.02)
+    assert err is None
+    assert 0.017 < _u2_at_sigma_limit(hist) < 0.02
