@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo soilbag test test-slow bench clean
+.PHONY: venv demo analytic soilbag test test-slow bench clean
 
 $(STAMP): pyproject.toml
 	@test -x "$(PYTHON)" || { echo "error: Python 3.12 not found at '$(PYTHON)'; set PYTHON=/path/to/python3.12" >&2; exit 1; }
@@ -15,13 +15,18 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-## Main job: the chapter-4 analytical soilbag models (figures + CSV in results/ch4_analytical/)
+## Main job: the FE soilbag, frictionless interface, h = 1 cm, to u2 = 2.5 cm (a few minutes;
+## history, figures and summary in results/ch4_soilbag_frictionless/)
 demo: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(PY) demos/ch4_soilbag_frictionless.py --h 0.01 --out results/ch4_soilbag_frictionless
+
+## The chapter-4 analytical soilbag models (figures + CSV in results/ch4_analytical/)
+analytic: $(STAMP)
 	$(PY) demos/ch4_analytical.py --out results/ch4_analytical
 
-## FE soilbag, frictionless interface (results/ch4_soilbag_frictionless/)
+## FE soilbag, frictionless interface, h = 0.5 cm (results/ch4_soilbag_frictionless_h5mm/)
 soilbag: $(STAMP)
-	NUMBA_NUM_THREADS=1 $(PY) demos/ch4_soilbag_frictionless.py --h 0.005 --out results/ch4_soilbag_frictionless
+	NUMBA_NUM_THREADS=1 $(PY) demos/ch4_soilbag_frictionless.py --h 0.005 --out results/ch4_soilbag_frictionless_h5mm
 
 ## Default test target (fast; < 20 min)
 test: $(STAMP)
