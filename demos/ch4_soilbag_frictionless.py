@@ -63,8 +63,8 @@ def main(argv=None):
     args = parse(argv)
     sm = build_mesh("rounded", h=args.h)
     echo = print if sm.comm.rank == 0 else None
+    stats = sm.statistics()          # collective: every rank calls it
     if echo:
-        stats = sm.statistics()
         echo(f"mesh: {stats['cells']} cells, h = {args.h * 100:.2f} cm, L0 = "
              f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
     params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min, p_cut=args.p_cut)

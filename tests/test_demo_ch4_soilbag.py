@@ -45,3 +45,22 @@ def test_compare_demo_from_histories(tmp_path):
         assert (tmp_path / "c" / name).stat().st_size > 0
     rows = (tmp_path / "c" / "compare.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 2          # header + (initial, 1 increment) per run
+
+
+def test_demo_runs_under_mpirun_on_two_ranks(tmp_path):
+    """Regression: the demo called the collective mesh statistics on rank 0 only and hung
+    under mpirun."""
+    import os
+    import subprocess
+
+    mpirun = Path(sys.executable).parent / "mpirun"
+    if not mpirun.exists():
+        import pytest
+        pytest.skip("mpirun of the MPICH wheel not found")
+    script = Path(demo.__file__)
+    out = subprocess.run([str(mpirun), "-n", "2", sys.executable, str(script), "--h", "0.02",
+                          "--u2", "5e-4", "--du", "5e-4", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=300,
+                         env=dict(os.environ, NUMBA_NUM_THREADS="1"))
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert len((tmp_path / "history.csv").read_text().splitlines()) == 3
