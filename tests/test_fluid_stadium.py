@@ -64,3 +64,4 @@ def test_fluid_stadium_error_shrinks_with_the_mesh():
     for key in ("T", "dL", "p_fill", "dV"):
         assert abs(fine[key]) < 0.5 * abs(coarse[key]), (key, coarse, fine)
     assert abs(fine["T"]) < 0.01 and abs(fine["p_fill"]) < 0.01
+

@@ -153,20 +153,26 @@ def test_confinement_release_ramps_the_confining_pressure_to_zero():
         assert float(load.constant.value) == pytest.approx(expected)
 
 
-def _frictionless_run(h, p_cut, u2_end):
-    """Polar quartz sand, p_init = 10 kPa, tension cut-off p_cut (Pa); history and error."""
+def _frictionless_scene(h, p_cut, u2_end, **options):
+    """Polar quartz sand, p_init = 10 kPa, tension cut-off p_cut (Pa), run to u2_end;
+    returns the scene and the StepSizeError that stopped it (or None)."""
     import dataclasses
 
     from soilbag_fenicsx.fem.stepping import StepSizeError
     from soilbag_fenicsx.material import QUARTZ_SAND
 
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=p_cut))
-    scene = Soilbag(build_mesh("rounded", h=h), law, p_init=1e4)
+    scene = Soilbag(build_mesh("rounded", h=h), law, p_init=1e4, **options)
     try:
-        hist, _ = scene.run(u2_end, StepControl(5e-4, 1e-6, 2e-3))
-        return hist, None
+        scene.run(u2_end, StepControl(5e-4, 1e-6, 2e-3))
+        return scene, None
     except StepSizeError as err:
-        return scene.history, err
+        return scene, err
+
+
+def _frictionless_run(h, p_cut, u2_end):
+    scene, err = _frictionless_scene(h, p_cut, u2_end)
+    return scene.history, err
 
 
 def _u2_at_sigma_limit(hist):
@@ -198,3 +204,36 @@ def test_tension_cutoff_carries_the_1cm_mesh_to_sigma_limit():
     hist, err = _frictionless_run(0.01, 100.0, 0.02)
     assert err is None
     assert 0.017 < _u2_at_sigma_limit(hist) < 0.02
+
+
+def _bottom_penetration(scene):
+    """Largest penetration (m) of a boundary vertex into the bottom platen (the mesh has
+    moved to the last converged state)."""
+    _, y = scene._heights()
+    return float(-y.min())
+
+
+def test_penalty_platens_approach_the_vi_contact():
+    """2 cm mesh to u2 = 2.2 cm: a rolling corner then presses on the bottom platen
+    between the prescribed flats' ends. The VI contact does not penetrate; the penalty
+    (k in Pa/m) penetrates by at most a few p/k (the vertices of the moved P1 mesh are
+    checked) and its F_v and T approach the VI values like 1/k.
+    Measured at k = 1e10: F_v -2.6e-4, T -3e-6 relative."""
+    vi, err = _frictionless_scene(0.02, 100.0, 0.022)
+    assert err is None and _bottom_penetration(vi) < 1e-12
+    a = vi.history[-1]
+    errors = []
+    for k in (1e10, 1e11):
+        pen, err = _frictionless_scene(0.02, 100.0, 0.022, contact="penalty", contact_penalty=k)
+        assert err is None
+        b = pen.history[-1]
+        # LOOSER than the 1e-6 of the VI contact, and not understood: with penetrating
+        # nodes the flats' reactions sum to 6.5e-5 of F_v more than the penalty term
+        # alone accounts for (docs/soilbag.md, open points)
+        assert abs(b.F_v_bottom / b.F_v - 1) < 2e-4
+        _, bottom = pen.platens.nodal_forces(pen.problem)
+        assert bottom.sum() > 0      # compressive (P2 vertex loads alone may be negative)
+        assert _bottom_penetration(pen) < 3 * a.p_v / k          # at most a few p/k
+        errors.append(abs(b.F_v / a.F_v - 1))
+        assert b.T == pytest.approx(a.T, rel=1e-4)
+    assert errors[0] < 1e-3 and errors[1] < 0.3 * errors[0]

@@ -9,7 +9,9 @@ Composition (each part only where this scene needs it):
   multiplier or lagged penalty coupling), zero couple stress on the boundary;
 * platens: rigid and frictionless, bottom at x2 = 0 and top at x2 = H0 - u2; contact of
   the boundary nodes by variable bounds of the SNES VI solver (vinewtonrsls) on their
-  vertical displacement increment;
+  vertical displacement increment (``contact="vi"``, exact), or by a penalty on the
+  penetration (``contact="penalty"``, `fem.contact.PenaltyPlatens`, stiffness
+  ``contact_penalty`` in Pa/m);
 * the rigid-body modes left by frictionless platens are removed by u = 0 at the
   bottom-centre vertex, which stays on the bottom platen (the solution is symmetric, so
   the horizontal reaction vanishes; the vertical one is part of the bottom platen force).
@@ -32,6 +34,7 @@ import numpy as np
 from dolfinx import fem
 
 from ..fem.bag import InterlockedBag, UniformTensionBag
+from ..fem.contact import PenaltyPlatens
 from ..fem.output import FieldWriter, HistoryWriter
 from ..fem.parallel import global_max, global_min, global_sum
 from ..fem.problem import CosseratProblem
@@ -76,12 +79,14 @@ class Soilbag:
     confinement_release
                 platen displacement (m) over which the confining pressure of the
                 "confined" initial state is ramped linearly to zero (None: kept)
+    contact     "vi" (SNES VI bounds) or "penalty" (``contact_penalty`` Pa/m)
     """
 
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
-                 rotation_penalty=None, confinement_release=None, large=True, u_degree=2,
-                 w_degree=1, quad_degree=2, petsc_options=None):
+                 rotation_penalty=None, confinement_release=None, contact="vi",
+                 contact_penalty=1.0e12, large=True, u_degree=2, w_degree=1, quad_degree=2,
+                 petsc_options=None):
         if p_init < 0:
             raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
         self.sm = sm
@@ -144,7 +149,15 @@ class Soilbag:
         self._contact_w = w_dofs[owned]
         self._contact_v = v_dofs[owned]
         self._V2 = V2
-        P.bounds = self._bounds
+        if contact == "vi":
+            P.bounds = self._bounds
+            self.platens = None
+        elif contact == "penalty":
+            curved_tags = tuple(t for t in sm.tags["bag"] if t not in sm.tags["bag_flats"])
+            self.platens = PenaltyPlatens(P, sm.ds(curved_tags), lambda lam: self.H0 - lam,
+                                          contact_penalty)
+        else:
+            raise ValueError(f"contact must be 'vi' or 'penalty', got {contact!r}")
         self.V0 = sm.area()
         self.history: list[SoilbagState] = []
 
@@ -181,16 +194,25 @@ class Soilbag:
         r = P.residual_at_solution()
         x, y = self._heights()
         du2 = P.dw.x.array[self._contact_w]
-        tol = 1e-7 * self.H0
-        top = np.abs(y + du2 - (self.H0 - lam)) < tol
-        bot = np.abs(y + du2) < tol
-        rc = r[self._contact_w]
         nw = P.w_owned_size
         flat_top = self._flat_dofs["bag_top_flat"]
         flat_bot = self._flat_dofs["bag_bottom_flat"]
         flat_top, flat_bot = flat_top[flat_top < nw], flat_bot[flat_bot < nw]
-        F_top = -global_sum(self.comm, rc[top].sum() + r[flat_top].sum())
-        F_bot = global_sum(self.comm, rc[bot].sum() + r[flat_bot].sum())
+        if self.platens is None:       # VI: reactions on the dofs at the bounds
+            tol = 1e-7 * self.H0
+            top = np.abs(y + du2 - (self.H0 - lam)) < tol
+            bot = np.abs(y + du2) < tol
+            rc = r[self._contact_w]
+            curved_top = -global_sum(self.comm, rc[top].sum())
+            curved_bot = global_sum(self.comm, rc[bot].sum())
+        else:                          # penalty: the penetrating dofs carry k <g>
+            top = y + du2 - (self.H0 - lam) > 0.0
+            bot = y + du2 < 0.0
+            pen_top, pen_bot = self.platens.nodal_forces(P)
+            curved_top = global_sum(self.comm, pen_top[self._contact_w].sum())
+            curved_bot = global_sum(self.comm, pen_bot[self._contact_w].sum())
+        F_top = curved_top - global_sum(self.comm, r[flat_top].sum())
+        F_bot = curved_bot + global_sum(self.comm, r[flat_bot].sum())
         xt = np.concatenate([x[top], self._dof_x(flat_top)])
         xb = np.concatenate([x[bot], self._dof_x(flat_bot)])
 
