@@ -1,13 +1,15 @@
 """The ``soilbag`` command line (issue 9); see docs/cli.md.
 
     soilbag run [SCENE.toml] [--out DIR] [--np N]   FE soilbag from a scene file
+    soilbag run --restart DIR [--np N]              continue DIR from its last checkpoint
     soilbag analytic [--out DIR]                    chapter-4 analytical models
     soilbag element-test TEST --e0 --p0 --strain [--steps] [--polar] [--out FILE.csv]
     soilbag mesh [--kind] [--h] --out FILE.msh      write a gmsh mesh, print statistics
     soilbag report DIR                              DIR/report.md from a run's files
 
-Errors in the input (scene file, missing files, bad values) print one line to stderr and
-exit with code 2.
+Errors in the input (scene file, missing files, bad values, a checkpoint that does not
+fit) print one line to stderr and exit with code 2. A run stopped by SIGINT/SIGTERM exits
+with 128 + the signal number after saying how to restart it.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import sys
 from pathlib import Path
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from soilbag_fenicsx.checkpoint import CheckpointError
 from soilbag_fenicsx.scene_file import SceneError, load_scene, write_scene
 
 DEMOS = Path(__file__).resolve().parents[1] / "demos"
@@ -87,32 +90,88 @@ def _mpi_size() -> int:
     return MPI.COMM_WORLD.size
 
 
+def _run_target(args):
+    """(resolved scene, output directory) of ``soilbag run``: from the scene file, or
+    from DIR/scene.toml for ``--restart DIR`` (checked against its checkpoint)."""
+    from soilbag_fenicsx import checkpoint
+
+    if args.restart is None:
+        out = args.out or Path("results") / (Path(args.scene).stem if args.scene else "default")
+        return load_scene(args.scene), Path(out)
+    if args.scene is not None:
+        raise CliError("give a scene file or --restart DIR, not both (a restart runs "
+                       "DIR/scene.toml)")
+    out = Path(args.restart)
+    if args.out is not None and Path(args.out).resolve() != out.resolve():
+        raise CliError(f"--out {args.out}: a restart continues in its directory {out}")
+    if not out.is_dir():
+        raise CliError(f"--restart: not a directory: {out}")
+    scene = load_scene(out / "scene.toml")
+    checkpoint.check_scene(checkpoint.read_meta(out), scene, out)
+    return scene, out
+
+
+def _relaunch(args, out: Path) -> int:
+    """Run this command again under ``mpirun -n args.np``; SIGINT and SIGTERM are passed
+    on to mpirun, which passes them to the ranks."""
+    import signal
+
+    mpirun = Path(sys.executable).parent / "mpirun"
+    if not mpirun.exists():
+        raise CliError(f"mpirun not found next to the interpreter: {mpirun}")
+    cmd = [str(mpirun), "-n", str(args.np), sys.executable, "-m", "soilbag_fenicsx.cli", "run"]
+    if args.restart is not None:
+        cmd += ["--restart", str(out)]
+    else:
+        cmd += ["--out", str(out)] + ([str(args.scene)] if args.scene else [])
+    env = dict(os.environ)
+    env.setdefault("NUMBA_NUM_THREADS", "1")
+    print(" ".join(cmd), flush=True)
+    child = subprocess.Popen(cmd, env=env)
+    forward = {s: signal.signal(s, lambda signum, _f: child.send_signal(signum))
+               for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return child.wait()
+    finally:
+        for s, handler in forward.items():
+            signal.signal(s, handler)
+
+
 def cmd_run(args) -> int:
-    scene = load_scene(args.scene)
-    out = args.out or Path("results") / (Path(args.scene).stem if args.scene else "default")
+    from soilbag_fenicsx.checkpoint import RunInterrupted
+
     if args.np < 1:
         raise CliError(f"--np must be >= 1, got {args.np}")
+    scene, out = _run_target(args)
     if args.np > 1 and _mpi_size() == 1:
-        mpirun = Path(sys.executable).parent / "mpirun"
-        if not mpirun.exists():
-            raise CliError(f"mpirun not found next to the interpreter: {mpirun}")
-        cmd = [str(mpirun), "-n", str(args.np), sys.executable, "-m", "soilbag_fenicsx.cli",
-               "run", "--out", str(out)] + ([str(args.scene)] if args.scene else [])
-        env = dict(os.environ)
-        env.setdefault("NUMBA_NUM_THREADS", "1")
-        print(" ".join(cmd), flush=True)
-        return subprocess.run(cmd, env=env).returncode
-    run_scene(scene, Path(out), source=args.scene)
+        return _relaunch(args, out)
+    try:
+        run_scene(scene, out, source=args.scene, restart=args.restart is not None)
+    except RunInterrupted as err:
+        if _mpi_rank() == 0:
+            print(f"soilbag run: {err}", file=sys.stderr, flush=True)
+        return 128 + err.signum
     return 0
 
 
-def run_scene(scene: dict, out: Path, source=None):
-    """Run the FE soilbag of a resolved scene into ``out`` (collective under MPI).
-
-    Writes scene.toml and versions.txt, then the results of
-    `soilbag_fenicsx.soilbag_report.run_and_report`. Returns the history."""
+def _mpi_rank() -> int:
     from mpi4py import MPI
 
+    return MPI.COMM_WORLD.rank
+
+
+def run_scene(scene: dict, out: Path, source=None, restart=False):
+    """Run the FE soilbag of a resolved scene into ``out`` (collective under MPI).
+
+    Writes scene.toml and versions.txt (a restart keeps scene.toml and appends to
+    versions.txt), then the results of `soilbag_fenicsx.soilbag_report.run_and_report`,
+    with a checkpoint every ``output.checkpoint_every`` increments. ``restart``:
+    continue from out/checkpoint.npz. SIGINT/SIGTERM stop the run after the current
+    increment with `RunInterrupted`; an exception keeps the history and the last
+    checkpoint and says how to restart. Returns the history."""
+    from mpi4py import MPI
+
+    from soilbag_fenicsx import checkpoint
     from soilbag_fenicsx.fem.stepping import StepControl
     from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
     from soilbag_fenicsx.material.truss import BagParameters
@@ -133,11 +192,16 @@ def run_scene(scene: dict, out: Path, source=None):
         raise SceneError(str(err)) from None
     if rank0:
         out.mkdir(parents=True, exist_ok=True)
-        write_scene(out / "scene.toml", scene,
-                    header=f"resolved scene (source: {source or 'defaults'})")
+        if not restart:
+            write_scene(out / "scene.toml", scene,
+                        header=f"resolved scene (source: {source or 'defaults'})")
         info = versions()
         info["mpi_ranks"] = str(comm.size)
-        (out / VERSIONS_FILE).write_text("".join(f"{k} = {v}\n" for k, v in info.items()))
+        text = "".join(f"{k} = {v}\n" for k, v in info.items())
+        path = out / VERSIONS_FILE
+        if restart:
+            text = (path.read_text() if path.is_file() else "") + "\n# restart\n" + text
+        path.write_text(text)
     comm.barrier()
     if g["kind"] == "stadium":
         sm = build_mesh("stadium", B0_star=g["B0"] - g["H0"], H0=g["H0"], h=g["h"])
@@ -151,8 +215,27 @@ def run_scene(scene: dict, out: Path, source=None):
     law = HypoplasticLaw(params, IntegratorSettings(polar=m["polar"]))
     fe = Soilbag(sm, law, e0=m["e0"], p_init=m["p_init"], bag=bag,
                  interface=b["interface"], bag_coupling=b["coupling"])
-    return run_and_report(fe, ld["u2_end"], control, out,
-                          fields_every=scene["output"]["fields_every"], echo=echo)
+    every = scene["output"]["checkpoint_every"]
+    with checkpoint.StopRequest(echo) as stop:
+        resume = log = None
+        if restart:
+            resume, log, ckpt = checkpoint.load(out, fe, scene, stop=stop, every=every)
+            if rank0:
+                print(f"restart from {out / checkpoint.FILE}: u2 = {resume.lam * 100:.3f} cm, "
+                      f"{len(fe.history) - 1} increments done", flush=True)
+        else:
+            ckpt = checkpoint.Checkpointer(fe, out, scene, every=every, stop=stop)
+        try:
+            return run_and_report(fe, ld["u2_end"], control, out,
+                                  fields_every=scene["output"]["fields_every"], echo=echo,
+                                  checkpoint=ckpt, resume=resume, log=log)
+        except checkpoint.RunInterrupted:
+            raise
+        except Exception:
+            if rank0 and (out / checkpoint.FILE).is_file():
+                print(f"soilbag run: the run failed; history.csv and the last checkpoint "
+                      f"are kept: soilbag run --restart {out}", file=sys.stderr, flush=True)
+            raise
 
 
 # ---------------------------------------------------------------------------------------
@@ -266,6 +349,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default results/<scene name>)")
     p.add_argument("--np", type=int, default=1, help="MPI ranks (re-launches under mpirun)")
+    p.add_argument("--restart", type=Path, default=None, metavar="DIR",
+                   help="continue the run in DIR from its last checkpoint (DIR/scene.toml)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("analytic", help="chapter-4 analytical soilbag models")
@@ -309,7 +394,7 @@ def main(argv=None) -> int:
         return 0
     try:
         return args.func(args)
-    except (SceneError, CliError, FileNotFoundError) as err:
+    except (SceneError, CliError, CheckpointError, FileNotFoundError) as err:
         print(f"soilbag {args.command}: error: {err}", file=sys.stderr)
         return 2
 

@@ -9,7 +9,7 @@ u2_end = 2.5 cm)::
     [bag]       E, t, sigma_limit, interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty"
     [loading]   u2_end, du_first
-    [output]    fields_every
+    [output]    fields_every, checkpoint_every
 
 For ``kind = "stadium"`` ``B0`` is the total width (flat part ``B0* = B0 - H0`` plus two
 semicircles of diameter ``H0``) and ``r`` is ``H0/2`` (leave it out or give exactly that).
@@ -64,6 +64,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
     },
     "output": {
         "fields_every": (0, "int", "nonneg"),
+        "checkpoint_every": (1, "int", "nonneg"),
     },
 }
 
@@ -86,6 +87,8 @@ DESCRIPTIONS = {
     "loading.u2_end": "final platen displacement (m)",
     "loading.du_first": "first increment (m)",
     "output.fields_every": "write ParaView fields every N increments (0 = never)",
+    "output.checkpoint_every": "write checkpoint.npz every N increments (0 = only when "
+                               "stopped by a signal)",
 }
 
 

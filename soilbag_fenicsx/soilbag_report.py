@@ -7,6 +7,7 @@ and summary.txt (u2 at sigma_limit against the thesis FE value of the frictionle
 from __future__ import annotations
 
 import csv
+import json
 import time
 from pathlib import Path
 
@@ -15,37 +16,56 @@ import numpy as np
 from . import analytical
 from .fem.stepping import StepSizeError
 
-THESIS_U2_LIMIT = 0.019   # m, frictionless FE of the thesis (section 4.2.1)
+KEY_RESULTS = "key_results.json"
+THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u2 in m
+    "frictionless": dict(u2_limit=0.019, dV="< 1 %", inclination="51-59 deg",
+                         thickness="12.5-16 d50"),
+    "interlocked": dict(u2_limit=0.014),
+}
+THESIS_U2_LIMIT = THESIS["frictionless"]["u2_limit"]
 
 
-def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None):
+def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
+                   checkpoint=None, resume=None, log=None):
     """Run ``scene`` (a `scenes.soilbag.Soilbag`) to u2_end with ``control`` and write
     the results into ``out`` (collective under MPI; files written by rank 0). A run that
-    stops at the minimum step keeps its history and says why. Returns the history."""
+    stops at the minimum step keeps its history and says why. ``checkpoint`` (a
+    `soilbag_fenicsx.checkpoint.Checkpointer`), ``resume`` and ``log`` (from
+    `checkpoint.load`) are passed on to `Soilbag.run`. If the run is interrupted or
+    crashes, log.csv is written, the history and the last checkpoint stay, and the
+    exception propagates. Returns the history."""
+    from .fem.stepping import StepLog
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     comm = scene.comm
     stats = scene.sm.statistics()
+    log = log or StepLog()
     t0 = time.perf_counter()
     stop = "reached the final displacement"
     try:
-        hist, log = scene.run(u2_end, control, out_dir=out, fields_every=fields_every,
-                              echo=echo)
-        rows = log.rows
+        hist, _ = scene.run(u2_end, control, out_dir=out, fields_every=fields_every,
+                            echo=echo, log=log, checkpoint=checkpoint, resume=resume)
     except StepSizeError as err:
-        hist, rows = scene.history, err.history.rows
+        hist = scene.history
         stop = f"stopped: {err}"
+    except BaseException:
+        if comm.rank == 0:
+            _write_log(out / "log.csv", log.rows)
+        raise
     wall = time.perf_counter() - t0
     bands = _bands(scene)
     dist = _gather_distribution(scene)
     sigma_limit = scene.bag.bag.sigma_limit
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
     if comm.rank == 0:
-        _write_log(out / "log.csv", rows)
+        _write_log(out / "log.csv", log.rows)
         _figures(out, hist, scene.sm)
         _deformed(out / "deformed_e.png", scene)
         _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
-        _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50)
+        _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
+                 checkpoint)
+        _key_results(out / KEY_RESULTS, hist, scene, bands, dist, sigma_limit, d50)
         print((out / "summary.txt").read_text(), flush=True)
     else:
         _deformed(None, scene)   # collective gather
@@ -61,12 +81,17 @@ def _write_log(path, rows):
         w.writerows(rows)
 
 
+def first_limit_index(sigma_bag_max, sigma_limit):
+    """Index of the first increment whose largest bag stress reaches sigma_limit (Pa),
+    to 0.1 %; None if none does."""
+    reached = np.flatnonzero(np.asarray(sigma_bag_max) >= 0.999 * sigma_limit)
+    return int(reached[0]) if reached.size else None
+
+
 def limit_u2(hist, sigma_limit):
     """u2 at which the largest bag stress first reaches sigma_limit (Pa; None if never)."""
-    for st in hist:
-        if st.sigma_bag_max >= 0.999 * sigma_limit:
-            return st.u2
-    return None
+    i = first_limit_index([st.sigma_bag_max for st in hist], sigma_limit)
+    return None if i is None else hist[i].u2
 
 
 def _bands(scene):
@@ -123,7 +148,7 @@ def _bag_distribution(path, dist, scene):
     plt.close(fig)
 
 
-def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50):
+def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, checkpoint=None):
     last = hist[-1]
     u2_lim = limit_u2(hist, sigma_limit)
     lines = [
@@ -145,7 +170,108 @@ def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50):
             f"{bands.inclination_deg:.1f} deg (thesis 51-59), thickness "
             f"{bands.thickness * 1e3:.1f} mm = {bands.thickness / d50:.1f} d50 (thesis "
             f"12.5-16 d50), e background {bands.e_background:.3f}, peak {bands.e_peak:.3f}")
+    if checkpoint is not None:
+        lines.append(checkpoint.summary())
     path.write_text("\n".join(lines) + "\n")
+
+
+def _key_results(path, hist, scene, bands, dist, sigma_limit, d50):
+    """KEY_RESULTS (JSON) with what the thesis table needs beyond history.csv:
+    sigma_limit, d50, B0, H0, h, the shear-band estimate and where sigma_bag is largest
+    at the end of the run (SI units; None where not available)."""
+    where = None
+    if dist is not None:
+        x, s = dist
+        i = int(np.argmax(s))
+        where = dict(x1=float(x[i, 0]), x2=float(x[i, 1]), sigma_bag=float(s[i]))
+    data = dict(sigma_limit=sigma_limit, d50=d50,
+                B0=scene.sm.B0, H0=scene.sm.H0, h=scene.sm.statistics()["h"],
+                sigma_bag_max_at=where,
+                bands=None if bands is None else dict(
+                    inclination_deg=bands.inclination_deg, thickness=bands.thickness,
+                    e_background=bands.e_background, e_peak=bands.e_peak))
+    path.write_text(json.dumps(data, indent=1) + "\n")
+
+
+# ---------------------------------------------------------------------------------------
+# the table of key results against the thesis (DESIGN section 9)
+# ---------------------------------------------------------------------------------------
+
+def read_history(path) -> dict[str, np.ndarray]:
+    """history.csv as columns of floats (one entry per converged increment)."""
+    with Path(path).open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"{path} has no data rows")
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def _cm(x):
+    return f"{x * 100:.2f} cm"
+
+
+def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: str,
+                 against: dict | None = None) -> list[str]:
+    """Markdown lines: the key results of a run next to the thesis values.
+
+    hist      columns of history.csv (`read_history`)
+    key       KEY_RESULTS of the run (None: the field-based rows say so)
+    against   history columns of a frictionless run, for the interlocked p_v comparison
+    """
+    u2, last = hist["u2"], hist["u2"][-1]
+    i = first_limit_index(hist["sigma_bag_max"], sigma_limit)
+    u2_lim = None if i is None else float(u2[i])
+    upto = slice(None, None if i is None else i + 1)
+    dv = hist["dV_over_V0"][upto]
+    dv_ext = float(dv[np.argmax(np.abs(dv))])
+    ml = analytical.matsuoka_liu(np.array([max(last, 1e-9)]),
+                                 key["B0"] if key else 0.40, key["H0"] if key else 0.10)
+    pv_ml = float(ml.p_v[0])
+    not_reached = f"not reached (run ended at u2 = {_cm(last)})"
+    rows = [("u2 at which sigma_bag (max) reaches sigma_limit",
+             _cm(u2_lim) if u2_lim is not None else not_reached,
+             _cm(THESIS[interface]["u2_limit"]))]
+    bands = key.get("bands") if key else None
+    if interface == "frictionless":
+        rows.append(("largest abs(dV/V0)" + (" up to sigma_limit" if u2_lim else ""),
+                     f"{dv_ext * 100:.2f} %", THESIS["frictionless"]["dV"]))
+        rows.append((f"p_v at u2 = {_cm(last)} against Matsuoka & Liu (K = 3)",
+                     f"{hist['p_v'][-1] / 1e3:.0f} kPa (M&L {pv_ml / 1e3:.0f} kPa)",
+                     "close to the analytical model"))
+        if bands is None:
+            rows += [("shear-band inclination", "not available", "51-59 deg"),
+                     ("shear-band thickness", "not available", "12.5-16 d50")]
+        else:
+            rows += [("shear-band inclination (estimate)",
+                      f"{bands['inclination_deg']:.1f} deg", "51-59 deg"),
+                     ("shear-band thickness (estimate; mesh-bound unless h << band)",
+                      f"{bands['thickness'] / key['d50']:.1f} d50 (h = "
+                      f"{key['h'] / key['d50']:.0f} d50)", "12.5-16 d50")]
+    else:
+        at = key.get("sigma_bag_max_at") if key else None
+        rows.append(("where sigma_bag is largest (end of run)",
+                     "not available" if at is None else
+                     f"x1 = {_cm(at['x1'])}, x2 = {_cm(at['x2'])} "
+                     f"({at['sigma_bag'] / 1e6:.1f} MPa; mid-length is x1 = 0)",
+                     "at mid-length"))
+        rows.append(("void-ratio contrast e_peak - e_background (end of run)",
+                     "not available" if bands is None else
+                     f"{bands['e_peak'] - bands['e_background']:.3f} "
+                     f"({bands['e_background']:.3f} to {bands['e_peak']:.3f})",
+                     "no discrete shear band"))
+        if against is None:
+            pv = (f"{hist['p_v'][-1] / 1e3:.0f} kPa at {_cm(last)} (M&L {pv_ml / 1e3:.0f} "
+                  "kPa); no frictionless run given (soilbag report DIR --against DIR2)")
+        else:
+            u = min(last, float(against["u2"][-1]))
+            mine = float(np.interp(u, u2, hist["p_v"]))
+            other = float(np.interp(u, against["u2"], against["p_v"]))
+            pv = (f"{mine / 1e3:.0f} kPa against {other / 1e3:.0f} kPa frictionless at "
+                  f"u2 = {_cm(u)} ({'higher' if mine > other else 'not higher'})")
+        rows.append(("p_v", pv, "higher than frictionless"))
+    lines = [f"| quantity | this run | thesis ({interface} FE) |", "|---|---|---|"]
+    lines += [f"| {q} | {v} | {t} |" for q, v, t in rows]
+    return lines
 
 
 def _figures(out, hist, sm):

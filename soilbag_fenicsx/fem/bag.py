@@ -138,6 +138,22 @@ class UniformTensionBag:
         self.eps_p = float(self.bag.plastic_strain(L, self.L_free, self.eps_p))
         self._c_eps_p.value = self.eps_p
 
+    # -- checkpoint ------------------------------------------------------------------------
+    def state_arrays(self) -> dict:
+        """Committed bag state for a checkpoint: ``scalars`` L0, L_free, L_n (m), T_n (N/m)
+        and the plastic strain eps_p (the real-space unknowns T, L restart from T_n, L_n)."""
+        return {"scalars": dict(L0=self.L0, L_free=self.L_free, L_n=self.L_n, T_n=self.T_n,
+                                eps_p=self.eps_p)}
+
+    def load_state(self, state: dict) -> None:
+        """Set the committed bag state from ``state["scalars"]`` (see `state_arrays`)."""
+        sc = state["scalars"]
+        self.L0, self.L_free, self.L_n = sc["L0"], sc["L_free"], sc["L_n"]
+        self.T_n, self.eps_p = sc["T_n"], sc["eps_p"]
+        self._c_free.value = self.L_free
+        self._c_eps_p.value = self.eps_p
+        self._set_unknowns(self.T_n, self.L_n)
+
     # -- report ----------------------------------------------------------------------------
     def state(self) -> dict:
         """Bag quantities after the last commit (SI): L, dL/L0, T, T/T_limit, sigma_bag (and
@@ -204,6 +220,15 @@ class InterlockedBag:
         self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ds)))
         self._last = self._measure()
         problem.add_coupling(self)
+
+    def state_arrays(self) -> dict:
+        """Committed bag state for a checkpoint: ``functions`` the plastic strain per
+        boundary cell (live, loaded in place) and ``scalars`` the last `state`."""
+        return {"functions": {"eps_p": self.eps_p}, "scalars": dict(self._last)}
+
+    def load_state(self, state: dict) -> None:
+        """Set the last `state` from ``state["scalars"]`` (eps_p is loaded in place)."""
+        self._last = dict(state["scalars"])
 
     def tension(self):
         """UFL tension T(s) (N/m) of the current iterate."""

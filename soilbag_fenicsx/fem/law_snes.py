@@ -316,6 +316,32 @@ class QuadratureLawProblem:
         if self.micropolar:
             self.omega.x.array[:] += self.dw.x.array[self._w_map]
 
+    # ----- checkpoint interface ------------------------------------------------------------
+    def state_arrays(self) -> dict:
+        """The committed state for a checkpoint (`soilbag_fenicsx.checkpoint`):
+        ``points``: owned quadrature-point arrays (n_points, k), the stress S_n (Pa, Pa m),
+        the void ratio e_n and the last increment [dE, dW] (if any); ``functions``: the
+        live Functions u (m), omega (rad) and the last increment dw (the next Newton
+        guess), which a loader overwrites in place. The mesh geometry is not included."""
+        points = {"S_n": self.S_n, "e_n": self.e_n.reshape(-1, 1)}
+        if self.last_increment is not None:
+            points["last_increment"] = self.last_increment
+        functions = {"u": self.u, "dw": self.dw}
+        if self.micropolar:
+            functions["omega"] = self.omega
+        return {"points": points, "functions": functions}
+
+    def load_state(self, state: dict) -> None:
+        """Set the committed quadrature state from ``state["points"]`` (as given by
+        `state_arrays`, owned points); the Functions are loaded by the caller."""
+        points = state["points"]
+        self.S_n = np.array(points["S_n"], dtype=float).reshape(self.rule.size, 7)
+        self.e_n = np.array(points["e_n"], dtype=float).reshape(self.rule.size)
+        self.S_trial, self.e_trial = self.S_n.copy(), self.e_n.copy()
+        inc = points.get("last_increment")
+        self.last_increment = self._kin_trial = None if inc is None else np.array(inc)
+        self.rule.write(self.S_q, self.S_n)
+
     def _geometry_node_map(self, V1):
         """Map from geometry nodes to the dofs of a P1 space (same cell-wise layout)."""
         gdm = self.mesh.geometry.dofmaps[0]

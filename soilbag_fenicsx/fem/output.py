@@ -22,24 +22,33 @@ STRESS_NAMES = ("s11", "s22", "s33", "s12", "s21", "m31", "m32")
 
 
 class HistoryWriter:
-    """Append-only CSV written on rank 0; ``columns`` fixes the header."""
+    """Append-only CSV written on rank 0; ``columns`` fixes the header. The file starts
+    with the header and the given ``rows`` (dicts; e.g. the history of a restarted run,
+    which drops any row written after its checkpoint)."""
 
-    def __init__(self, path, columns, comm):
+    def __init__(self, path, columns, comm, rows=()):
         self.path = Path(path)
         self.columns = list(columns)
         self.comm = comm
+        rows = [self._values(r) for r in rows]
         if comm.rank == 0:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             with self.path.open("w", newline="") as f:
-                csv.writer(f).writerow(self.columns)
+                w = csv.writer(f)
+                w.writerow(self.columns)
+                w.writerows(rows)
 
-    def write(self, row: dict) -> None:
+    def _values(self, row: dict) -> list:
         missing = set(self.columns) - set(row)
         if missing:
             raise KeyError(f"history row lacks {sorted(missing)}")
+        return [row[c] for c in self.columns]
+
+    def write(self, row: dict) -> None:
+        values = self._values(row)
         if self.comm.rank == 0:
             with self.path.open("a", newline="") as f:
-                csv.writer(f).writerow([row[c] for c in self.columns])
+                csv.writer(f).writerow(values)
 
 
 def cell_averages(rule, values) -> np.ndarray:

@@ -69,19 +69,39 @@ def _last(r):
     return r[-1] if r else math.nan
 
 
+@dataclass
+class StepperState:
+    """Where `run_steps` stands after a converged increment (enough to continue it).
+
+    lam         load parameter reached
+    d_lambda    step that the next increment tries first
+    prev_dlam   step of the last converged increment, whose increment (still in
+                ``problem.dw``) scaled by d_lambda / prev_dlam is the next Newton guess;
+                None: the next increment starts from ``predictor`` (or zero)
+    """
+
+    lam: float
+    d_lambda: float
+    prev_dlam: float | None = None
+
+
 def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepLog | None = None,
-              lam_start=0.0, before_commit=None, predictor=None):
+              lam_start=0.0, before_commit=None, predictor=None,
+              state: StepperState | None = None):
     """Advance ``problem`` (a CosseratProblem or anything with solve_increment / commit)
     from lam_start to lam_end. ``before_commit(lam, record)`` runs on the converged
     increment while the mesh is still x_n (e.g. reactions from the residual),
     ``on_commit(lam, record)`` after the commit (history output, checkpoints).
     ``predictor(lam0, dlam)`` gives the first Newton guess of an increment when there is
     no previous increment to extrapolate (the start, and after a cut-back).
-    Returns the log."""
+    ``state``: a `StepperState` to continue from (a restart; lam_start is then ignored);
+    it is updated in place before each ``on_commit``, so a checkpoint written there can
+    continue the run exactly. Returns the log."""
     log = log or StepLog()
-    lam = lam_start
-    dlam = control.d_lambda
-    prev = None
+    if state is None:
+        state = StepperState(lam_start, control.d_lambda)
+    lam, dlam = state.lam, state.d_lambda
+    prev = None if state.prev_dlam is None else (problem.dw.x.array.copy(), state.prev_dlam)
     while lam < lam_end - 1e-12 * max(1.0, abs(lam_end)):
         dlam = min(dlam, lam_end - lam)
         if prev is not None:
@@ -103,8 +123,9 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
         problem.commit()
         prev = (problem.dw.x.array.copy(), dlam)
         lam += dlam
-        if on_commit is not None:
-            on_commit(lam, rec)
         if rec.iterations <= control.easy_iterations:
             dlam = min(dlam * control.grow, control.d_max)
+        state.lam, state.d_lambda, state.prev_dlam = lam, dlam, prev[1]
+        if on_commit is not None:
+            on_commit(lam, rec)
     return log

@@ -35,7 +35,7 @@ from ..fem.bag import InterlockedBag, UniformTensionBag
 from ..fem.output import FieldWriter, HistoryWriter
 from ..fem.parallel import global_max, global_min, global_sum
 from ..fem.problem import CosseratProblem
-from ..fem.stepping import StepControl, StepLog, run_steps
+from ..fem.stepping import StepControl, StepLog, StepperState, run_steps
 from ..material.truss import BagParameters
 
 HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top",
@@ -245,30 +245,36 @@ class Soilbag:
         self.problem.commit()
         return self._record(0.0, rec)
 
-    def run(self, u2_end, control: StepControl, out_dir=None, fields_every=0, echo=None):
+    def run(self, u2_end, control: StepControl, out_dir=None, fields_every=0, echo=None,
+            log=None, checkpoint=None, resume=None):
         """Compress to the platen displacement u2_end (m). With ``out_dir`` a history CSV
         (every increment, flushed) and, if ``fields_every`` > 0, VTX fields are written.
-        Returns (history, step log); a `StepSizeError` keeps the history so far."""
+        ``checkpoint(stepper_state, log)`` runs after each committed increment and its
+        history row; ``resume`` (a `StepperState`) continues a run whose state, history
+        and ``log`` were loaded from a checkpoint (the fields then go to a new
+        fields_from_<increment>.bp). Returns (history, step log); a `StepSizeError`
+        keeps the history so far."""
         writer = fields = None
         if out_dir is not None:
-            writer = HistoryWriter(f"{out_dir}/history.csv", HISTORY_COLUMNS, self.comm)
+            writer = HistoryWriter(f"{out_dir}/history.csv", HISTORY_COLUMNS, self.comm,
+                                   rows=[st.__dict__ for st in self.history])
             if fields_every:
-                fields = FieldWriter(self.problem, f"{out_dir}/fields.bp")
+                name = "fields" if resume is None else f"fields_from_{len(self.history) - 1}"
+                fields = FieldWriter(self.problem, f"{out_dir}/{name}.bp")
         if not self.history:
             st = self.equilibrate(echo)
             if writer:
                 writer.write(st.__dict__)
-        count = [0]
-        log = StepLog()
+        log = log or StepLog()
         t_start = time.perf_counter()
         u2_start = self.history[-1].u2
+        stepper = resume or StepperState(u2_start, control.d_lambda)
 
         def on_commit(lam, rec):
             st = self._record(lam, rec)
             if writer:
                 writer.write(st.__dict__)
-            count[0] += 1
-            if fields and count[0] % fields_every == 0:
+            if fields and (len(self.history) - 1) % fields_every == 0:
                 fields.write(lam, log.rows[-1]["d_lambda"])
             if echo:
                 elapsed = time.perf_counter() - t_start
@@ -277,11 +283,13 @@ class Soilbag:
                 echo(f"u2 = {lam * 100:.3f} cm ({done:.0%}): F_v = {st.F_v / 1e3:.2f} kN/m, "
                      f"sigma_bag = {st.sigma_bag / 1e6:.2f} MPa, {rec.iterations} it, "
                      f"{elapsed:.0f} s, about {left:.0f} s left at this pace")
+            if checkpoint:
+                checkpoint(stepper, log)
 
         try:
             run_steps(self.problem, u2_end, control, on_commit=on_commit, log=log,
-                      lam_start=self.history[-1].u2, before_commit=self._before_commit,
-                      predictor=self._predictor)
+                      before_commit=self._before_commit, predictor=self._predictor,
+                      state=stepper)
         finally:
             if fields:
                 fields.close()

@@ -1,0 +1,322 @@
+"""Checkpoint and restart of a soilbag run (issue 9).
+
+After every ``every``-th committed increment `Checkpointer` writes ``DIR/checkpoint.npz``
+atomically (rank 0 writes ``checkpoint.npz.tmp``, fsyncs it and renames it over the old
+file, so a killed run always leaves a complete checkpoint). It holds everything needed to
+continue the run exactly:
+
+* the step controller (`StepperState`: u2 reached, next step, last step) and the step log;
+* the history rows (`SoilbagState`) written so far;
+* per cell, keyed by the original (input) cell index, so the file does not depend on the
+  number of MPI ranks: the quadrature state of `QuadratureLawProblem.state_arrays` (stress
+  S_n in Pa and Pa m, void ratio e_n, last strain increment) and the cell dof values of
+  its Functions (u in m, omega in rad, the last increment dw, which is the next Newton
+  guess), and those of the bag (e.g. the interlocked bag's plastic strain);
+* the bag scalars (frictionless: L0, L_free, L_n in m, T_n in N/m, eps_p);
+* the current mesh coordinates (updated Lagrangian), keyed by the input node index,
+  with the reference coordinates and the cell-node connectivity to check on restart
+  that the rebuilt mesh is the same;
+* the resolved scene, checked against the restarted one.
+
+`load` restores a freshly built scene from it. With the same number of ranks the
+continued run repeats the uninterrupted one bit for bit; with another number it agrees to
+the solver tolerance (the partition changes the order of the parallel sums).
+
+`StopRequest` turns SIGINT/SIGTERM into a request that the `Checkpointer` honours after
+the current increment: it writes a checkpoint (if that increment had none) and raises
+`RunInterrupted`. A second signal interrupts at once (the last checkpoint stays valid).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from .fem.stepping import StepperState
+
+FILE = "checkpoint.npz"
+FORMAT = 1
+
+
+class CheckpointError(ValueError):
+    """No usable checkpoint, or one that does not belong to the restarted set-up."""
+
+
+class RunInterrupted(Exception):
+    """The run stopped on a signal after a checkpointed increment."""
+
+    def __init__(self, signum: int, u2: float, directory: Path):
+        self.signum = signum
+        self.u2 = u2
+        self.directory = Path(directory)
+        super().__init__(f"stopped by {signal.Signals(signum).name} after the increment to "
+                         f"u2 = {u2 * 100:.3f} cm; continue with: soilbag run --restart "
+                         f"{self.directory}")
+
+
+class StopRequest:
+    """Context manager: SIGINT and SIGTERM set ``signum`` (first signal) or raise
+    KeyboardInterrupt (second signal); the old handlers come back on exit."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self, echo=None):
+        self.signum = 0
+        self.echo = echo
+        self._old = {}
+
+    def _handle(self, signum, frame):
+        if self.signum:
+            raise KeyboardInterrupt
+        self.signum = signum
+        if self.echo:
+            self.echo(f"{signal.Signals(signum).name}: stopping after the current increment "
+                      "(send it again to stop at once)")
+
+    def __enter__(self):
+        self._old = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc):
+        for s, handler in self._old.items():
+            signal.signal(s, handler)
+        return False
+
+
+# ---------------------------------------------------------------------------------------
+# per-cell layout (independent of the partition)
+# ---------------------------------------------------------------------------------------
+
+def _components(scene) -> dict:
+    """The parts of a `Soilbag` with a checkpoint interface."""
+    return {"problem": scene.problem, "bag": scene.bag}
+
+
+def _owned_cells(msh):
+    """Original indices of the owned cells and the global number of cells."""
+    imap = msh.topology.index_map(msh.topology.dim)
+    return np.asarray(msh.topology.original_cell_index[: imap.size_local]), imap.size_global
+
+
+def _cell_values(f, n_cells):
+    """Dof values of Function f per local cell: (n_cells, dofs per cell, block size)."""
+    V = f.function_space
+    bs = V.dofmap.bs
+    return f.x.array.reshape(-1, bs)[V.dofmap.list[:n_cells]]
+
+
+def _gather_rows(comm, index, values, n_rows):
+    """Rows ``values`` of global rows ``index`` of all ranks, assembled on rank 0."""
+    parts = comm.gather((np.asarray(index), np.asarray(values)), root=0)
+    if comm.rank != 0:
+        return None
+    out = np.empty((n_rows,) + parts[0][1].shape[1:], dtype=parts[0][1].dtype)
+    for idx, val in parts:
+        out[idx] = val
+    return out
+
+
+def _geometry(msh):
+    """(input node indices of the local nodes, their coordinates, the number of nodes)."""
+    gi = np.asarray(msh.geometry.input_global_indices)
+    n = msh.comm.allreduce(int(gi.max()) + 1 if gi.size else 0, op=MPI.MAX)
+    return gi, msh.geometry.x, n
+
+
+def _jsonable(value):
+    return value.item() if hasattr(value, "item") else value
+
+
+# ---------------------------------------------------------------------------------------
+# writing
+# ---------------------------------------------------------------------------------------
+
+class Checkpointer:
+    """Callable ``(stepper_state, log)`` for `Soilbag.run`: writes DIR/checkpoint.npz after
+    every ``every``-th increment (0: only when stopping on a signal) and stops the run
+    on a `StopRequest`. ``scene_dict``: the resolved scene, stored for the restart check.
+
+    ``count``, ``seconds`` and ``size`` (bytes of the last file) measure its cost."""
+
+    def __init__(self, scene, directory, scene_dict, every=1, stop: StopRequest | None = None,
+                 reference=None):
+        if every < 0:
+            raise ValueError(f"checkpoint every must be >= 0, got {every}")
+        self.scene = scene
+        self.directory = Path(directory)
+        self.scene_dict = scene_dict
+        self.every = every
+        self.stop = stop
+        self.count = 0
+        self.seconds = 0.0
+        self.size = 0
+        self._increments = 0
+        msh = scene.problem.mesh
+        self.comm = msh.comm
+        # reference configuration (before any mesh motion, or as loaded on a restart)
+        self.reference = reference if reference is not None else _reference(msh)
+
+    def __call__(self, state: StepperState, log) -> None:
+        self._increments += 1
+        written = False
+        if self.every and self._increments % self.every == 0:
+            self.write(state, log)
+            written = True
+        signum = self.comm.allreduce(self.stop.signum if self.stop else 0, op=MPI.MAX)
+        if signum:
+            if not written:
+                self.write(state, log)
+            raise RunInterrupted(signum, state.lam, self.directory)
+
+    def write(self, state: StepperState, log) -> Path:
+        """Write the checkpoint of the committed state (collective)."""
+        t0 = time.perf_counter()
+        scene = self.scene
+        msh = scene.problem.mesh
+        comm = self.comm
+        orig, n_cells = _owned_cells(msh)
+        arrays = {}
+        scalars = {}
+        for comp, obj in _components(scene).items():
+            st = obj.state_arrays()
+            for name, values in st.get("points", {}).items():
+                per_cell = np.asarray(values).reshape(orig.size, -1, np.shape(values)[-1])
+                arrays[f"points.{comp}.{name}"] = _gather_rows(comm, orig, per_cell, n_cells)
+            for name, f in st.get("functions", {}).items():
+                arrays[f"functions.{comp}.{name}"] = _gather_rows(
+                    comm, orig, _cell_values(f, orig.size), n_cells)
+            scalars[comp] = {k: _jsonable(v) for k, v in st.get("scalars", {}).items()}
+        gi, x, n_nodes = _geometry(msh)
+        arrays["geometry_x"] = _gather_rows(comm, gi, x, n_nodes)
+        path = self.directory / FILE
+        if comm.rank == 0:
+            meta = dict(format=FORMAT, scene=self.scene_dict, ranks=comm.size,
+                        stepper=dict(lam=state.lam, d_lambda=state.d_lambda,
+                                     prev_dlam=state.prev_dlam),
+                        scalars=scalars,
+                        history=[{k: _jsonable(v) for k, v in st.__dict__.items()}
+                                 for st in scene.history],
+                        log=[{k: _jsonable(v) for k, v in row.items()} for row in log.rows])
+            arrays["meta"] = np.array(json.dumps(meta))
+            arrays["reference_x"], arrays["reference_cells"] = self.reference
+            tmp = path.with_name(path.name + ".tmp")
+            with tmp.open("wb") as f:
+                np.savez(f, **arrays)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+            self.size = path.stat().st_size
+        comm.barrier()
+        self.count += 1
+        self.seconds += time.perf_counter() - t0
+        return path
+
+    def summary(self) -> str:
+        """One line on the cost of the checkpoints written."""
+        if not self.count:
+            return "checkpoints: none written"
+        return (f"checkpoints: {self.count} written to {FILE}, {self.seconds:.2f} s in all "
+                f"({self.seconds / self.count:.3f} s each), {self.size / 1024:.0f} KiB")
+
+
+def _reference(msh):
+    """Reference coordinates by input node and the input nodes of each original cell,
+    gathered on rank 0 (None elsewhere); call before the mesh moves."""
+    gi, x, n_nodes = _geometry(msh)
+    orig, n_cells = _owned_cells(msh)
+    cells = gi[msh.geometry.dofmaps[0][: orig.size]]
+    X = _gather_rows(msh.comm, gi, x, n_nodes)
+    C = _gather_rows(msh.comm, orig, cells, n_cells)
+    return None if X is None else (X, C)
+
+
+# ---------------------------------------------------------------------------------------
+# reading
+# ---------------------------------------------------------------------------------------
+
+def read_meta(directory) -> dict:
+    """The metadata of DIR/checkpoint.npz (scene, ranks, stepper, history, log)."""
+    path = Path(directory) / FILE
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint in {directory} ({FILE} missing: the run "
+                              "wrote none, or output.checkpoint_every = 0)")
+    with np.load(path) as data:
+        meta = json.loads(str(data["meta"]))
+    if meta.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: checkpoint format {meta.get('format')!r}, this "
+                              f"version reads format {FORMAT}")
+    return meta
+
+
+def check_scene(meta: dict, scene_dict: dict, directory) -> None:
+    """Raise CheckpointError naming every key where ``scene_dict`` differs from the
+    checkpoint's scene."""
+    stored = meta["scene"]
+    diffs = [f"{sec}.{key} = {scene_dict.get(sec, {}).get(key)!r} (checkpoint: {val!r})"
+             for sec, keys in stored.items() for key, val in keys.items()
+             if scene_dict.get(sec, {}).get(key) != val]
+    diffs += [f"{sec}.{key} is not in the checkpoint" for sec, keys in scene_dict.items()
+              for key in keys if key not in stored.get(sec, {})]
+    if diffs:
+        raise CheckpointError(f"the scene to restart differs from the checkpoint in "
+                              f"{directory}: " + "; ".join(diffs))
+
+
+def load(directory, scene, scene_dict, stop: StopRequest | None = None, every=1):
+    """Restore the freshly built ``scene`` (a `Soilbag`, before any increment) from
+    DIR/checkpoint.npz (collective). Returns (StepperState, StepLog, Checkpointer) to
+    pass to `Soilbag.run`. Raises CheckpointError if the scene or the mesh differ."""
+    from .fem.stepping import StepLog
+    from .scenes.soilbag import SoilbagState
+
+    directory = Path(directory)
+    meta = read_meta(directory)
+    check_scene(meta, scene_dict, directory)
+    msh = scene.problem.mesh
+    orig, n_cells = _owned_cells(msh)
+    gi, x, n_nodes = _geometry(msh)
+    with np.load(directory / FILE) as data:
+        arrays = {k: data[k] for k in data.files if k != "meta"}
+    X, C = arrays["reference_x"], arrays["reference_cells"]
+    cells = gi[msh.geometry.dofmaps[0][: orig.size]]
+    same = (X.shape[0] == n_nodes and C.shape[0] == n_cells
+            and np.array_equal(C[orig], cells) and np.array_equal(X[gi], x))
+    if not msh.comm.allreduce(same, op=MPI.LAND):
+        raise CheckpointError(
+            f"the rebuilt mesh ({n_cells} cells, {n_nodes} nodes) is not the mesh of the "
+            f"checkpoint in {directory} ({C.shape[0]} cells, {X.shape[0]} nodes, or the "
+            "same counts with other coordinates or numbering: another gmsh version?)")
+    for comp, obj in _components(scene).items():
+        st = obj.state_arrays()
+        prefix = f"points.{comp}."
+        # every stored point field (the fresh scene lacks e.g. the last increment)
+        points = {key[len(prefix):]: val[orig].reshape(-1, val.shape[-1])
+                  for key, val in arrays.items() if key.startswith(prefix)}
+        missing = [f"{prefix}{name}" for name in st.get("points", {}) if name not in points]
+        if missing:
+            raise CheckpointError(f"checkpoint in {directory} lacks {missing}")
+        for name, f in st.get("functions", {}).items():
+            key = f"functions.{comp}.{name}"
+            if key not in arrays:
+                raise CheckpointError(f"checkpoint in {directory} lacks {key}")
+            V = f.function_space
+            view = f.x.array.reshape(-1, V.dofmap.bs)
+            view[V.dofmap.list[: orig.size]] = arrays[key][orig]
+            f.x.scatter_forward()
+        obj.load_state({"points": points, "scalars": meta["scalars"][comp]})
+    msh.geometry.x[:] = arrays["geometry_x"][gi]
+    scene.history[:] = [SoilbagState(**row) for row in meta["history"]]
+    log = StepLog()
+    log.rows = list(meta["log"])
+    st = meta["stepper"]
+    state = StepperState(st["lam"], st["d_lambda"], st["prev_dlam"])
+    reference = (X, C) if msh.comm.rank == 0 else None
+    checkpointer = Checkpointer(scene, directory, scene_dict, every=every, stop=stop,
+                                reference=reference)
+    return state, log, checkpointer
