@@ -159,8 +159,9 @@ class Checkpointer:
         self._increments = 0
         msh = scene.problem.mesh
         self.comm = msh.comm
-        # reference configuration (before any mesh motion, or as loaded on a restart)
-        self.reference = reference if reference is not None else _reference(msh)
+        # reference (coordinates, cells): measured now, before any mesh motion (kept on
+        # rank 0), or as loaded on a restart (given on every rank)
+        self.reference = _reference(msh) if reference is None else reference
 
     def __call__(self, state: StepperState, log) -> None:
         self._increments += 1
@@ -316,7 +317,6 @@ def load(directory, scene, scene_dict, stop: StopRequest | None = None, every=1)
     log.rows = list(meta["log"])
     st = meta["stepper"]
     state = StepperState(st["lam"], st["d_lambda"], st["prev_dlam"])
-    reference = (X, C) if msh.comm.rank == 0 else None
     checkpointer = Checkpointer(scene, directory, scene_dict, every=every, stop=stop,
-                                reference=reference)
+                                reference=(X, C))
     return state, log, checkpointer

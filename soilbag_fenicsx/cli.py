@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import importlib.util
 import json
 import os
 import platform
@@ -29,23 +28,11 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx.checkpoint import CheckpointError
 from soilbag_fenicsx.scene_file import SceneError, load_scene, write_scene
 
-DEMOS = Path(__file__).resolve().parents[1] / "demos"
 VERSIONS_FILE = "versions.txt"
 
 
 class CliError(Exception):
     """A user error outside the scene file (missing file, bad value)."""
-
-
-def _load_demo(name: str):
-    """A private copy of ``demos/<name>.py`` (its helpers build the figures)."""
-    path = DEMOS / f"{name}.py"
-    if not path.is_file():
-        raise CliError(f"demo module not found: {path} (needs a source checkout)")
-    spec = importlib.util.spec_from_file_location(f"_soilbag_cli_{name}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 # ---------------------------------------------------------------------------------------
@@ -243,10 +230,10 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
 # ---------------------------------------------------------------------------------------
 
 def cmd_analytic(args) -> int:
-    demo = _load_demo("ch4_analytical")
+    from soilbag_fenicsx import analytic_report
+
     argv = [] if args.out is None else ["--out", str(args.out)]
-    rc = demo.main(argv)
-    return int(rc or 0)
+    return int(analytic_report.main(argv) or 0)
 
 
 def cmd_element_test(args) -> int:
@@ -397,6 +384,16 @@ def main(argv=None) -> int:
     except (SceneError, CliError, CheckpointError, FileNotFoundError) as err:
         print(f"soilbag {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except Exception:
+        if _mpi_size() > 1:   # one rank failing would leave the others waiting forever
+            import traceback
+
+            from mpi4py import MPI
+
+            traceback.print_exc()
+            sys.stderr.flush()
+            MPI.COMM_WORLD.Abort(1)
+        raise
 
 
 if __name__ == "__main__":

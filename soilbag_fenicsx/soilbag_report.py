@@ -65,7 +65,7 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
         _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
                  checkpoint)
-        _key_results(out / KEY_RESULTS, hist, scene, bands, dist, sigma_limit, d50)
+        _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
         print((out / "summary.txt").read_text(), flush=True)
     else:
         _deformed(None, scene)   # collective gather
@@ -175,7 +175,7 @@ def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, checkpoint=
     path.write_text("\n".join(lines) + "\n")
 
 
-def _key_results(path, hist, scene, bands, dist, sigma_limit, d50):
+def _key_results(path, scene, stats, bands, dist, sigma_limit, d50):
     """KEY_RESULTS (JSON) with what the thesis table needs beyond history.csv:
     sigma_limit, d50, B0, H0, h, the shear-band estimate and where sigma_bag is largest
     at the end of the run (SI units; None where not available)."""
@@ -185,7 +185,7 @@ def _key_results(path, hist, scene, bands, dist, sigma_limit, d50):
         i = int(np.argmax(s))
         where = dict(x1=float(x[i, 0]), x2=float(x[i, 1]), sigma_bag=float(s[i]))
     data = dict(sigma_limit=sigma_limit, d50=d50,
-                B0=scene.sm.B0, H0=scene.sm.H0, h=scene.sm.statistics()["h"],
+                B0=scene.sm.B0, H0=scene.sm.H0, h=stats["h"],
                 sigma_bag_max_at=where,
                 bands=None if bands is None else dict(
                     inclination_deg=bands.inclination_deg, thickness=bands.thickness,
