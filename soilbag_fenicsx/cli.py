@@ -5,7 +5,7 @@
     soilbag analytic [--out DIR]                    chapter-4 analytical models
     soilbag element-test TEST --e0 --p0 --strain [--steps] [--polar] [--out FILE.csv]
     soilbag mesh [--kind] [--h] --out FILE.msh      write a gmsh mesh, print statistics
-    soilbag report DIR                              DIR/report.md from a run's files
+    soilbag report DIR [--against DIR2]             DIR/report.md from a run's files
 
 Errors in the input (scene file, missing files, bad values, a checkpoint that does not
 fit) print one line to stderr and exit with code 2. A run stopped by SIGINT/SIGTERM exits
@@ -271,41 +271,65 @@ def cmd_mesh(args) -> int:
     return 0
 
 
-def _read_history(path: Path):
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
-    if len(rows) < 2:
-        raise CliError(f"{path} has no data rows")
-    return rows[0], rows[-1], len(rows) - 1
-
-
-def build_report(directory: Path) -> Path:
-    """Write ``directory/report.md`` from the files of a run; returns its path."""
+def _run_directory(directory: Path) -> Path:
+    """``directory`` if it is a soilbag run directory (has history.csv), else CliError."""
     directory = Path(directory)
-    hist = directory / "history.csv"
     if not directory.is_dir():
         raise CliError(f"not a directory: {directory}")
-    if not hist.is_file():
+    if not (directory / "history.csv").is_file():
         raise CliError(f"{directory} has no history.csv (not a soilbag run directory?)")
-    header, last, n = _read_history(hist)
+    return directory
+
+
+def _history(directory: Path) -> dict:
+    from soilbag_fenicsx.soilbag_report import read_history
+
+    try:
+        return read_history(directory / "history.csv")
+    except (ValueError, KeyError) as err:
+        raise CliError(f"{directory / 'history.csv'}: {err}") from None
+
+
+def build_report(directory: Path, against: Path | None = None) -> Path:
+    """Write ``directory/report.md`` from the files of a run: summary, the key results
+    next to the thesis values, the scene, the last history row, the figures. ``against``:
+    a frictionless run directory to compare p_v with (interlocked run). Returns the path."""
+    from soilbag_fenicsx.soilbag_report import KEY_RESULTS, thesis_table
+
+    directory = _run_directory(directory)
+    hist = _history(directory)
+    other = _history(_run_directory(against)) if against is not None else None
+    n = hist["u2"].size
+    scene = load_scene(directory / "scene.toml") if (directory / "scene.toml").is_file() \
+        else load_scene(None)
+    key_path = directory / KEY_RESULTS
+    key = json.loads(key_path.read_text()) if key_path.is_file() else None
     lines = [f"# Soilbag run report: {directory.name}", ""]
     summary = directory / "summary.txt"
     if summary.is_file():
         lines += ["## Summary", ""] + [f"    {s}" for s in summary.read_text().splitlines()]
         lines.append("")
-    scene = directory / "scene.toml"
-    if scene.is_file():
-        lines += ["## Scene", "", "```toml", scene.read_text().rstrip(), "```", ""]
-    lines += [f"## Last history row ({n} increments, [history.csv](history.csv))", "",
-              "| quantity | value |", "|---|---|"]
-    lines += [f"| {k} | {v} |" for k, v in zip(header, last)]
+    interface = scene["bag"]["interface"]
+    lines += ["## Key results against the thesis", "",
+              "Thesis values (section 4.2) are for comparison, not targets; 'not reached' "
+              "means the run ended first." + ("" if key else f" ({KEY_RESULTS} missing: "
+                                              "the field-based rows are not available.)"),
+              ""]
+    lines += thesis_table(hist, key, scene["bag"]["sigma_limit"], interface, other)
+    lines.append("")
+    if (directory / "scene.toml").is_file():
+        lines += ["## Scene", "", "```toml", (directory / "scene.toml").read_text().rstrip(),
+                  "```", ""]
+    lines += [f"## Last history row ({n - 1} increments after the equilibration, "
+              "[history.csv](history.csv))", "", "| quantity | value |", "|---|---|"]
+    lines += [f"| {k} | {v[-1]:.6g} |" for k, v in hist.items()]
     lines.append("")
     figures = sorted(directory.glob("*.png"))
     if figures:
         lines += ["## Figures", ""]
         for fig in figures:
             lines += [f"![{fig.stem}]({fig.name})", ""]
-    others = [p.name for p in (directory / VERSIONS_FILE, directory / "log.csv")
+    others = [p.name for p in (directory / VERSIONS_FILE, directory / "log.csv", key_path)
               if p.is_file()]
     if others:
         lines += ["## Files", ""] + [f"* [{name}]({name})" for name in others] + [""]
@@ -315,7 +339,7 @@ def build_report(directory: Path) -> Path:
 
 
 def cmd_report(args) -> int:
-    out = build_report(args.dir)
+    out = build_report(args.dir, args.against)
     print(f"wrote {out}")
     return 0
 
@@ -366,6 +390,8 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="write DIR/report.md from a run directory")
     p.add_argument("dir", type=Path)
+    p.add_argument("--against", type=Path, default=None, metavar="DIR2",
+                   help="frictionless run directory: compare p_v with it (interlocked run)")
     p.set_defaults(func=cmd_report)
     return ap
 

@@ -233,7 +233,7 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
              _cm(THESIS[interface]["u2_limit"]))]
     bands = key.get("bands") if key else None
     if interface == "frictionless":
-        rows.append(("largest abs(dV/V0)" + (" up to sigma_limit" if u2_lim else ""),
+        rows.append(("dV/V0 of largest magnitude" + (" up to sigma_limit" if u2_lim else ""),
                      f"{dv_ext * 100:.2f} %", THESIS["frictionless"]["dV"]))
         rows.append((f"p_v at u2 = {_cm(last)} against Matsuoka & Liu (K = 3)",
                      f"{hist['p_v'][-1] / 1e3:.0f} kPa (M&L {pv_ml / 1e3:.0f} kPa)",
@@ -243,7 +243,8 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
                      ("shear-band thickness", "not available", "12.5-16 d50")]
         else:
             rows += [("shear-band inclination (estimate)",
-                      f"{bands['inclination_deg']:.1f} deg", "51-59 deg"),
+                      f"{bands['inclination_deg']:.1f} deg (e from {bands['e_background']:.3f}"
+                      f" to {bands['e_peak']:.3f}: no band if they are close)", "51-59 deg"),
                      ("shear-band thickness (estimate; mesh-bound unless h << band)",
                       f"{bands['thickness'] / key['d50']:.1f} d50 (h = "
                       f"{key['h'] / key['d50']:.0f} d50)", "12.5-16 d50")]

@@ -1,0 +1,164 @@
+"""Checkpoint and restart of `soilbag run` (issue 9): an interrupted and restarted coarse
+run equals the uninterrupted one; a restart that does not fit fails with a named error;
+the report has the table against the thesis."""
+
+import csv
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from soilbag_fenicsx import checkpoint, cli
+from soilbag_fenicsx.soilbag_report import thesis_table
+
+ROOT = Path(__file__).resolve().parents[1]
+# coarse scene with four increments (0.25, 0.375, 0.56 and 0.31 mm)
+SCENE = "[geometry]\nh = 0.02\n[loading]\nu2_end = 0.0015\ndu_first = 2.5e-4\n"
+STOP_AFTER = 2   # checkpoints before the simulated SIGTERM
+
+
+def _rows(directory):
+    """history.csv as text rows without the timing column."""
+    with (Path(directory) / "history.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in rows]
+
+
+def _arrays(directory):
+    with np.load(Path(directory) / checkpoint.FILE) as data:
+        return {k: data[k] for k in data.files if k != "meta"}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """An uninterrupted run, and one stopped by SIGTERM after STOP_AFTER increments
+    (a copy of it is kept before the restart) and then restarted."""
+    base = tmp_path_factory.mktemp("ckpt")
+    scene = base / "scene.toml"
+    scene.write_text(SCENE)
+    full, part = base / "full", base / "part"
+    assert cli.main(["run", str(scene), "--out", str(full)]) == 0
+
+    write = checkpoint.Checkpointer.write
+
+    def write_then_signal(self, state, log):
+        path = write(self, state, log)
+        if self.count == STOP_AFTER:
+            os.kill(os.getpid(), signal.SIGTERM)   # handled by checkpoint.StopRequest
+        return path
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(checkpoint.Checkpointer, "write", write_then_signal)
+    try:
+        rc = cli.main(["run", str(scene), "--out", str(part)])
+    finally:
+        mp.undo()
+    interrupted = base / "interrupted"
+    shutil.copytree(part, interrupted)
+    rc_restart = cli.main(["run", "--restart", str(part)])
+    return dict(base=base, full=full, part=part, interrupted=interrupted, rc=rc,
+                rc_restart=rc_restart)
+
+
+def test_interrupted_run_keeps_history_and_checkpoint(runs):
+    assert runs["rc"] == 128 + signal.SIGTERM
+    rows = _rows(runs["interrupted"])
+    assert len(rows) == 1 + STOP_AFTER                 # equilibration + increments
+    assert rows == _rows(runs["full"])[: len(rows)]
+    meta = checkpoint.read_meta(runs["interrupted"])
+    assert meta["stepper"]["lam"] == float(rows[-1]["u2"])
+    assert not (runs["interrupted"] / (checkpoint.FILE + ".tmp")).exists()
+
+
+def test_restart_equals_uninterrupted_bitwise(runs):
+    assert runs["rc_restart"] == 0
+    full, part = runs["full"], runs["part"]
+    assert _rows(part) == _rows(full)                   # every digit of every column
+    a, b = _arrays(full), _arrays(part)
+    assert set(a) == set(b)
+    for key in a:                                       # state, mesh, increment, fields
+        assert np.array_equal(a[key], b[key]), key
+    with (part / "log.csv").open() as f, (full / "log.csv").open() as g:
+        assert len(f.readlines()) == len(g.readlines())   # the log of both parts
+    assert "# restart" in (part / cli.VERSIONS_FILE).read_text()
+
+
+def test_restart_on_two_ranks_from_a_serial_checkpoint(runs, tmp_path):
+    """The checkpoint does not depend on the partition: continue on 2 ranks."""
+    d = tmp_path / "p"
+    shutil.copytree(runs["interrupted"], d)
+    env = dict(os.environ, NUMBA_NUM_THREADS="1",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    res = subprocess.run([sys.executable, "-m", "soilbag_fenicsx.cli", "run", "--restart",
+                          str(d), "--np", "2"], env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.count("restart from") == 1        # rank 0 prints
+    full, mine = _rows(runs["full"]), _rows(d)
+    assert len(mine) == len(full)
+    for r, s in zip(full, mine):
+        for k in r:
+            assert float(s[k]) == pytest.approx(float(r[k]), rel=1e-9, abs=1e-9), k
+
+
+def test_restart_errors_name_the_problem(runs, tmp_path, capsys):
+    d = tmp_path / "edited"
+    shutil.copytree(runs["interrupted"], d)
+    text = (d / "scene.toml").read_text().replace("h = 0.02", "h = 0.025")
+    (d / "scene.toml").write_text(text)
+    assert cli.main(["run", "--restart", str(d)]) == 2
+    err = capsys.readouterr().err
+    assert "geometry.h = 0.025 (checkpoint: 0.02)" in err and "Traceback" not in err
+
+    (d / checkpoint.FILE).unlink()
+    assert cli.main(["run", "--restart", str(d)]) == 2
+    assert "no checkpoint in" in capsys.readouterr().err
+    assert cli.main(["run", str(d / "scene.toml"), "--restart", str(d)]) == 2
+    assert "not both" in capsys.readouterr().err
+    assert cli.main(["run", "--restart", str(tmp_path / "missing")]) == 2
+    assert "not a directory" in capsys.readouterr().err
+
+
+def test_restart_on_another_mesh_is_refused(runs):
+    from soilbag_fenicsx.material import HypoplasticLaw
+    from soilbag_fenicsx.mesh_soilbag import build_mesh
+    from soilbag_fenicsx.scene_file import load_scene
+    from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+    d = runs["interrupted"]
+    scene = load_scene(d / "scene.toml")
+    other = Soilbag(build_mesh("rounded", h=0.03), HypoplasticLaw(), p_init=1e4)
+    with pytest.raises(checkpoint.CheckpointError, match="rebuilt mesh"):
+        checkpoint.load(d, other, scene)
+
+
+def test_report_has_the_thesis_table(runs, capsys):
+    assert cli.main(["report", str(runs["full"])]) == 0
+    report = (runs["full"] / "report.md").read_text()
+    assert "## Key results against the thesis" in report
+    assert "| u2 at which sigma_bag (max) reaches sigma_limit | not reached (run ended at " \
+           "u2 = 0.15 cm) | 1.90 cm |" in report
+    for text in ("51-59 deg", "12.5-16 d50", "< 1 %", "close to the analytical model",
+                 "checkpoints: 4 written"):
+        assert text in report, text
+
+
+def test_thesis_table_interlocked_reached_and_against():
+    u2 = np.array([0.0, 0.005, 0.01, 0.015])
+    hist = dict(u2=u2, sigma_bag_max=np.array([0.0, 30e6, 70e6, 70e6]),
+                dV_over_V0=np.array([0.0, -0.004, -0.006, 0.01]),
+                p_v=np.array([0.0, 300e3, 900e3, 1200e3]))
+    friction = dict(u2=np.array([0.0, 0.006]), p_v=np.array([0.0, 200e3]))
+    key = dict(B0=0.4, H0=0.1, d50=5e-4, h=0.005, bands=None,
+               sigma_bag_max_at=dict(x1=0.01, x2=0.1, sigma_bag=70e6))
+    text = "\n".join(thesis_table(hist, key, 70e6, "interlocked", friction))
+    assert "| 1.00 cm | 1.40 cm |" in text
+    assert "x1 = 1.00 cm" in text and "at mid-length" in text
+    assert "frictionless at u2 = 0.60 cm (higher)" in text
+    text = "\n".join(thesis_table(hist, key, 70e6, "frictionless"))
+    assert "-0.60 % | < 1 %" in text          # up to sigma_limit only
