@@ -162,3 +162,44 @@ def test_thesis_table_interlocked_reached_and_against():
     assert "frictionless at u2 = 0.60 cm (higher)" in text
     text = "\n".join(thesis_table(hist, key, 70e6, "frictionless"))
     assert "-0.60 % | < 1 %" in text          # up to sigma_limit only
+
+
+def _cli(*args, **popen):
+    env = dict(os.environ, NUMBA_NUM_THREADS="1",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    return subprocess.Popen([sys.executable, "-m", "soilbag_fenicsx.cli", *map(str, args)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, **popen)
+
+
+@pytest.mark.slow
+def test_sigterm_under_mpirun_then_restart_on_two_ranks_is_bitwise(tmp_path):
+    """A real SIGTERM to `soilbag run --np 2` once the first checkpoint exists: exit 143
+    with the restart hint; the restart on 2 ranks equals an uninterrupted 2-rank run."""
+    import time
+
+    scene = tmp_path / "long.toml"
+    scene.write_text("[geometry]\nh = 0.02\n[loading]\nu2_end = 0.004\ndu_first = 2.5e-4\n")
+    part, full = tmp_path / "part", tmp_path / "full"
+    proc = _cli("run", scene, "--out", part, "--np", 2)
+    t0 = time.time()
+    while not (part / checkpoint.FILE).exists():
+        assert proc.poll() is None and time.time() - t0 < 600, "no checkpoint appeared"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 128 + signal.SIGTERM, err[-2000:]
+    assert f"soilbag run --restart {part}" in err
+    stopped = _rows(part)
+    assert 2 <= len(stopped) and float(stopped[-1]["u2"]) < 0.004
+
+    restart = _cli("run", "--restart", part, "--np", 2)
+    whole = _cli("run", scene, "--out", full, "--np", 2)
+    for p in (restart, whole):
+        _, err = p.communicate(timeout=600)
+        assert p.returncode == 0, err[-2000:]
+    assert _rows(part) == _rows(full)
+    assert _rows(part)[: len(stopped)] == stopped
+    a, b = _arrays(full), _arrays(part)
+    for key in a:
+        assert np.array_equal(a[key], b[key]), key
