@@ -34,13 +34,11 @@ def _arrays(directory):
         return {k: data[k] for k in data.files if k != "meta"}
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """An uninterrupted run, and one stopped by SIGTERM after STOP_AFTER increments
-    (a copy of it is kept before the restart) and then restarted."""
-    base = tmp_path_factory.mktemp("ckpt")
+def _run_interrupted_and_restarted(base, text):
+    """An uninterrupted run of the scene ``text``, and one stopped by SIGTERM after
+    STOP_AFTER checkpoints (copied to ``interrupted`` before the restart), then restarted."""
     scene = base / "scene.toml"
-    scene.write_text(SCENE)
+    scene.write_text(text)
     full, part = base / "full", base / "part"
     assert cli.main(["run", str(scene), "--out", str(full)]) == 0
 
@@ -65,6 +63,19 @@ def runs(tmp_path_factory):
                 rc_restart=rc_restart)
 
 
+def _assert_same_run(full, part):
+    assert _rows(part) == _rows(full)                   # every digit of every column
+    a, b = _arrays(full), _arrays(part)
+    assert set(a) == set(b)
+    for key in a:                                       # state, mesh, increment, fields
+        assert np.array_equal(a[key], b[key]), key
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    return _run_interrupted_and_restarted(tmp_path_factory.mktemp("ckpt"), SCENE)
+
+
 def test_interrupted_run_keeps_history_and_checkpoint(runs):
     assert runs["rc"] == 128 + signal.SIGTERM
     rows = _rows(runs["interrupted"])
@@ -78,14 +89,18 @@ def test_interrupted_run_keeps_history_and_checkpoint(runs):
 def test_restart_equals_uninterrupted_bitwise(runs):
     assert runs["rc_restart"] == 0
     full, part = runs["full"], runs["part"]
-    assert _rows(part) == _rows(full)                   # every digit of every column
-    a, b = _arrays(full), _arrays(part)
-    assert set(a) == set(b)
-    for key in a:                                       # state, mesh, increment, fields
-        assert np.array_equal(a[key], b[key]), key
+    _assert_same_run(full, part)
     with (part / "log.csv").open() as f, (full / "log.csv").open() as g:
         assert len(f.readlines()) == len(g.readlines())   # the log of both parts
     assert "# restart" in (part / cli.VERSIONS_FILE).read_text()
+
+
+def test_interlocked_restart_equals_uninterrupted_bitwise(tmp_path):
+    """The interlocked bag has its own state (plastic strain per boundary cell)."""
+    r = _run_interrupted_and_restarted(tmp_path, SCENE + '[bag]\ninterface = "interlocked"\n')
+    assert r["rc"] == 128 + signal.SIGTERM and r["rc_restart"] == 0
+    assert "functions.bag.eps_p" in _arrays(r["part"])
+    _assert_same_run(r["full"], r["part"])
 
 
 def test_restart_on_two_ranks_from_a_serial_checkpoint(runs, tmp_path):
@@ -198,8 +213,5 @@ def test_sigterm_under_mpirun_then_restart_on_two_ranks_is_bitwise(tmp_path):
     for p in (restart, whole):
         _, err = p.communicate(timeout=600)
         assert p.returncode == 0, err[-2000:]
-    assert _rows(part) == _rows(full)
     assert _rows(part)[: len(stopped)] == stopped
-    a, b = _arrays(full), _arrays(part)
-    for key in a:
-        assert np.array_equal(a[key], b[key]), key
+    _assert_same_run(full, part)
