@@ -16,7 +16,7 @@ continue the run exactly:
 * the current mesh coordinates (updated Lagrangian), keyed by the input node index,
   with the reference coordinates and the cell-node connectivity to check on restart
   that the rebuilt mesh is the same;
-* the resolved scene, checked against the restarted one.
+* the resolved scene, checked against the restarted one (the [output] keys may change).
 
 `load` restores a freshly built scene from it. With the same number of ranks the
 continued run repeats the uninterrupted one bit for bit; with another number it agrees to
@@ -255,14 +255,18 @@ def read_meta(directory) -> dict:
     return meta
 
 
+FREE_SECTIONS = ("output",)   # may change on a restart: they do not change the solution
+
+
 def check_scene(meta: dict, scene_dict: dict, directory) -> None:
     """Raise CheckpointError naming every key where ``scene_dict`` differs from the
-    checkpoint's scene."""
-    stored = meta["scene"]
-    diffs = [f"{sec}.{key} = {scene_dict.get(sec, {}).get(key)!r} (checkpoint: {val!r})"
+    checkpoint's scene (the keys of FREE_SECTIONS may differ)."""
+    stored = {s: k for s, k in meta["scene"].items() if s not in FREE_SECTIONS}
+    given = {s: k for s, k in scene_dict.items() if s not in FREE_SECTIONS}
+    diffs = [f"{sec}.{key} = {given.get(sec, {}).get(key)!r} (checkpoint: {val!r})"
              for sec, keys in stored.items() for key, val in keys.items()
-             if scene_dict.get(sec, {}).get(key) != val]
-    diffs += [f"{sec}.{key} is not in the checkpoint" for sec, keys in scene_dict.items()
+             if given.get(sec, {}).get(key) != val]
+    diffs += [f"{sec}.{key} is not in the checkpoint" for sec, keys in given.items()
               for key in keys if key not in stored.get(sec, {})]
     if diffs:
         raise CheckpointError(f"the scene to restart differs from the checkpoint in "

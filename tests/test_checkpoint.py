@@ -139,6 +139,38 @@ def test_restart_errors_name_the_problem(runs, tmp_path, capsys):
     assert "not a directory" in capsys.readouterr().err
 
 
+def test_crash_keeps_history_and_restart_drops_rows_after_the_checkpoint(runs, tmp_path,
+                                                                         capsys):
+    """checkpoint_every = 2 and an exception after the third increment: history.csv has
+    three increments, the checkpoint two; the restart repeats the third and ends equal to
+    the uninterrupted run (the [output] keys may differ)."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SCENE + "[output]\ncheckpoint_every = 2\n")
+    d = tmp_path / "crash"
+    call = checkpoint.Checkpointer.__call__
+
+    def crash_at_third(self, state, log):
+        call(self, state, log)
+        if self._increments == 3:
+            raise RuntimeError("simulated crash")
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(checkpoint.Checkpointer, "__call__", crash_at_third)
+    try:
+        with pytest.raises(RuntimeError, match="simulated crash"):
+            cli.main(["run", str(scene), "--out", str(d)])
+    finally:
+        mp.undo()
+    assert f"soilbag run --restart {d}" in capsys.readouterr().err
+    assert len(_rows(d)) == 1 + 3
+    assert len(checkpoint.read_meta(d)["history"]) == 1 + 2
+    assert (d / "log.csv").is_file()
+    assert cli.main(["run", "--restart", str(d)]) == 0
+    assert _rows(d) == _rows(runs["full"])
+    for key, value in _arrays(runs["full"]).items():
+        assert np.array_equal(_arrays(d)[key], value), key
+
+
 def test_restart_on_another_mesh_is_refused(runs):
     from soilbag_fenicsx.material import HypoplasticLaw
     from soilbag_fenicsx.mesh_soilbag import build_mesh

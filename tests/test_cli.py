@@ -51,6 +51,7 @@ def test_resolved_scene_round_trips_through_toml():
     ("[geometry]\nB0 = 'wide'\n", "geometry.B0 must be a number, got 'wide'"),
     ("[material]\npolar = 1\n", "material.polar must be true or false, got 1"),
     ("[output]\nfields_every = 1.5\n", "output.fields_every must be an integer"),
+    ("[output]\ncheckpoint_every = -1\n", "output.checkpoint_every must be >= 0, got -1"),
     ("[geometry]\nr = 0.2\n", "geometry.r must be <="),
     ("[geometry]\nkind = 'stadium'\nr = 0.01\n", "geometry.r must be H0/2"),
     ("[loading]\ndu_first = 0.1\nu2_end = 0.01\n", "loading.du_first must be <="),
