@@ -64,7 +64,7 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
         _deformed(out / "deformed_e.png", scene)
         _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
-                 checkpoint)
+                 checkpoint, restarted=resume is not None)
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
         print((out / "summary.txt").read_text(), flush=True)
     else:
@@ -148,12 +148,14 @@ def _bag_distribution(path, dist, scene):
     plt.close(fig)
 
 
-def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, checkpoint=None):
+def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, checkpoint=None,
+             restarted=False):
     last = hist[-1]
     u2_lim = limit_u2(hist, sigma_limit)
     lines = [
         f"run: {stop}",
-        f"mesh: {stats['cells']} cells (h = {stats['h'] * 100:.2f} cm), wall time {wall:.0f} s",
+        f"mesh: {stats['cells']} cells (h = {stats['h'] * 100:.2f} cm), wall time {wall:.0f} s"
+        + (" (since the restart)" if restarted else ""),
         f"last u2 = {last.u2 * 100:.3f} cm: F_v = {last.F_v / 1e3:.1f} kN/m, p_v = "
         f"{last.p_v / 1e3:.0f} kPa, sigma_bag = {last.sigma_bag / 1e6:.2f} MPa (min "
         f"{last.sigma_bag_min / 1e6:.2f}, max {last.sigma_bag_max / 1e6:.2f}), "

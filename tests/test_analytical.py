@@ -434,15 +434,12 @@ def test_circle_and_square_limits_allowed():
 
 
 def test_demo_smoke(tmp_path):
+    """The package module behind `soilbag analytic` and demos/ch4_analytical.py."""
     import csv
-    import importlib.util
-    from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "demos" / "ch4_analytical.py"
-    spec = importlib.util.spec_from_file_location("ch4_analytical", path)
-    demo = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(demo)
-    demo.main(["--out", str(tmp_path)])
+    from soilbag_fenicsx import analytic_report
+
+    analytic_report.main(["--out", str(tmp_path)])
     pngs = sorted(tmp_path.glob("*.png"))
     csvs = sorted(tmp_path.glob("*.csv"))
     names = {p.stem for p in pngs}
