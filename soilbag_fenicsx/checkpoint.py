@@ -139,7 +139,7 @@ def _jsonable(value):
 
 class Checkpointer:
     """Callable ``(stepper_state, log)`` for `Soilbag.run`: writes DIR/checkpoint.npz after
-    every ``every``-th increment (0: only when stopping on a signal) and stops the run
+    increments ``every``, 2 ``every``, ... of the run (0: only when stopping on a signal) and stops the run
     on a `StopRequest`. ``scene_dict``: the resolved scene, stored for the restart check.
 
     ``count``, ``seconds`` and ``size`` (bytes of the last file) measure its cost."""
@@ -156,7 +156,6 @@ class Checkpointer:
         self.count = 0
         self.seconds = 0.0
         self.size = 0
-        self._increments = 0
         msh = scene.problem.mesh
         self.comm = msh.comm
         # reference (coordinates, cells): measured now, before any mesh motion (kept on
@@ -164,9 +163,9 @@ class Checkpointer:
         self.reference = _reference(msh) if reference is None else reference
 
     def __call__(self, state: StepperState, log) -> None:
-        self._increments += 1
+        increments = len(self.scene.history) - 1    # after the equilibration
         written = False
-        if self.every and self._increments % self.every == 0:
+        if self.every and increments % self.every == 0:
             self.write(state, log)
             written = True
         signum = self.comm.allreduce(self.stop.signum if self.stop else 0, op=MPI.MAX)

@@ -151,7 +151,7 @@ def test_crash_keeps_history_and_restart_drops_rows_after_the_checkpoint(runs, t
 
     def crash_at_third(self, state, log):
         call(self, state, log)
-        if self._increments == 3:
+        if len(self.scene.history) - 1 == 3:
             raise RuntimeError("simulated crash")
 
     mp = pytest.MonkeyPatch()
