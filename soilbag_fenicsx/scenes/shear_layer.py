@@ -168,31 +168,39 @@ def thesis_law(d50: float = 1.0e-3, polar: bool = True, **settings) -> Hypoplast
                           IntegratorSettings(**settings))
 
 
-class ShearColumn:
-    """The sheared layer as a 1D Cosserat column (see module docstring).
+def stratified_e0(e0: float = 0.6, e_layer: float = 0.62,
+                  x2_range: tuple = (3.75e-3, 5.0e-3)):
+    """Initial void ratio of the stratified layer (thesis section 3.4): e_layer in
+    x2_range[0] <= x2 <= x2_range[1] (m from the base; thesis 0.375-0.5 cm, e = 0.62),
+    e0 elsewhere. Returns a callable of x2 (m)."""
+    lo, hi = x2_range
+    if not 0 <= lo < hi:
+        raise ValueError(f"x2_range must satisfy 0 <= lo < hi (m), got {x2_range}")
+    return lambda x2: np.where((x2 >= lo) & (x2 <= hi), e_layer, e0)
 
-    law           point law (`HypoplasticLaw`, `LinearCosseratElastic`, ...)
-    e0            initial void ratio, number or callable of x2 (m) -> e0
-    p0            vertical pressure on the top (Pa, > 0)
-    h0            initial height (m); element_size (m) gives round(h0 / element_size) cells
-    K0            initial sigma11/sigma22 = sigma33/sigma22; None: 1 - sin(phi_c) of the
-                  law's parameters (1 for a law without phi_c)
-    base          "free" (mu32 = 0, case 1) or "locked" (omega = 0)
-    u_degree, w_degree, quad_degree, large, petsc_options: see `CosseratColumn`
+
+class ShearLayer:
+    """What the 1D column and the 2D periodic strip (`scenes.shear_strip`) share: input
+    checks and initial state, histories, the band measure and the driving.
+
+    A subclass calls `_init_layer` first, builds ``self.problem`` (the FE problem, with
+    its boundary conditions), then `_start`, and provides ``_range()`` (current x2 of the
+    base and of the top, m), ``_means()`` (mean sigma12, sigma22, Pa), ``_omega_base()``
+    (rad), ``profile()`` (a `Profile` across the height) and ``X2`` (the index of x2 in
+    the interpolation points of the problem's mesh).
     """
 
-    def __init__(self, law, e0, p0: float, *, h0: float = 0.04, element_size: float = 1.25e-3,
-                 K0: float | None = None, base: str = "free", u_degree: int = 2,
-                 w_degree: int = 2, quad_degree: int = 2, large: bool = True,
-                 comm=MPI.COMM_WORLD, petsc_options=None):
+    X2 = 0
+
+    def _init_layer(self, law, e0, p0, h0, element_size, K0, comm, petsc_options):
+        """Checks the inputs, sets the common attributes and returns the initial stress
+        (7,) (sigma22 = -p0, sigma11 = sigma33 = K0 sigma22, Pa) and the PETSc options."""
         if not (isinstance(p0, (int, float)) and p0 > 0 and math.isfinite(p0)):
             raise ValueError(f"p0 must be a positive pressure in Pa, got {p0!r}")
         if not h0 > 0:
             raise ValueError(f"h0 must be > 0 (m), got {h0}")
         if not 0 < element_size <= h0:
             raise ValueError(f"element_size must lie in (0, h0], got {element_size}")
-        if base not in ("free", "locked"):
-            raise ValueError(f"base must be 'free' or 'locked', got {base!r}")
         params = getattr(law, "params", None)
         if K0 is None:
             K0 = 1.0 - math.sin(math.radians(params.phi_c)) if params is not None else 1.0
@@ -204,85 +212,44 @@ class ShearColumn:
                 raise ValueError(f"e0 = {e0} is outside [e_d, e_i] = [{ed:.4f}, {ei:.4f}] "
                                  f"at the initial stress")
         self.law, self.params = law, params
-        self.p0, self.h0, self.K0, self.base = float(p0), float(h0), float(K0), base
+        self.p0, self.h0, self.K0 = float(p0), float(h0), float(K0)
         self.comm = comm
-        self.n_cells = max(1, int(round(h0 / element_size)))
-        self.msh = interval_column(comm, h0, self.n_cells)
         S0 = np.zeros(7)
         S0[1] = -p0
         S0[0] = S0[2] = -K0 * p0
-        e_init = (lambda x: np.asarray(e0(x), dtype=float) * np.ones_like(x)) if callable(e0) \
-            else float(e0)
         # absolute Newton tolerance relative to the load scale: the residual (N/m) has a
         # round-off floor of ~1e-15 p0 x 1 m per entry, which the default 1e-10 N/m of
         # the 2D problem does not clear for p0 >~ 100 kPa and small increments
         options = {"snes_atol": 1e-12 * p0, **(petsc_options or {})}
-        self.column = C = CosseratColumn(self.msh, law, S0, e_init, u_degree=u_degree,
-                                         w_degree=w_degree, quad_degree=quad_degree,
-                                         large=large, petsc_options=options)
-        U1, U2, Om = C.u_space(0), C.u_space(1), C.omega_space
-        C.add_bc(U1, C.end_dofs(U1, "base")[0], rate=1.0)
-        C.add_bc(U2, C.end_dofs(U2, "base")[0])
-        C.add_bc(U1, C.end_dofs(U1, "top")[0])
-        if Om is not None:
-            C.add_bc(Om, C.end_dofs(Om, "top")[0])
-            if base == "locked":
-                C.add_bc(Om, C.end_dofs(Om, "base")[0])
-        C.add_traction(lambda lam: -self.p0, "top")
+        return S0, options
+
+    def _start(self):
         self.u1B = 0.0
         self._last = None           # (dw array, d_lambda) of the last committed increment
-        self._rate = np.zeros(C.rule.size)
+        self._rate = np.zeros(self.problem.rule.size)
         self.history = ShearHistory()
         self._record(0)
 
     # ----- state measures ----------------------------------------------------------------
     @property
     def height(self) -> float:
-        lo, hi = self.column.column_range()
+        lo, hi = self._range()
         return hi - lo
-
-    def _means(self):
-        S = global_mean_rows(self.comm, self.column.S_n)
-        return float(S[3]), float(S[1])
 
     def phi_m(self) -> float:
         s12, s22 = self._means()
         return float(np.degrees(np.arctan(s12 / s22)))
-
-    def _omega_base(self):
-        C = self.column
-        if C.omega is None:
-            return 0.0
-        x, w = C.gather_nodal(C.omega)
-        return float(w[0])
 
     def _e_c(self, S):
         if self.params is None:
             return np.full(S.shape[0], np.nan)
         return self.params.limit_void_ratios(S[:, :3].sum(axis=1))[1]
 
-    def profile(self) -> Profile:
-        """The fields across the current column."""
-        C = self.column
-        u1 = C.u.sub(0).collapse()
-        u2 = C.u.sub(1).collapse()
-        x_u, v1 = C.gather_nodal(u1)
-        _, v2 = C.gather_nodal(u2)
-        if C.omega is not None:
-            x_w, w = C.gather_nodal(C.omega)
-        else:
-            x_w, w = x_u, np.zeros_like(x_u)
-        local = np.column_stack([C.e_n, C.S_n, self._rate])
-        x_q, vals = C.gather_points(local)
-        S = vals[:, 1:8]
-        return Profile(self.u1B, self.height, x_u, v1, v2, x_w, w, x_q, vals[:, 0], S,
-                       vals[:, 8], self._e_c(S))
-
     def band(self, profile: Profile | None = None) -> BandMeasure:
         """Shear-band measure of the current state (definitions: module docstring)."""
         pr = profile or self.profile()
         d50 = self.params.d50 if self.params is not None else math.nan
-        x0, x1 = self.column.column_range()
+        x0, x1 = self._range()
         hgt = x1 - x0
         x = pr.x2_q - x0
         nan = math.nan
@@ -319,7 +286,7 @@ class ShearColumn:
         if iterations == 0 and len(h.u1B) == 1:
             h.band_location.append(math.nan)
             h.band_thickness.append(math.nan)
-            h.e_max.append(self.comm.allreduce(float(self.column.e_n.max()), op=MPI.MAX))
+            h.e_max.append(self.comm.allreduce(float(self.problem.e_n.max()), op=MPI.MAX))
             return
         b = self.band()
         h.band_location.append(b.location)
@@ -332,15 +299,16 @@ class ShearColumn:
         after a cut-back): the last committed increment scaled to dlam, or at the start
         the linear profile du1 = dlam (1 - x2/h) with the symmetric Cosserat rotation
         domega = dlam / (2 h) (zero Cosserat shear d12 - d21, as the element test)."""
-        C = self.column
+        C = self.problem
         if self._last is not None:
             dw, d = self._last
             return dw * (dlam / d)
-        lo, hi = C.column_range()
+        lo, hi = self._range()
         hgt = hi - lo
+        k = self.X2
         g = np.zeros_like(C.dw.x.array)
         fu = fem.Function(C.Vu)
-        fu.interpolate(lambda x: np.vstack([dlam * (1.0 - (x[0] - lo) / hgt),
+        fu.interpolate(lambda x: np.vstack([dlam * (1.0 - (x[k] - lo) / hgt),
                                             np.zeros_like(x[0])]))
         g[C._u_map] = fu.x.array
         if C.omega is not None:
@@ -359,7 +327,7 @@ class ShearColumn:
             raise ValueError(f"u1B_end must exceed the current u1B = {self.u1B} m (monotonic "
                              f"shearing in +x1), got {u1B_end}")
         control = control or StepControl(self.h0 / 1000, self.h0 * 1e-7, self.h0 / 1000)
-        C = self.column
+        C = self.problem
         log = StepLog(echo=echo)
         targets = sorted({float(t) for t in profiles_at if self.u1B < t < u1B_end})
         targets.append(float(u1B_end))
@@ -384,3 +352,75 @@ class ShearColumn:
                       predictor=self._predictor)
             profiles.append(self.profile())
         return ShearResult(self.history, profiles, log, self.band(profiles[-1]))
+
+
+class ShearColumn(ShearLayer):
+    """The sheared layer as a 1D Cosserat column (see module docstring).
+
+    law           point law (`HypoplasticLaw`, `LinearCosseratElastic`, ...)
+    e0            initial void ratio, number or callable of x2 (m) -> e0
+    p0            vertical pressure on the top (Pa, > 0)
+    h0            initial height (m); element_size (m) gives round(h0 / element_size) cells
+    K0            initial sigma11/sigma22 = sigma33/sigma22; None: 1 - sin(phi_c) of the
+                  law's parameters (1 for a law without phi_c)
+    base          "free" (mu32 = 0, case 1) or "locked" (omega = 0)
+    u_degree, w_degree, quad_degree, large, petsc_options: see `CosseratColumn`
+    """
+
+    def __init__(self, law, e0, p0: float, *, h0: float = 0.04, element_size: float = 1.25e-3,
+                 K0: float | None = None, base: str = "free", u_degree: int = 2,
+                 w_degree: int = 2, quad_degree: int = 2, large: bool = True,
+                 comm=MPI.COMM_WORLD, petsc_options=None):
+        S0, options = self._init_layer(law, e0, p0, h0, element_size, K0, comm,
+                                       petsc_options)
+        if base not in ("free", "locked"):
+            raise ValueError(f"base must be 'free' or 'locked', got {base!r}")
+        self.base = base
+        self.n_cells = max(1, int(round(h0 / element_size)))
+        self.msh = interval_column(comm, h0, self.n_cells)
+        e_init = (lambda x: np.asarray(e0(x), dtype=float) * np.ones_like(x)) if callable(e0) \
+            else float(e0)
+        self.column = self.problem = C = CosseratColumn(
+            self.msh, law, S0, e_init, u_degree=u_degree, w_degree=w_degree,
+            quad_degree=quad_degree, large=large, petsc_options=options)
+        U1, U2, Om = C.u_space(0), C.u_space(1), C.omega_space
+        C.add_bc(U1, C.end_dofs(U1, "base")[0], rate=1.0)
+        C.add_bc(U2, C.end_dofs(U2, "base")[0])
+        C.add_bc(U1, C.end_dofs(U1, "top")[0])
+        if Om is not None:
+            C.add_bc(Om, C.end_dofs(Om, "top")[0])
+            if base == "locked":
+                C.add_bc(Om, C.end_dofs(Om, "base")[0])
+        C.add_traction(lambda lam: -self.p0, "top")
+        self._start()
+
+    def _range(self):
+        return self.column.column_range()
+
+    def _means(self):
+        S = global_mean_rows(self.comm, self.column.S_n)
+        return float(S[3]), float(S[1])
+
+    def _omega_base(self):
+        C = self.column
+        if C.omega is None:
+            return 0.0
+        x, w = C.gather_nodal(C.omega)
+        return float(w[0])
+
+    def profile(self) -> Profile:
+        """The fields across the current column."""
+        C = self.column
+        u1 = C.u.sub(0).collapse()
+        u2 = C.u.sub(1).collapse()
+        x_u, v1 = C.gather_nodal(u1)
+        _, v2 = C.gather_nodal(u2)
+        if C.omega is not None:
+            x_w, w = C.gather_nodal(C.omega)
+        else:
+            x_w, w = x_u, np.zeros_like(x_u)
+        local = np.column_stack([C.e_n, C.S_n, self._rate])
+        x_q, vals = C.gather_points(local)
+        S = vals[:, 1:8]
+        return Profile(self.u1B, self.height, x_u, v1, v2, x_w, w, x_q, vals[:, 0], S,
+                       vals[:, 8], self._e_c(S))
