@@ -292,10 +292,9 @@ class QuadratureLawProblem:
         self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
         t0 = time.perf_counter()
         problem = self._snes_problem
-        snes = problem.solver
         fem.petsc.assign(self._u_ctx, problem.x)
         self._before_solve(lam0, dlam)
-        snes.solve(None, problem.x)
+        snes = self._snes_solve(problem)
         reason = snes.getConvergedReason()
         problem.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         fem.petsc.assign(problem.x, self._u_ctx)
@@ -306,6 +305,12 @@ class QuadratureLawProblem:
         message = "converged" if converged else (self.last_failure or reason_text(reason))
         return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
                                reason, message, time.perf_counter() - t0, dict(self.timers))
+
+    def _snes_solve(self, problem):
+        """Run Newton on ``problem.x`` (start: the guess with the Dirichlet values); returns
+        the SNES that ran. Hook: `periodic.PeriodicCosseratProblem` solves a reduced system."""
+        problem.solver.solve(None, problem.x)
+        return problem.solver
 
     def _commit_history(self) -> None:
         """History and total fields of the solved increment."""
