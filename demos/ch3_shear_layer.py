@@ -1,29 +1,40 @@
-"""Thesis chapter 3, case 1: shearing of a granular layer against a rough base (1D column).
+"""Thesis chapter 3: shearing of a granular layer against a rough base.
 
-The layer (h0 = 4 cm, elements of 1.25 mm as in the thesis) is sheared by the base to
-u1B/h0 = 1.4 under a constant top pressure p0, zero couple stress at the base (section 3.2).
-Two parameter studies, as in the thesis:
+Case 1 (section 3.2: zero couple stress at the base) as the 1D column: the layer
+(h0 = 4 cm, elements of 1.25 mm as in the thesis) is sheared by the base to u1B/h0 = 1.4
+under a constant top pressure p0. Two parameter studies, as in the thesis:
 
 * initial void ratio and grain size at p0 = 100 kPa (Figs. 3.5, 3.6): e0 in (0.6, 0.9) x
   d50 in (0.5, 1) mm, plus the two further combinations of the thesis table
   (e0, d50) = (0.55, 0.5 mm) and (0.72, 0.5 mm);
 * vertical pressure (Figs. 3.7, 3.8): p0 = 100, 200, 400 kPa at e0 = 0.6, d50 = 1 mm.
 
+Cases 2 and 3 (section 3.3: small and large bit-by-bit locking of the rotation at the
+base) and the stratified layer (section 3.4: e0 = 0.62 in 3.75 <= x2 <= 5 mm, case 2
+base) on the 2D periodic strip (`scenes.shear_strip`), e0 = 0.6, d50 = 1 mm, 100 kPa,
+to u1B = 2 h0 as in the thesis. By default on one locking period (b = 25 mm) with 2.5 mm
+elements and steps h0/250, which runs in minutes (``--strip-*`` options; the thesis:
+b = 10 cm, 1.25 mm).
+
 Written into ``--out``:
 
 * ``history_<case>.csv`` (every increment: u1B/h0, height, sigma12, sigma22, phi_m,
   omega at the base, Newton iterations, band location/thickness, largest e) and
   ``profile_<case>.csv`` (nodal u1, omega and quadrature-point e, e_c, stresses and shear
-  strain rate across the final column);
+  strain rate across the final column; x1 averages for the strip);
 * ``fig3_5_profiles_e0_d50.png`` (u1/h0 and omega across the height), ``fig3_6_phi_m_e0_d50.png``,
   ``fig3_7_profiles_p0.png``, ``fig3_8_sigma12_phi_m_p0.png``, ``fig3_4_void_ratio.png``
   (e and e_c across the height, the 1D counterpart of the contour plot of Fig. 3.4);
+* 2D: ``fig3_10_strip_void_ratio.png`` (deformed strip, void ratio at the Gauss points)
+  and ``fig3_11_13_strip_profiles.png`` (x1-averaged u1/h0 and omega, phi_m against
+  u1B/h0, with the 1D case 1 for reference);
 * ``summary.csv`` and ``summary.md``: band thickness (three measures, in d50) and
   location, peak and final phi_m, e in the band, omega at the base, next to the thesis
   values, with the wall time and Newton statistics of each run.
 
 A run that stops (step below the minimum) keeps what it reached, and the summary says
-where and why. ``--quick`` shears to u1B/h0 = 0.4 with steps of h0/250 (a smoke run).
+where and why. ``--quick`` shears to u1B/h0 = 0.4 (1D) and 0.2 (2D) with steps of h0/250
+(a smoke run).
 """
 
 from __future__ import annotations
@@ -38,13 +49,22 @@ import numpy as np
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
-from soilbag_fenicsx.scenes.shear_layer import ShearColumn, thesis_law
+from soilbag_fenicsx.scenes.shear_layer import ShearColumn, stratified_e0, thesis_law
+from soilbag_fenicsx.scenes.shear_strip import ShearStrip
 
 H0 = 0.04
 #: thesis section 3.2 (case 1: zero couple stress at the interface), e0 = 0.6, d50 = 1 mm,
 #: p0 = 100 kPa: band about 7 d50 close to the base, e in the band about e_c = 0.76,
 #: phi_m peaks and then tends towards phi_c = 30 deg.
 THESIS = dict(thickness_d50=7.0, e_band=0.76, phi_c=30.0)
+
+#: thesis sections 3.3-3.5 (e0 = 0.6, d50 = 1 mm, p0 = 100 kPa, u1B = 2 h0): band 10 d50
+#: for cases 2 and 3, case 2 farther from the interface than case 1, case 3 close to the
+#: middle of the layer; the stratified layer moves the band towards the looser layer.
+THESIS_2D = dict(thickness_d50=10.0)
+#: the 2D cases: base conditions of `ShearStrip` and the initial void ratio
+STUDY_2D = {"case2": ("case2", 0.6), "case3": ("case3", 0.6),
+            "stratified": ("case2", stratified_e0(0.6, 0.62, (3.75e-3, 5.0e-3)))}
 
 STUDY_E0_D50 = [(0.6, 0.5e-3), (0.6, 1.0e-3), (0.9, 0.5e-3), (0.9, 1.0e-3),
                 (0.55, 0.5e-3), (0.72, 0.5e-3)]
@@ -67,18 +87,30 @@ def parse(argv):
     ap.add_argument("--K0", default="jaky",
                     help="initial sigma11/sigma22: 'jaky' (1 - sin phi_c) or a number (1 = "
                          "isotropic)")
-    ap.add_argument("--cases", choices=("all", "base"), default="all",
-                    help="'base': only e0 = 0.6, d50 = 1 mm, p0 = 100 kPa")
+    ap.add_argument("--cases", choices=("all", "base", "1d", "2d"), default="all",
+                    help="'base': only the 1D e0 = 0.6, d50 = 1 mm, p0 = 100 kPa; '1d': the "
+                         "column studies; '2d': the periodic-strip cases 2, 3 and stratified (with the 1D "
+                         "base case as case 1); "
+                         "'all': both")
+    ap.add_argument("--strip-end", type=float, default=None,
+                    help="final u1B/h0 of the 2D cases (thesis 2.0; quick 0.2)")
+    ap.add_argument("--strip-element-size", type=float, default=2.5e-3,
+                    help="m (thesis 1.25 mm; the default keeps the 2D runs to minutes)")
+    ap.add_argument("--strip-width", type=float, default=0.025,
+                    help="strip width b in m (thesis 0.1; one locking period 0.025 is the "
+                         "same periodic problem unless the solution breaks the period)")
+    ap.add_argument("--strip-steps-per-h0", type=float, default=250,
+                    help="largest increment h0/N of u1B in the 2D cases")
     return ap.parse_args(argv)
 
 
-def run_case(e0, d50, p0, end, steps_per_h0, element_size, K0, echo=None):
-    scene = ShearColumn(thesis_law(d50), e0, p0, h0=H0, element_size=element_size, K0=K0)
+def run_scene(scene, end, steps_per_h0, echo=None):
+    """Shear ``scene`` to u1B/h0 = end with steps of at most h0/steps_per_h0; a run that
+    stops keeps what it reached."""
     dmax = H0 / steps_per_h0
     control = StepControl(dmax, H0 * 1e-7, dmax)
     t0 = time.perf_counter()
     stop = "reached u1B/h0 = %.2f" % end
-    rows = None
     try:
         res = scene.run(end * H0, control, echo=echo)
         rows = res.log.rows
@@ -88,9 +120,22 @@ def run_case(e0, d50, p0, end, steps_per_h0, element_size, K0, echo=None):
         rows = err.history.rows
         profile = scene.profile()
     wall = time.perf_counter() - t0
-    return dict(e0=e0, d50=d50, p0=p0, scene=scene, history=scene.history.arrays(),
-                profile=profile, band=scene.band(profile), stop=stop, wall=wall,
-                attempts=len(rows), failed=sum(not r["converged"] for r in rows))
+    return dict(scene=scene, history=scene.history.arrays(), profile=profile,
+                band=scene.band(profile), stop=stop, wall=wall, attempts=len(rows),
+                failed=sum(not r["converged"] for r in rows))
+
+
+def run_case(e0, d50, p0, end, steps_per_h0, element_size, K0, echo=None):
+    scene = ShearColumn(thesis_law(d50), e0, p0, h0=H0, element_size=element_size, K0=K0)
+    return dict(e0=e0, d50=d50, p0=p0, **run_scene(scene, end, steps_per_h0, echo))
+
+
+def run_strip_case(name, end, steps_per_h0, element_size, width, K0, echo=None):
+    """One 2D case of STUDY_2D (e0 = 0.6 or stratified, d50 = 1 mm, p0 = 100 kPa)."""
+    base, e0 = STUDY_2D[name]
+    scene = ShearStrip(thesis_law(1e-3), e0, 100e3, b=width, h0=H0,
+                       element_size=element_size, K0=K0, base=base)
+    return dict(e0=0.6, d50=1e-3, p0=100e3, **run_scene(scene, end, steps_per_h0, echo))
 
 
 def main(argv=None):
@@ -104,8 +149,8 @@ def main(argv=None):
     rank0 = MPI.COMM_WORLD.rank == 0
     if rank0:
         out.mkdir(parents=True, exist_ok=True)
-    specs = [(0.6, 1.0e-3, 100e3)]
-    if args.cases == "all":
+    specs = [(0.6, 1.0e-3, 100e3)]          # the 1D base case (also the 2D reference)
+    if args.cases in ("all", "1d"):
         specs = [(e0, d50, 100e3) for e0, d50 in STUDY_E0_D50] + [
             (0.6, 1.0e-3, p0) for p0 in STUDY_P0 if p0 != 100e3]
     results = {}
@@ -114,20 +159,33 @@ def main(argv=None):
         r = run_case(e0, d50, p0, end, steps, args.element_size, K0)
         results[(e0, d50, p0)] = r
         if rank0:
-            h, b = r["history"], r["band"]
-            print(f"{name}: {r['stop']}; {r['wall']:.1f} s, {len(h['u1B']) - 1} increments, "
-                  f"Newton mean {h['iterations'][1:].mean():.2f} max {h['iterations'].max():.0f}"
-                  f"; peak phi_m {h['phi_m'].max():.2f}, final {h['phi_m'][-1]:.2f} deg; band "
-                  f"{b.thickness_d50:.1f} d50 (rate), {b.thickness_e_d50:.1f} d50 (e) at "
-                  f"{b.location * 1e3:.2f} mm; e_center {b.e_center:.3f} (e_c "
-                  f"{b.e_c_center:.3f}), e_max {b.e_max:.3f}", flush=True)
-            _write_history(out / f"history_{name}.csv", h)
-            _write_profile(out / f"profile_{name}.csv", r["profile"])
+            _report(name, out, r)
+    strip_end = args.strip_end if args.strip_end is not None else (0.2 if args.quick else 2.0)
+    if args.cases in ("all", "2d"):
+        for name in STUDY_2D:
+            r = run_strip_case(name, strip_end, args.strip_steps_per_h0,
+                               args.strip_element_size, args.strip_width, K0)
+            results[name] = r
+            if rank0:
+                _report(f"strip_{name}", out, r)
     if rank0:
         _summary(out, results, end, steps, args)
-        _figures(out, results, args.cases == "all")
+        _figures(out, results)
+        _strip_figures(out, results)
         print((out / "summary.md").read_text())
     return results
+
+
+def _report(name, out, r):
+    h, b = r["history"], r["band"]
+    print(f"{name}: {r['stop']}; {r['wall']:.1f} s, {len(h['u1B']) - 1} increments, "
+          f"Newton mean {h['iterations'][1:].mean():.2f} max {h['iterations'].max():.0f}"
+          f"; peak phi_m {h['phi_m'].max():.2f}, final {h['phi_m'][-1]:.2f} deg; band "
+          f"{b.thickness_d50:.1f} d50 (rate), {b.thickness_e_d50:.1f} d50 (e) at "
+          f"{b.location * 1e3:.2f} mm; e_center {b.e_center:.3f} (e_c "
+          f"{b.e_c_center:.3f}), e_max {b.e_max:.3f}", flush=True)
+    _write_history(out / f"history_{name}.csv", h)
+    _write_profile(out / f"profile_{name}.csv", r["profile"])
 
 
 def _write_history(path, h):
@@ -160,10 +218,11 @@ def _summary(out, results, end, steps, args):
             "x2_e_max_mm", "omega_base", "height_mm", "increments", "newton_mean",
             "newton_max", "failed_attempts", "wall_s", "stop"]
     rows = []
-    for (e0, d50, p0), r in results.items():
+    for key, r in results.items():
+        e0, d50, p0 = r["e0"], r["d50"], r["p0"]
         h, b = r["history"], r["band"]
         i = int(np.argmax(h["phi_m"]))
-        rows.append([case_name(e0, d50, p0), e0, d50 * 1e3, p0 / 1e3, h["u1B"][-1] / H0,
+        rows.append([_name(key), e0, d50 * 1e3, p0 / 1e3, h["u1B"][-1] / H0,
                      b.thickness_d50, b.thickness_gamma_d50, b.thickness_e_d50,
                      b.location * 1e3, b.on_base, h["phi_m"][i], h["u1B"][i] / H0,
                      h["phi_m"][-1], b.e_center, b.e_c_center, b.e_max, b.x2_e_max * 1e3,
@@ -176,8 +235,14 @@ def _summary(out, results, end, steps, args):
         for row in rows:
             w.writerow([f"{v:.6g}" if isinstance(v, float) else v for v in row])
     lines = [
-        f"# Chapter 3, case 1: sheared layer (1D column), u1B/h0 = {end}, largest step "
-        f"h0/{steps:g}, elements {args.element_size * 1e3:g} mm, K0 = {args.K0}",
+        f"# Chapter 3: sheared layer. Case 1 (1D column): u1B/h0 = {end}, largest step "
+        f"h0/{steps:g}, elements {args.element_size * 1e3:g} mm. Cases 2, 3 and "
+        f"stratified (strip_*, 2D periodic strip of width {args.strip_width * 1e3:g} mm): "
+        f"largest step h0/{args.strip_steps_per_h0:g}, elements "
+        f"{args.strip_element_size * 1e3:g} mm. K0 = {args.K0}",
+        "",
+        "2D: profiles and band measures on x1-averaged fields, phi_m from the area-mean "
+        "stresses (scenes/shear_strip.py).",
         "",
         "Band thickness in d50: *rate* = zone where the shear strain rate of the last "
         "increment is at least half its peak (primary); *gamma* = same for the accumulated "
@@ -203,6 +268,12 @@ def _summary(out, results, end, steps, args):
         "deg; thicker band for larger e0, d50 and p0; omega at the base larger for smaller "
         "e0, d50 and p0; peak phi_m higher for denser sand and lower p0, independent of d50 "
         "at e0 = 0.6; stationary phi_m independent of p0.",
+        "",
+        f"Thesis 2D (section 3.3-3.5, u1B = 2 h0): band {THESIS_2D['thickness_d50']:.0f} d50 "
+        "for case 2 (small bit-by-bit locking) and case 3 (large), case 2 farther from the "
+        "interface than case 1, case 3 close to the middle of the layer, e in the band about "
+        "e_c = 0.76, the mean phi_m close to phi_c; stratified (e0 = 0.62 in 3.75-5 mm, "
+        "case 2 base): the band moves towards the looser layer.",
     ]
     for r in rows:
         if not r[-1].startswith("reached"):
@@ -210,14 +281,20 @@ def _summary(out, results, end, steps, args):
     (out / "summary.md").write_text("\n".join(lines) + "\n")
 
 
-def _figures(out, results, full):
+def _name(key):
+    """File and table name of a result: the 1D case name or strip_<2D case>."""
+    return case_name(*key) if isinstance(key, tuple) else f"strip_{key}"
+
+
+def _figures(out, results):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = [("e0_d50", [k for k in results if k[2] == 100e3], "3_5", "3_6"),
-              ("p0", [k for k in results if k[0] == 0.6 and k[1] == 1e-3], "3_7", "3_8")]
+    column = [k for k in results if isinstance(k, tuple)]
+    groups = [("e0_d50", [k for k in column if k[2] == 100e3], "3_5", "3_6"),
+              ("p0", [k for k in column if k[0] == 0.6 and k[1] == 1e-3], "3_7", "3_8")]
     for tag, keys, fprof, fphi in groups:
         if not keys:
             continue
@@ -279,6 +356,59 @@ def _figures(out, results, full):
         fig.tight_layout()
         fig.savefig(out / "fig3_4_void_ratio.png", dpi=130)
         plt.close(fig)
+
+
+def _strip_figures(out, results):
+    """Figs. 3.10-3.13 of the 2D cases: deformed strip with the void ratio (x1 wrapped
+    into [0, b), the strip is periodic), x1-averaged u1/h0 and omega, phi_m against u1B,
+    and the stratified layer against the homogeneous one."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = [k for k in results if isinstance(k, str)]
+    if not keys:
+        return
+    fig, ax = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 4.6), squeeze=False)
+    for a, k in zip(ax[0], keys):
+        scene = results[k]["scene"]
+        xq, e, _ = scene.fields()
+        sc = a.scatter(np.mod(xq[:, 0], scene.b) * 1e3, xq[:, 1] * 1e3, c=e, s=4,
+                       cmap="viridis", vmin=0.6, vmax=max(0.8, float(e.max())))
+        a.set(xlabel="x1 mod b (mm)", ylabel="x2 (mm)", aspect="equal",
+              title=f"{k}, u1B/h0 = {results[k]['history']['u1B'][-1] / H0:.2f}")
+        fig.colorbar(sc, ax=a, label="void ratio e", shrink=0.8)
+    fig.suptitle("Fig. 3.10: deformed strip, void ratio at the Gauss points "
+                 "(lightest: e ~ e_c = 0.76 in the thesis)")
+    fig.tight_layout()
+    fig.savefig(out / "fig3_10_strip_void_ratio.png", dpi=130)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.5))
+    for k in keys:
+        pr, h = results[k]["profile"], results[k]["history"]
+        ax[0].plot(pr.u1 / H0, pr.x2_u * 100, label=k)
+        ax[1].plot(pr.omega, pr.x2_w * 100, label=k)
+        ax[2].plot(h["u1B"] / H0, h["phi_m"], label=k)
+    base = (0.6, 1e-3, 100e3)
+    if base in results:
+        pr = results[base]["profile"]
+        ax[0].plot(pr.u1 / H0, pr.x2_u * 100, "k:", label="case 1 (column, 1.4 h0)")
+        ax[1].plot(pr.omega, pr.x2_w * 100, "k:", label="case 1 (column, 1.4 h0)")
+        h = results[base]["history"]
+        ax[2].plot(h["u1B"] / H0, h["phi_m"], "k:", label="case 1 (column)")
+    ax[2].axhline(THESIS["phi_c"], color="k", ls="--", lw=1, label="phi_c")
+    ax[0].set(xlabel="u1 / h0 (x1 mean)", ylabel="x2 (cm)",
+              title="Figs. 3.11/3.13 (a): displacement")
+    ax[1].set(xlabel="omega_3^c (rad, x1 mean)", title="Figs. 3.11/3.13 (b): rotation")
+    ax[2].set(xlabel="u1B / h0", ylabel="phi_m (deg)", title="Fig. 3.12: phi_m")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "fig3_11_13_strip_profiles.png", dpi=130)
+    plt.close(fig)
 
 
 def _label(k, tag):

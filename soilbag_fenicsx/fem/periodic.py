@@ -31,6 +31,7 @@ from dolfinx.fem.petsc import assemble_matrix
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from .parallel import global_max, global_min
 from .problem import CosseratProblem
 
 
@@ -52,16 +53,15 @@ class PeriodicMap:
     Attributes: ``P`` (PETSc Mat), ``n_owned`` (owned full dofs), ``n_reduced`` (owned
     reduced dofs), ``offset`` (global index of the first owned reduced dof), ``keep``
     (owned local full dofs that are reduced dofs, in reduced order), ``slaves`` (owned
-    local full dofs on the right side) and ``pairs`` (global number of master-slave pairs).
+    local full dofs on the right side), ``pairs`` (global number of master-slave pairs) and
+    ``off_rank_pairs`` (those whose master is owned by another rank than the slave).
     """
 
     def __init__(self, W, x_left=None, x_right=None, tol=1e-8):
         comm = W.mesh.comm
         X = W.mesh.geometry.x
-        lo = comm.allreduce(X[:, :2].min(axis=0) if X.size else np.full(2, np.inf),
-                            op=MPI.MIN)
-        hi = comm.allreduce(X[:, :2].max(axis=0) if X.size else np.full(2, -np.inf),
-                            op=MPI.MAX)
+        lo = global_min(comm, X[:, :2].min(axis=0) if X.size else np.full(2, np.inf))
+        hi = global_max(comm, X[:, :2].max(axis=0) if X.size else np.full(2, -np.inf))
         x_left = lo[0] if x_left is None else float(x_left)
         x_right = hi[0] if x_right is None else float(x_right)
         if not x_right > x_left:
@@ -109,6 +109,8 @@ class PeriodicMap:
                                  f"nodes)")
             columns[i] = m_col[near[0]]
         n_pairs = comm.allreduce(slaves.size)
+        foreign = (columns[slaves] < offset) | (columns[slaves] >= offset + n_reduced)
+        self.off_rank_pairs = comm.allreduce(int(foreign.sum()))
         if n_pairs != comm.allreduce(int(left.sum())):
             raise ValueError(f"PeriodicMap: {n_pairs} dofs on x1 = {x_right} but "
                              f"{comm.allreduce(int(left.sum()))} on x1 = {x_left}")

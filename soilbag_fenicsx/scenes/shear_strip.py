@@ -59,7 +59,8 @@ def _x1_mean(comm, keys, values, x2):
     """Means over x1 of owned ``values`` (n, k) grouped by the integer ``keys`` (n,) on all
     ranks; returns (mean current x2 per group, means (groups, k)) sorted by key."""
     keys = np.concatenate(comm.allgather(np.asarray(keys)))
-    vals = np.concatenate(comm.allgather(np.asarray(values, dtype=float).reshape(len(x2), -1)))
+    values = np.asarray(values, dtype=float)
+    vals = np.concatenate(comm.allgather(values[:, None] if values.ndim == 1 else values))
     x2 = np.concatenate(comm.allgather(np.asarray(x2, dtype=float)))
     _, inv, count = np.unique(keys, return_inverse=True, return_counts=True)
     mean_x2 = np.bincount(inv, x2) / count
