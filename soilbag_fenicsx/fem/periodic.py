@@ -173,6 +173,7 @@ class PeriodicCosseratProblem(CosseratProblem):
         for bc in self._dirichlet:
             dofs, n_owned_dofs = bc.dof_indices()
             mask[dofs[:n_owned_dofs]] = 1.0
+        del mask                      # hand the array back to PETSc before using the Vec
         self._bc_count = pm.create_reduced_vector()
         P.multTranspose(self._bc_mask, self._bc_count)
         self._bc_local = np.flatnonzero(self._bc_count.getArray(readonly=True) > 0)
