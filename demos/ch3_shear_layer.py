@@ -359,9 +359,9 @@ def _figures(out, results):
 
 
 def _strip_figures(out, results):
-    """Figs. 3.10-3.13 of the 2D cases: deformed strip with the void ratio (x1 wrapped
-    into [0, b), the strip is periodic), x1-averaged u1/h0 and omega, phi_m against u1B,
-    and the stratified layer against the homogeneous one."""
+    """Figs. 3.10-3.13 of the 2D cases: deformed strip with the void ratio at the Gauss
+    points (current coordinates: the base has moved by u1B), x1-averaged u1/h0 and omega,
+    phi_m against u1B, the stratified layer next to the homogeneous one."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -370,13 +370,13 @@ def _strip_figures(out, results):
     keys = [k for k in results if isinstance(k, str)]
     if not keys:
         return
-    fig, ax = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 4.6), squeeze=False)
-    for a, k in zip(ax[0], keys):
+    fig, ax = plt.subplots(len(keys), 1, figsize=(9, 3.2 * len(keys)), squeeze=False)
+    for a, k in zip(ax[:, 0], keys):
         scene = results[k]["scene"]
         xq, e, _ = scene.fields()
-        sc = a.scatter(np.mod(xq[:, 0], scene.b) * 1e3, xq[:, 1] * 1e3, c=e, s=4,
-                       cmap="viridis", vmin=0.6, vmax=max(0.8, float(e.max())))
-        a.set(xlabel="x1 mod b (mm)", ylabel="x2 (mm)", aspect="equal",
+        sc = a.scatter(xq[:, 0] * 1e3, xq[:, 1] * 1e3, c=e, s=2, cmap="viridis",
+                       vmin=0.6, vmax=max(0.8, float(e.max())))
+        a.set(xlabel="x1 (mm, current)", ylabel="x2 (mm)", aspect="equal",
               title=f"{k}, u1B/h0 = {results[k]['history']['u1B'][-1] / H0:.2f}")
         fig.colorbar(sc, ax=a, label="void ratio e", shrink=0.8)
     fig.suptitle("Fig. 3.10: deformed strip, void ratio at the Gauss points "
