@@ -27,7 +27,8 @@ Written into ``--out``:
   (e and e_c across the height, the 1D counterpart of the contour plot of Fig. 3.4);
 * 2D: ``fig3_10_strip_void_ratio.png`` (deformed strip, void ratio at the Gauss points)
   and ``fig3_11_13_strip_profiles.png`` (x1-averaged u1/h0 and omega, phi_m against
-  u1B/h0, with the 1D case 1 for reference);
+  u1B/h0, with the 1D case 1 for reference, and phi_m along the interface at the end,
+  Fig. 3.12);
 * ``summary.csv`` and ``summary.md``: band thickness (three measures, in d50) and
   location, peak and final phi_m, e in the band, omega at the base, next to the thesis
   values, with the wall time and Newton statistics of each run.
@@ -385,24 +386,29 @@ def _strip_figures(out, results):
     fig.savefig(out / "fig3_10_strip_void_ratio.png", dpi=130)
     plt.close(fig)
 
-    fig, ax = plt.subplots(1, 3, figsize=(14, 4.5))
+    fig, ax = plt.subplots(1, 4, figsize=(18, 4.5))
     for k in keys:
         pr, h = results[k]["profile"], results[k]["history"]
         ax[0].plot(pr.u1 / H0, pr.x2_u * 100, label=k)
         ax[1].plot(pr.omega, pr.x2_w * 100, label=k)
         ax[2].plot(h["u1B"] / H0, h["phi_m"], label=k)
+        x1, phi = results[k]["scene"].base_phi_m()
+        line, = ax[3].plot(x1 * 1e3, phi, label=k)
+        ax[3].axhline(phi.mean(), color=line.get_color(), ls=":", lw=1)
     base = (0.6, 1e-3, 100e3)
     if base in results:
-        pr = results[base]["profile"]
-        ax[0].plot(pr.u1 / H0, pr.x2_u * 100, "k:", label="case 1 (column, 1.4 h0)")
-        ax[1].plot(pr.omega, pr.x2_w * 100, "k:", label="case 1 (column, 1.4 h0)")
-        h = results[base]["history"]
+        pr, h = results[base]["profile"], results[base]["history"]
+        lab = f"case 1 (column, {h['u1B'][-1] / H0:.2g} h0)"
+        ax[0].plot(pr.u1 / H0, pr.x2_u * 100, "k:", label=lab)
+        ax[1].plot(pr.omega, pr.x2_w * 100, "k:", label=lab)
         ax[2].plot(h["u1B"] / H0, h["phi_m"], "k:", label="case 1 (column)")
     ax[2].axhline(THESIS["phi_c"], color="k", ls="--", lw=1, label="phi_c")
     ax[0].set(xlabel="u1 / h0 (x1 mean)", ylabel="x2 (cm)",
               title="Figs. 3.11/3.13 (a): displacement")
     ax[1].set(xlabel="omega_3^c (rad, x1 mean)", title="Figs. 3.11/3.13 (b): rotation")
-    ax[2].set(xlabel="u1B / h0", ylabel="phi_m (deg)", title="Fig. 3.12: phi_m")
+    ax[2].set(xlabel="u1B / h0", ylabel="phi_m (deg)", title="phi_m of the mean stresses")
+    ax[3].set(xlabel="x1 (mm, initial)", ylabel="phi_m at the base (deg)",
+              title="Fig. 3.12: phi_m along the interface (dotted: mean)")
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=8)

@@ -34,11 +34,15 @@ definitions:
 
 * mean stresses sigma12, sigma22: area means over the current strip (the x1 average of the
   base traction, by equilibrium of the periodic strip); phi_m = arctan(sigma12/sigma22);
-* profiles across the height: x1 averages at the initial x2 levels (nodes: the mean over
-  the nodes of one level without the slave copies at x1 = b; quadrature points: the mean
-  over the points of one level), x2 the mean current height of the level; e_c of Eq. 2.41
-  at the averaged stress; omega_B the x1 mean of omega on the base;
-* band: the column's measure (`ShearLayer.band`) on those averaged profiles.
+* profiles across the height: x1 averages at the initial x2 levels (nodes: the integral
+  mean of the Q2 (or Q1) function along the level on the initial mesh, i.e. weights 2 on
+  the mid-side and 1 on the vertex positions in x1, without the slave copies at x1 = b;
+  quadrature points: the mean over the points of one level, the Gauss mean on the
+  initial mesh), x2 the mean current height of the level; e_c of Eq. 2.41 at the
+  averaged stress; omega_B the x1 mean of omega on the base;
+* band: the column's measure (`ShearLayer.band`) on those averaged profiles;
+* `ShearStrip.base_phi_m`: phi_m along the interface (lowest row of Gauss points), the
+  fluctuation of Fig. 3.12.
 """
 
 from __future__ import annotations
@@ -55,16 +59,20 @@ from .shear_layer import Profile, ShearLayer
 CASES = {"case1": None, "case2": (5.0e-3, 20.0e-3), "case3": (12.5e-3, 12.5e-3)}
 
 
-def _x1_mean(comm, keys, values, x2):
-    """Means over x1 of owned ``values`` (n, k) grouped by the integer ``keys`` (n,) on all
-    ranks; returns (mean current x2 per group, means (groups, k)) sorted by key."""
+def _x1_mean(comm, keys, values, x2, weights=None):
+    """Weighted means over x1 of owned ``values`` (n, k) grouped by the integer ``keys``
+    (n,) on all ranks; returns (mean current x2 per group, means (groups, k)) sorted by
+    key. ``weights`` (n,) default 1."""
     keys = np.concatenate(comm.allgather(np.asarray(keys)))
     values = np.asarray(values, dtype=float)
     vals = np.concatenate(comm.allgather(values[:, None] if values.ndim == 1 else values))
     x2 = np.concatenate(comm.allgather(np.asarray(x2, dtype=float)))
-    _, inv, count = np.unique(keys, return_inverse=True, return_counts=True)
-    mean_x2 = np.bincount(inv, x2) / count
-    means = np.column_stack([np.bincount(inv, vals[:, j]) / count
+    w = np.ones(keys.size) if weights is None else \
+        np.concatenate(comm.allgather(np.asarray(weights, dtype=float)))
+    _, inv = np.unique(keys, return_inverse=True)
+    total = np.bincount(inv, w)
+    mean_x2 = np.bincount(inv, w * x2) / total
+    means = np.column_stack([np.bincount(inv, w * vals[:, j]) / total
                              for j in range(vals.shape[1])])
     return mean_x2, means
 
@@ -166,17 +174,23 @@ class ShearStrip(ShearLayer):
         res = 1e-7 * self.h0
 
         def levels(V):
+            # x1 mean of a Q1/Q2 function along a level = Simpson/trapezoid on the
+            # periodic row: weight 2 on nodes at element mid-sides in x1, 1 at vertices
             n = V.dofmap.index_map.size_local
             X = V.tabulate_dof_coordinates()[:n]
             sel = np.flatnonzero(np.abs(X[:, 0] - self.b) > tol)
-            return sel, np.rint(X[sel, 1] / res).astype(np.int64)
+            frac = np.mod(X[sel, 0] / self.element_size, 1.0)
+            weight = np.where(np.abs(frac - 0.5) < 1e-6, 2.0, 1.0)
+            return sel, np.rint(X[sel, 1] / res).astype(np.int64), weight
 
         self._u_levels = levels(P.Vu)
         self._w_levels = levels(P.Vw) if P.omega is not None else None
         self._X_ref = {id(V): V.tabulate_dof_coordinates()[:V.dofmap.index_map.size_local, :2]
                        for V in ((P.Vu, P.Vw) if P.omega is not None else (P.Vu,))}
         self._xq_expr = P.rule.expression(ufl.SpatialCoordinate(self.msh))
-        self._q_levels = np.rint(P.rule.evaluate(self._xq_expr)[:, 1] / res).astype(np.int64)
+        xq0 = P.rule.evaluate(self._xq_expr)
+        self._q_levels = np.rint(xq0[:, 1] / res).astype(np.int64)
+        self._xq1_ref = xq0[:, 0].copy()
         self._S_mean = P.rule.function((7,), "S_mean")
         dx = P.rule.dx
         self._mean_forms = [fem.form(self._S_mean[k] * dx) for k in (3, 1)]
@@ -184,10 +198,10 @@ class ShearStrip(ShearLayer):
 
     # ----- state measures (hooks of ShearLayer) ------------------------------------------
     def _nodal_mean(self, V, f, levels):
-        sel, keys = levels
+        sel, keys, weight = levels
         X = V.tabulate_dof_coordinates()
         bs = V.dofmap.index_map_bs
-        return _x1_mean(self.comm, keys, f.x.array.reshape(-1, bs)[sel], X[sel, 1])
+        return _x1_mean(self.comm, keys, f.x.array.reshape(-1, bs)[sel], X[sel, 1], weight)
 
     def _range(self):
         x2, _ = self._nodal_mean(self.problem.Vu, self.problem.u, self._u_levels)
@@ -231,6 +245,18 @@ class ShearStrip(ShearLayer):
         xq = P.rule.evaluate(self._xq_expr)
         g = [np.concatenate(self.comm.allgather(a)) for a in (xq, P.e_n, self._rate)]
         return tuple(g)
+
+    def base_phi_m(self):
+        """(x1 on the initial mesh (m), phi_m = arctan(sigma12/sigma22) in degrees) at the
+        lowest row of Gauss points, sorted by x1: the fluctuation along the interface of
+        Fig. 3.12 (its plain mean over the row is the thesis' "average value")."""
+        P = self.problem
+        lowest = self.comm.allreduce(int(self._q_levels.min()), op=MPI.MIN)
+        row = self._q_levels == lowest
+        x1 = np.concatenate(self.comm.allgather(self._xq1_ref[row]))
+        S = np.concatenate(self.comm.allgather(P.S_n[row]))
+        order = np.argsort(x1, kind="stable")
+        return x1[order], np.degrees(np.arctan(S[order, 3] / S[order, 1]))
 
     def nodal(self, name: str):
         """(x1, x2) on the initial mesh (m) and values of all nodes of all ranks (each
