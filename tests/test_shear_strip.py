@@ -16,7 +16,7 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx; also when run under m
 from mpi4py import MPI
 
 from soilbag_fenicsx.fem.stepping import StepControl
-from soilbag_fenicsx.scenes.shear_layer import ShearColumn, thesis_law
+from soilbag_fenicsx.scenes.shear_layer import ShearColumn, stratified_e0, thesis_law
 from soilbag_fenicsx.scenes.shear_strip import ShearStrip
 
 MPIRUN = Path(sys.executable).parent / "mpirun"
@@ -114,6 +114,21 @@ def test_large_locking_puts_the_band_higher():
     _, r2 = strip("case2", 2.5e-3, 0.025, 0.3)
     _, r3 = strip("case3", 2.5e-3, 0.025, 0.3)
     assert r3.band.location > r2.band.location
+
+
+@pytest.mark.slow
+def test_looser_layer_attracts_the_band():
+    """Stratified layer (section 3.4: e0 = 0.62 in 3.75-5 mm, case 2 base) against the
+    homogeneous case 2 at u1B/h0 = 0.5: the band centre is closer to the looser layer
+    (measured 4.7 against 5.8 mm on 2.5 mm elements)."""
+    def run(e0):
+        scene = ShearStrip(thesis_law(1e-3), e0, P0, b=0.025, element_size=2.5e-3,
+                           base="case2")
+        return scene.run(0.5 * H0, STEPS).band
+
+    homogeneous, stratified = run(0.6), run(stratified_e0())
+    layer = 0.5 * (3.75e-3 + 5e-3)
+    assert abs(stratified.location - layer) < abs(homogeneous.location - layer) - 0.5e-3
 
 
 def _mpi_summary(comm):
