@@ -90,9 +90,8 @@ def parse(argv):
                          "isotropic)")
     ap.add_argument("--cases", choices=("all", "base", "1d", "2d"), default="all",
                     help="'base': only the 1D e0 = 0.6, d50 = 1 mm, p0 = 100 kPa; '1d': the "
-                         "column studies; '2d': the periodic-strip cases 2, 3 and stratified (with the 1D "
-                         "base case as case 1); "
-                         "'all': both")
+                         "column studies; '2d': the periodic-strip cases 2, 3 and stratified "
+                         "(with the 1D base case as case 1); 'all': both")
     ap.add_argument("--strip-end", type=float, default=None,
                     help="final u1B/h0 of the 2D cases (thesis 2.0; quick 0.2)")
     ap.add_argument("--strip-element-size", type=float, default=2.5e-3,
