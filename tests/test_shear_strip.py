@@ -163,6 +163,60 @@ def test_strip_on_two_ranks_equals_serial():
         assert np.abs(a - b).max() < 1e-8 * max(1.0, np.abs(b).max()), key
 
 
+def _elastic_periodic(nx=4, ny=2):
+    from dolfinx import mesh
+
+    from soilbag_fenicsx.fem.periodic import PeriodicCosseratProblem
+    from soilbag_fenicsx.material import LinearCosseratElastic
+
+    msh = mesh.create_rectangle(MPI.COMM_WORLD, [[0.0, 0.0], [0.02, 0.01]], [nx, ny],
+                                mesh.CellType.quadrilateral)
+    law = LinearCosseratElastic(lam=10e6, G=10e6, Gc=5e6, B=10e6 * (2e-3) ** 2)
+    return msh, PeriodicCosseratProblem(msh, law, np.zeros(7), 0.6, w_degree=2,
+                                        large=False)
+
+
+def test_prolongation_structure_and_unmatched_sides():
+    """P has one 1 per full row; P^T P counts 2 on the masters and 1 elsewhere; sides
+    without matching nodes are a clear error."""
+    from soilbag_fenicsx.fem.periodic import PeriodicMap
+
+    msh, prob = _elastic_periodic()
+    pm = prob.periodic
+    ones = pm.P.createVecRight()
+    ones.set(1.0)
+    rows = pm.P.createVecLeft()
+    pm.P.mult(ones, rows)
+    assert np.all(rows.getArray() == 1.0)
+    counts = pm.P.createVecRight()
+    pm.P.multTranspose(rows, counts)
+    c = counts.getArray()
+    assert set(np.unique(c)) == {1.0, 2.0}
+    assert MPI.COMM_WORLD.allreduce(int((c == 2.0).sum())) == pm.pairs
+    # Q2 u1, u2 and omega at the 5 nodes of a 2-cell-high side: 3 x 5 pairs
+    assert pm.pairs == 3 * (2 * 2 + 1)
+    # move one node of the right side in x2: no master any more
+    X = msh.geometry.x
+    right = np.flatnonzero((np.abs(X[:, 0] - 0.02) < 1e-12) & (np.abs(X[:, 1] - 0.005) < 1e-12))
+    X[right, 1] += 1e-4
+    with pytest.raises(ValueError, match="matching"):
+        PeriodicMap(prob.W)
+
+
+def test_non_periodic_dirichlet_values_are_an_error():
+    """u1 = 1 x lambda on the left base corner but 2 x lambda on the right one."""
+    from dolfinx import fem
+
+    msh, prob = _elastic_periodic()
+    U1 = prob.u_space(0)
+    for x1, rate in ((0.0, 1.0), (0.02, 2.0)):
+        dofs = fem.locate_dofs_geometrical(
+            (U1, U1.collapse()[0]), lambda x, a=x1: np.isclose(x[0], a) & np.isclose(x[1], 0))
+        prob.add_bc(U1, dofs[0], rate=rate)
+    with pytest.raises(ValueError, match="periodic"):
+        prob.solve_increment(0.0, 1e-5)
+
+
 def test_bad_input_names_the_parameter():
     law = thesis_law()
     for kwargs, name in [(dict(base="rough"), "base"), (dict(b=0.03, base="case2"), "b ="),
