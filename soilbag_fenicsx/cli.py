@@ -172,7 +172,8 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
     # the bag and sand parameters are built (and validated) before anything is written
     try:
         bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"])
-        params = dataclasses.replace(QUARTZ_SAND, p_min=m["p_min"], d50=m["d50"])
+        params = dataclasses.replace(QUARTZ_SAND, p_min=m["p_min"], p_cut=m["p_cut"],
+                                     d50=m["d50"])
         control = StepControl(ld["du_first"], min(1e-6, ld["du_first"]),
                               max(2e-3, ld["du_first"]))
     except ValueError as err:

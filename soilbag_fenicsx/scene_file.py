@@ -5,7 +5,7 @@ file) is the frictionless soilbag of thesis section 4.2.1 on the demo mesh (h = 
 u2_end = 2.5 cm)::
 
     [geometry]  kind = "rounded"|"stadium", B0, H0, r, h
-    [material]  e0, p_init, p_min, polar, d50
+    [material]  e0, p_init, p_min, p_cut, polar, d50
     [bag]       E, t, sigma_limit, interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty"
     [loading]   u2_end, du_first
@@ -48,6 +48,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "e0": (0.60, "float", "positive"),
         "p_init": (1.0e4, "float", "nonneg"),
         "p_min": (0.0, "float", "nonneg"),
+        "p_cut": (100.0, "float", "nonneg"),
         "polar": (True, "bool", None),
         "d50": (0.5e-3, "float", "positive"),
     },
@@ -77,6 +78,7 @@ DESCRIPTIONS = {
     "material.e0": "initial void ratio",
     "material.p_init": "initial isotropic pressure (Pa)",
     "material.p_min": "stiffness floor of f_s (Pa); 0 = the thesis law",
+    "material.p_cut": "tension cut-off: apex stress -p_cut 1 (Pa); 0 = the law as written",
     "material.polar": "micro-polar law (false: non-polar, Eq. 2.44)",
     "material.d50": "mean grain diameter (m)",
     "bag.E": "plane-strain modulus of the bag (Pa)",
