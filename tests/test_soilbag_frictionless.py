@@ -217,10 +217,10 @@ def test_penalty_platens_approach_the_vi_contact():
     """2 cm mesh to u2 = 2.2 cm: a rolling corner then presses on the bottom platen
     between the prescribed flats' ends. The VI contact does not penetrate; the penalty
     (k in Pa/m) penetrates by at most a few p/k (the vertices of the moved P1 mesh are
-    checked) and its T approaches the VI value. Its measured F_v differs from VI by
-    1.4e-4 (k = 1e10) and 1.1e-3 (k = 1e11): the difference grows with k, like the
-    force imbalance of `test_penalty_platen_forces_balance` (known defect), so F_v is
-    only checked to 2e-3 here."""
+    checked), and its F_v and T agree with the VI values. Measured F_v differences:
+    6.6e-5 (k = 1e10) and 2.0e-4 (k = 1e11). They do not shrink with k here: past the
+    bag's yield and with localized bands the path matters more than the penetration
+    (about 1e-5 of the height), so the check is a bound, not a rate."""
     vi, err = _frictionless_scene(0.02, 100.0, 0.022)
     assert err is None and _bottom_penetration(vi) < 1e-12
     a = vi.history[-1]
@@ -229,18 +229,12 @@ def test_penalty_platens_approach_the_vi_contact():
         pen, err = _frictionless_scene(0.02, 100.0, 0.022, contact="penalty", contact_penalty=k)
         assert err is None
         b = pen.history[-1]
-        _, bottom = pen.platens.nodal_forces(pen.problem)
-        assert bottom.sum() > 0      # compressive (P2 vertex loads alone may be negative)
+        # regression: the penalty integral took the quadrature degree of the terms it was
+        # merged with in the residual, but not in the force form (imbalance 6.5e-5 to
+        # 3.7e-4 of F_v, growing with k); one explicit degree for both
+        assert abs(b.F_v_bottom / b.F_v - 1) < 1e-6
+        assert pen.platens.forces()[1] > 0                       # compressive contact
         assert _bottom_penetration(pen) < 3 * a.p_v / k          # at most a few p/k
         errors.append(abs(b.F_v / a.F_v - 1))
         assert b.T == pytest.approx(a.T, rel=1e-4)
-    assert max(errors) < 2e-3
-
-
-@pytest.mark.xfail(strict=True, reason="known defect: with penalty contact the platen "
-                   "forces differ by 6.5e-5 (k = 1e10) and 3.7e-4 (k = 1e11) of F_v; the sum "
-                   "of the W residual over the u2 dofs is not the penalty force alone")
-def test_penalty_platen_forces_balance():
-    pen, err = _frictionless_scene(0.02, 100.0, 0.022, contact="penalty", contact_penalty=1e10)
-    b = pen.history[-1]
-    assert abs(b.F_v_bottom / b.F_v - 1) < 1e-6
+    assert max(errors) < 5e-4

@@ -16,10 +16,15 @@ approximation as for the other boundary terms of the updated Lagrangian.
 
 from __future__ import annotations
 
-import numpy as np
 import ufl
-from dolfinx import fem, la
+from dolfinx import fem
 from petsc4py import PETSc
+
+from .parallel import global_sum
+
+
+#: Quadrature degree of the penalty integrals (P2 displacements, kinked integrand).
+QUADRATURE_DEGREE = 4
 
 
 class PenaltyPlatens:
@@ -37,7 +42,11 @@ class PenaltyPlatens:
         self.unknowns = []
         self._height = height
         msh = problem.mesh
-        self.ds = ds
+        self.comm = msh.comm
+        # one explicit rule for the residual and the force forms: an estimated degree
+        # would follow whatever the term is merged with, and the kink of <g> would be
+        # sampled differently in the two (measured: a 6.5e-5 force imbalance)
+        self.ds = ds.reconstruct(metadata={"quadrature_degree": QUADRATURE_DEGREE})
         self._k = fem.Constant(msh, PETSc.ScalarType(k))
         self._H = fem.Constant(msh, PETSc.ScalarType(height(0.0)))
         du = problem._du
@@ -60,20 +69,12 @@ class PenaltyPlatens:
     def commit(self, problem):
         pass
 
-    def nodal_forces(self, problem) -> tuple[np.ndarray, np.ndarray]:
-        """(top, bottom) contact forces of the current iterate per owned dof of W (N/m,
-        compression > 0, nonzero on u2 dofs only); summed over the dofs that are not
-        prescribed they give the platen forces that the penalty carries."""
+    def forces(self) -> tuple[float, float]:
+        """(top, bottom) platen forces k int <g> ds of the current iterate (N/m,
+        compression > 0)."""
         if self._force_forms is None:
-            v = self._test(problem)
-            self._force_forms = [fem.form(p * v[1] * self.ds)
-                                 for p in (self._p_top, self._p_bottom)]
-        out = []
-        for form in self._force_forms:
-            vec = fem.assemble_vector(form)
-            vec.scatter_reverse(la.InsertMode.add)
-            out.append(vec.array[: problem.w_owned_size].copy())
-        return out[0], out[1]
+            self._force_forms = [fem.form(p * self.ds) for p in (self._p_top, self._p_bottom)]
+        return tuple(global_sum(self.comm, fem.assemble_scalar(f)) for f in self._force_forms)
 
     @staticmethod
     def _test(problem):

@@ -205,12 +205,10 @@ class Soilbag:
             rc = r[self._contact_w]
             curved_top = -global_sum(self.comm, rc[top].sum())
             curved_bot = global_sum(self.comm, rc[bot].sum())
-        else:                          # penalty: the penetrating dofs carry k <g>
-            top = y + du2 - (self.H0 - lam) > 0.0
+        else:                          # penalty: k <g> on every dof it reaches (the
+            top = y + du2 - (self.H0 - lam) > 0.0     # flats' reactions exclude it)
             bot = y + du2 < 0.0
-            pen_top, pen_bot = self.platens.nodal_forces(P)
-            curved_top = global_sum(self.comm, pen_top[self._contact_w].sum())
-            curved_bot = global_sum(self.comm, pen_bot[self._contact_w].sum())
+            curved_top, curved_bot = self.platens.forces()
         F_top = curved_top - global_sum(self.comm, r[flat_top].sum())
         F_bot = curved_bot + global_sum(self.comm, r[flat_bot].sum())
         xt = np.concatenate([x[top], self._dof_x(flat_top)])
