@@ -148,9 +148,10 @@ class QuadratureLawProblem:
         return bc
 
     def _init_state_and_forms(self, S0, e0, xq, strain_increment, work):
-        """History from S0, e0 (arrays, or callables of the point coordinates xq), the
-        quadrature Functions, and the internal residual and material Jacobian forms built
-        from the kinematics ``strain_increment(du, dom, large) -> (dE, dW)`` and the
+        """History from S0, e0 (arrays, or callables of the point coordinates xq; e0
+        also a field with ``quadrature_values(rule)``, e.g. `random_field.RandomVoidRatio`),
+        the quadrature Functions, and the internal residual and material Jacobian forms
+        built from the kinematics ``strain_increment(du, dom, large) -> (dE, dW)`` and the
         virtual work ``work(stress6, v, eta, du, large)`` (UFL)."""
         import ufl
 
@@ -158,7 +159,10 @@ class QuadratureLawProblem:
 
         n = self.rule.size
         S = S0(xq) if callable(S0) else np.broadcast_to(S0, (n, 7))
-        e = e0(xq) if callable(e0) else np.broadcast_to(e0, (n,))
+        if hasattr(e0, "quadrature_values"):
+            e = e0.quadrature_values(self.rule)
+        else:
+            e = e0(xq) if callable(e0) else np.broadcast_to(e0, (n,))
         self.S_n = np.array(S, dtype=float).reshape(n, 7).copy()
         self.e_n = np.array(e, dtype=float).reshape(n).copy()
         self.S_q = self.rule.function((7,), "S")

@@ -172,7 +172,9 @@ class ShearColumn:
     """The sheared layer as a 1D Cosserat column (see module docstring).
 
     law           point law (`HypoplasticLaw`, `LinearCosseratElastic`, ...)
-    e0            initial void ratio, number or callable of x2 (m) -> e0
+    e0            initial void ratio: number, callable of x2 (m) -> e0, or a per-cell
+                  field (`soilbag_fenicsx.fem.random_field.RandomVoidRatio`); checked
+                  against [e_d, e_i] (Eq. 2.41) at the initial stress
     p0            vertical pressure on the top (Pa, > 0)
     h0            initial height (m); element_size (m) gives round(h0 / element_size) cells
     K0            initial sigma11/sigma22 = sigma33/sigma22; None: 1 - sin(phi_c) of the
@@ -198,11 +200,6 @@ class ShearColumn:
             K0 = 1.0 - math.sin(math.radians(params.phi_c)) if params is not None else 1.0
         if not K0 > 0:
             raise ValueError(f"K0 must be > 0, got {K0}")
-        if params is not None and hasattr(params, "limit_void_ratios") and not callable(e0):
-            ei, _, ed = params.limit_void_ratios(-(1.0 + 2.0 * K0) * p0)
-            if not ed <= e0 <= ei:
-                raise ValueError(f"e0 = {e0} is outside [e_d, e_i] = [{ed:.4f}, {ei:.4f}] "
-                                 f"at the initial stress")
         self.law, self.params = law, params
         self.p0, self.h0, self.K0, self.base = float(p0), float(h0), float(K0), base
         self.comm = comm
@@ -211,8 +208,11 @@ class ShearColumn:
         S0 = np.zeros(7)
         S0[1] = -p0
         S0[0] = S0[2] = -K0 * p0
-        e_init = (lambda x: np.asarray(e0(x), dtype=float) * np.ones_like(x)) if callable(e0) \
-            else float(e0)
+        if callable(e0):
+            def e_init(x):
+                return np.asarray(e0(x), dtype=float) * np.ones_like(x)
+        else:   # a number or a field with quadrature_values (random_field.RandomVoidRatio)
+            e_init = e0 if hasattr(e0, "quadrature_values") else float(e0)
         # absolute Newton tolerance relative to the load scale: the residual (N/m) has a
         # round-off floor of ~1e-15 p0 x 1 m per entry, which the default 1e-10 N/m of
         # the 2D problem does not clear for p0 >~ 100 kPa and small increments
@@ -220,6 +220,13 @@ class ShearColumn:
         self.column = C = CosseratColumn(self.msh, law, S0, e_init, u_degree=u_degree,
                                          w_degree=w_degree, quad_degree=quad_degree,
                                          large=large, petsc_options=options)
+        if params is not None and hasattr(params, "limit_void_ratios"):
+            ei, _, ed = params.limit_void_ratios(-(1.0 + 2.0 * K0) * p0)
+            lo = comm.allreduce(float(C.e_n.min(initial=np.inf)), op=MPI.MIN)
+            hi = comm.allreduce(float(C.e_n.max(initial=-np.inf)), op=MPI.MAX)
+            if not ed <= lo <= hi <= ei:
+                raise ValueError(f"e0 (from {lo:.4f} to {hi:.4f}) is outside [e_d, e_i] = "
+                                 f"[{ed:.4f}, {ei:.4f}] at the initial stress")
         U1, U2, Om = C.u_space(0), C.u_space(1), C.omega_space
         C.add_bc(U1, C.end_dofs(U1, "base")[0], rate=1.0)
         C.add_bc(U2, C.end_dofs(U2, "base")[0])

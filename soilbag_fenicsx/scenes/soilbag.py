@@ -71,7 +71,9 @@ class Soilbag:
 
     sm          `soilbag_fenicsx.mesh_soilbag.SoilbagMesh` (rounded rectangle or stadium)
     law         point law of `soilbag_fenicsx.material.laws`
-    e0, p_init  initial void ratio and isotropic pressure (Pa)
+    e0, p_init  initial void ratio (a number, or a per-cell field such as
+                `soilbag_fenicsx.fem.random_field.RandomVoidRatio`) and isotropic
+                pressure (Pa)
     bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty"
     confinement_release
                 platen displacement (m) over which the confining pressure of the
