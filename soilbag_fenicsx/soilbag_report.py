@@ -193,37 +193,50 @@ def _figures(out, hist, sm):
     plt.close(fig)
 
 
-def _deformed(path, scene):
-    """Deformed mesh coloured by the cell-mean void ratio (gathered on rank 0)."""
+def gather_cells(scene, values):
+    """Current cell triangles (m) and cell-mean values of owned-point ``values`` of the
+    soil, gathered on rank 0 ((n_cells, 3, 2), (n_cells,)); None on the other ranks
+    (collective)."""
     from .fem.output import cell_averages
 
     P = scene.problem
     msh = P.mesh
     x = msh.geometry.x[:, :2]
     cells = msh.geometry.dofmaps[0][: P.rule.cells.size]
-    e = cell_averages(P.rule, P.e_n)[:, 0]
-    tri = x[cells]
-    parts = msh.comm.gather((tri, e), root=0)
-    if path is None or msh.comm.rank != 0:
+    parts = msh.comm.gather((x[cells], cell_averages(P.rule, values)[:, 0]), root=0)
+    if msh.comm.rank != 0:
+        return None
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def plot_cells(ax, cells, label, vmin=None, vmax=None, cmap="viridis"):
+    """Draw gathered cells (`gather_cells`) on ``ax`` in cm with a colour bar."""
+    from matplotlib.collections import PolyCollection
+
+    tri, vals = cells
+    pc = PolyCollection(tri * 100, array=vals, cmap=cmap, edgecolors="face", linewidths=0.2)
+    pc.set_clim(vmin, vmax)
+    ax.add_collection(pc)
+    ax.autoscale()
+    ax.set_aspect("equal")
+    ax.set(xlabel="x1 (cm)", ylabel="x2 (cm)")
+    ax.figure.colorbar(pc, ax=ax, label=label, shrink=0.8)
+    return pc
+
+
+def _deformed(path, scene):
+    """Deformed mesh coloured by the cell-mean void ratio (gathered on rank 0)."""
+    cells = gather_cells(scene, scene.problem.e_n)
+    if path is None or cells is None:
         return
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import PolyCollection
 
-    tri = np.concatenate([p[0] for p in parts])
-    e = np.concatenate([p[1] for p in parts])
     fig, ax = plt.subplots(figsize=(10, 3.2))
-    pc = PolyCollection(tri * 100, array=e, cmap="viridis", edgecolors="face", linewidths=0.2)
-    ax.add_collection(pc)
-    ax.autoscale()
-    ax.set_aspect("equal")
-    ax.set(xlabel="x1 (cm)", ylabel="x2 (cm)",
-           title=f"void ratio at u2 = {scene.history[-1].u2 * 100:.2f} cm")
-    fig.colorbar(pc, ax=ax, label="e")
+    plot_cells(ax, cells, "e")
+    ax.set_title(f"void ratio at u2 = {scene.history[-1].u2 * 100:.2f} cm")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
-
-

@@ -49,6 +49,18 @@ def cell_averages(rule, values) -> np.ndarray:
     return np.einsum("cqk,q->ck", v, w)
 
 
+def strain_rate_measures(increment, d_lambda: float):
+    """(d_kk, ||d^d||, |k|) at the points of a generalized strain increment
+    [dE, dW] (n, >= 6) divided by its load step d_lambda: the volumetric strain rate, the
+    norm of the deviatoric strain rate (plane strain, d33 = 0, with the non-symmetric
+    shear components d12, d21 of the Cosserat strain) and the curvature rate norm (1/m)."""
+    d = np.asarray(increment)[:, :6] / d_lambda
+    vol = d[:, 0] + d[:, 1]
+    dev11, dev22, dev33 = d[:, 0] - vol / 3, d[:, 1] - vol / 3, -vol / 3
+    dev = np.sqrt(dev11**2 + dev22**2 + dev33**2 + d[:, 2] ** 2 + d[:, 3] ** 2)
+    return vol, dev, np.hypot(d[:, 4], d[:, 5])
+
+
 class FieldWriter:
     """VTX output of a `CosseratProblem` at chosen increments (call `write(t)`)."""
 
@@ -85,12 +97,8 @@ class FieldWriter:
         for k, name in enumerate(STRESS_NAMES):
             avg[name] = S[:, k]
         if increment is not None:
-            d = np.asarray(increment)[:, :6] / d_lambda
-            vol = d[:, 0] + d[:, 1]
-            dev11, dev22, dev33 = d[:, 0] - vol / 3, d[:, 1] - vol / 3, -vol / 3
-            dev = np.sqrt(dev11**2 + dev22**2 + dev33**2 + d[:, 2] ** 2 + d[:, 3] ** 2)
-            curv = np.hypot(d[:, 4], d[:, 5])
-            for name, val in (("dvol_rate", vol), ("ddev_rate", dev), ("curv_rate", curv)):
+            rates = strain_rate_measures(increment, d_lambda)
+            for name, val in zip(("dvol_rate", "ddev_rate", "curv_rate"), rates):
                 avg[name] = cell_averages(P.rule, val)[:, 0]
         for name, f in self.cell_fields.items():
             if name in avg:
