@@ -379,9 +379,11 @@ def main(argv=None):
         runs = {c: results[interface, c] for c in ("homogeneous", "random")}
         fe, fd = FIGURES[interface]
         figure_pairs(out / f"{fe}_e_{interface}.png", runs, "e", "e",
-                     f"{interface}: void ratio, homogeneous vs random (cf. Fig. {fe[3:].replace("_", ".")})")
+                     f"{interface}: void ratio, homogeneous vs random (cf. Fig. "
+                     f"{fe[3:].replace('_', '.')})")
         figure_pairs(out / f"{fd}_dev_rate_{interface}.png", runs, "dev", "||d^d|| (1/m)",
-                     f"{interface}: deviatoric strain rate per unit u2 (cf. Fig. {fd[3:].replace("_", ".")})")
+                     f"{interface}: deviatoric strain rate per unit u2 (cf. Fig. "
+                     f"{fd[3:].replace('_', '.')})")
     figure_localization(out / "localization.png", results, args.a50_onset)
     with (out / "localization.csv").open("w", newline="") as f:
         w = csv.writer(f)

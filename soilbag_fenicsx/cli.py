@@ -149,7 +149,14 @@ def run_scene(scene: dict, out: Path, source=None):
         print(f"mesh: {stats['cells']} cells ({g['kind']}), h = {g['h'] * 100:.2f} cm, "
               f"L0 = {sm.L0 * 100:.2f} cm, ranks = {comm.size}", flush=True)
     law = HypoplasticLaw(params, IntegratorSettings(polar=m["polar"]))
-    fe = Soilbag(sm, law, e0=m["e0"], p_init=m["p_init"], bag=bag,
+    e0 = m["e0"]
+    if m["e0_std"] > 0:   # random per cell, thesis section 4.2.4
+        from soilbag_fenicsx.fem.random_field import RandomVoidRatio
+        from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
+
+        e0 = RandomVoidRatio(BetaVoidRatio.from_parameters(e0, m["e0_std"], params),
+                             m["e0_seed"])
+    fe = Soilbag(sm, law, e0=e0, p_init=m["p_init"], bag=bag,
                  interface=b["interface"], bag_coupling=b["coupling"])
     return run_and_report(fe, ld["u2_end"], control, out,
                           fields_every=scene["output"]["fields_every"], echo=echo)

@@ -5,7 +5,7 @@ file) is the frictionless soilbag of thesis section 4.2.1 on the demo mesh (h = 
 u2_end = 2.5 cm)::
 
     [geometry]  kind = "rounded"|"stadium", B0, H0, r, h
-    [material]  e0, p_init, p_min, polar, d50
+    [material]  e0, e0_std, e0_seed, p_init, p_min, polar, d50
     [bag]       E, t, sigma_limit, interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty"
     [loading]   u2_end, du_first
@@ -46,6 +46,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
     },
     "material": {
         "e0": (0.60, "float", "positive"),
+        "e0_std": (0.0, "float", "nonneg"),
+        "e0_seed": (0, "int", "nonneg"),
         "p_init": (1.0e4, "float", "nonneg"),
         "p_min": (0.0, "float", "nonneg"),
         "polar": (True, "bool", None),
@@ -73,7 +75,11 @@ DESCRIPTIONS = {
     "geometry.H0": "height (m)",
     "geometry.r": "corner radius (m), <= min(B0, H0)/2; H0/2 for a stadium",
     "geometry.h": "element size (m); thesis 0.002",
-    "material.e0": "initial void ratio",
+    "material.e0": "initial void ratio (the mean e_m if e0_std > 0)",
+    "material.e0_std": "standard deviation d of a random initial void ratio per cell "
+                       "(beta distribution on [e_d0, e_i0], Eq. 4.42; thesis 0.0078); "
+                       "0 = homogeneous",
+    "material.e0_seed": "seed of the random initial void ratio",
     "material.p_init": "initial isotropic pressure (Pa)",
     "material.p_min": "stiffness floor of f_s (Pa); 0 = the thesis law",
     "material.polar": "micro-polar law (false: non-polar, Eq. 2.44)",
@@ -157,6 +163,14 @@ def _cross_checks(scene, data):
     if g["h"] > min(g["B0"], g["H0"]):
         raise SceneError(f"geometry.h must be <= min(B0, H0) = {min(g['B0'], g['H0'])!r}, "
                          f"got {g['h']!r}")
+    m = scene["material"]
+    if m["e0_std"] > 0:
+        from .material.random_void_ratio import BetaVoidRatio
+
+        try:
+            BetaVoidRatio(m["e0"], m["e0_std"])
+        except ValueError as err:
+            raise SceneError(f"material.e0_std / material.e0: {err}") from None
     ld = scene["loading"]
     if ld["du_first"] > ld["u2_end"]:
         raise SceneError(f"loading.du_first must be <= loading.u2_end = {ld['u2_end']!r}, "

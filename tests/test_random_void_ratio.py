@@ -144,3 +144,25 @@ def test_inadmissible_random_field_is_rejected_by_the_column():
     loose = RandomVoidRatio(BetaVoidRatio(1.15, 0.01, 1.13, 1.20), seed=1)
     with pytest.raises(ValueError, match="e0 .* outside"):
         ShearColumn(thesis_law(), loose, 1e5, element_size=4e-3)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[material]\ne0_std = 0.3\n", "material.e0_std / material.e0: d: the variance s"),
+    ("[material]\ne0 = 1.3\ne0_std = 0.01\n", "material.e0_std / material.e0: e_m must"),
+    ("[material]\ne0_std = -0.01\n", "material.e0_std must be >= 0"),
+    ("[material]\ne0_seed = 1.5\n", "material.e0_seed must be an integer"),
+])
+def test_scene_file_random_keys_are_validated(text, message):
+    from soilbag_fenicsx.scene_file import SceneError, loads_scene
+
+    with pytest.raises(SceneError) as exc:
+        loads_scene(text)
+    assert message in str(exc.value)
+
+
+def test_scene_file_random_keys_round_trip():
+    from soilbag_fenicsx.scene_file import dumps_scene, loads_scene
+
+    scene = loads_scene("[material]\ne0_std = 0.0078\ne0_seed = 5\n")
+    assert scene["material"]["e0_std"] == 0.0078 and scene["material"]["e0_seed"] == 5
+    assert loads_scene(dumps_scene(scene)) == scene

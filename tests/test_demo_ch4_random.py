@@ -1,0 +1,32 @@
+"""Smoke test of the random-void-ratio demo (issue 7) on a very coarse mesh."""
+
+import csv
+import math
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "demos"))
+import ch4_random_void_ratio as demo  # noqa: E402
+
+
+def test_demo_writes_figures_tables_and_one_realization(tmp_path):
+    res = demo.main(["--h", "0.02", "--u2", "0.001", "--every", "5e-4", "--snapshots",
+                     "5e-4", "--interfaces", "frictionless", "--realizations", "1",
+                     "--u2-fixed", "7e-4", "--out", str(tmp_path)])
+    for name in ("fig4_38_distribution.png", "fig4_39_initial_e.png",
+                 "fig4_40_e_frictionless.png", "fig4_41_dev_rate_frictionless.png",
+                 "localization.png", "localization.csv", "realizations.csv",
+                 "realizations.png", "summary.txt", "history_frictionless_random.csv"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    hom, ran = res["frictionless", "homogeneous"], res["frictionless", "random"]
+    # the homogeneous run starts uniform, the random one with the drawn field
+    e_hom, e_ran = hom["snaps"]["initial"][1], ran["snaps"]["initial"][1]
+    assert e_hom.min() == e_hom.max() == 0.6
+    assert 0.57 < e_ran.min() < 0.59 and 0.61 < e_ran.max() < 0.63
+    assert [r["u2"] for r in ran["rows"]] == [5e-4, 1e-3]
+    assert all(0 < r["A50"] < 1 for r in ran["rows"])
+    rows = list(csv.DictReader((tmp_path / "realizations.csv").open()))
+    assert [int(r["seed"]) for r in rows] == [1, 2]
+    # another seed: another field, nearly the same platen force at small u2
+    p1, p2 = (float(r["p_v_fixed"]) for r in rows)
+    assert p1 != p2 and math.isclose(p1, p2, rel_tol=0.05)
