@@ -368,7 +368,9 @@ def main(argv=None):
         for case, e0 in (("homogeneous", args.e_m), ("random", field)):
             if echo:
                 echo(f"{interface}, {case}:")
-            results[interface, case] = run_case(args, interface, e0, echo)
+            results[interface, case] = res = run_case(args, interface, e0, echo)
+            if rank0:   # written at once: a later run that is killed leaves this one
+                write_history(out / f"history_{interface}_{case}.csv", res["history"])
     if not rank0:
         return results
     first = results[args.interfaces[0], "random"]
@@ -389,7 +391,6 @@ def main(argv=None):
         w = csv.writer(f)
         w.writerow(["interface", "case", "u2", "A50", "p_v", "F_v", "sigma_bag_max"])
         for (interface, case), res in results.items():
-            write_history(out / f"history_{interface}_{case}.csv", res["history"])
             for r in res["rows"]:
                 w.writerow([interface, case, r["u2"], r["A50"], r["p_v"], r["F_v"],
                             r["sigma_bag_max"]])
