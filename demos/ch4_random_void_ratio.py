@@ -139,7 +139,7 @@ def run_case(args, interface, e0, echo=None):
         try:
             scene.run(target, control)
         except StepSizeError as err:
-            stop = f"stopped at u2 = {scene.history[-1].u2 * 100:.3f} cm: {err}"
+            stop = f"stopped at u2 = {scene.history[-1].u2 * 100:.3f} cm ({err})"
             break
         st = scene.history[-1]
         rows.append(dict(u2=st.u2, A50=a50(P), p_v=st.p_v, F_v=st.F_v,
@@ -149,9 +149,8 @@ def run_case(args, interface, e0, echo=None):
                  f"F_v = {st.F_v / 1e3:.1f} kN/m, {time.perf_counter() - t0:.0f} s")
         if any(math.isclose(target, s) for s in args.snapshots):
             snaps[target] = _snapshot(scene)
-    last = scene.history[-1].u2
-    if last > 0 and not any(math.isclose(last, k) for k in snaps if k != "initial"):
-        snaps[last] = _snapshot(scene)
+    if scene.history[-1].u2 > 0:
+        snaps["last"] = _snapshot(scene)
     return dict(history=scene.history, rows=rows, snaps=snaps, stop=stop,
                 seconds=time.perf_counter() - t0, cells=sm.statistics()["cells"],
                 sigma_limit=scene.bag.bag.sigma_limit)
@@ -160,13 +159,22 @@ def run_case(args, interface, e0, echo=None):
 def _snapshot(scene):
     P = scene.problem
     _, dev, _ = strain_rate_measures(P.last_increment, 1.0)
-    d_lambda = scene.history[-1].u2 - scene.history[-2].u2
-    return {"e": gather_cells(scene, P.e_n), "dev": gather_cells(scene, dev / d_lambda)}
+    u2 = scene.history[-1].u2
+    d_lambda = u2 - scene.history[-2].u2
+    return {"u2": u2, "e": gather_cells(scene, P.e_n),
+            "dev": gather_cells(scene, dev / d_lambda)}
 
 
 def onset(rows, threshold):
-    """First u2 (m) at which A50 < threshold, or None."""
-    return next((r["u2"] for r in rows if r["A50"] < threshold), None)
+    """First u2 (m) at which A50 falls below threshold, linear between the sampled u2
+    (the first sample if it is already below), or None."""
+    for k, r in enumerate(rows):
+        if r["A50"] < threshold:
+            if k == 0:
+                return r["u2"]
+            q = rows[k - 1]
+            return q["u2"] + (q["A50"] - threshold) / (q["A50"] - r["A50"]) * (r["u2"] - q["u2"])
+    return None
 
 
 def at_u2(rows, key, u2):
@@ -222,9 +230,11 @@ def figure_initial(path, cells):
 
 
 def figure_pairs(path, runs, field, label, title):
-    """Rows: u2 of the snapshots of either run; columns: homogeneous, random."""
+    """Rows: the requested u2 reached by either run, and the last converged state;
+    columns: homogeneous, random."""
     plt = _plt()
-    keys = sorted({k for r in runs.values() for k in r["snaps"] if k != "initial"})
+    keys = sorted({k for r in runs.values() for k in r["snaps"]
+                   if k not in ("initial", "last")}) + ["last"]
     fig, axes = plt.subplots(len(keys), 2, figsize=(13, 2.6 * len(keys)), squeeze=False)
     for row, key in zip(axes, keys):
         present = [runs[c]["snaps"].get(key) for c in ("homogeneous", "random")]
@@ -233,11 +243,13 @@ def figure_pairs(path, runs, field, label, title):
         for ax, case, snap in zip(row, ("homogeneous", "random"), present):
             if snap is None:
                 ax.set_axis_off()
-                ax.set_title(f"{case}: not reached ({runs[case]['stop'][:40]})")
+                ax.set_title(f"{case}: not reached (stopped at u2 = "
+                             f"{runs[case]['history'][-1].u2 * 100:.2f} cm)")
                 continue
             plot_cells(ax, snap[field], label, lo, hi, cmap="viridis" if field == "e"
                        else "magma")
-            ax.set_title(f"{case}, u2 = {key * 100:.2f} cm")
+            which = "last converged, " if key == "last" else ""
+            ax.set_title(f"{case}, {which}u2 = {snap['u2'] * 100:.2f} cm")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -327,12 +339,14 @@ def write_realizations(out, rows, first, args):
         w.writeheader()
         w.writerows(rows)
     plt = _plt()
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, ax = plt.subplots(1, 4, figsize=(16, 3.8))
     for a, key, scale, label in ((ax[0], "u2_final", 100, "u2 where the run stopped (cm)"),
                                  (ax[1], "p_v_fixed", 1e-3,
                                   f"p_v at u2 = {args.u2_fixed * 100:.1f} cm (kPa)"),
                                  (ax[2], "A50_fixed", 1,
-                                  f"A50 at u2 = {args.u2_fixed * 100:.1f} cm")):
+                                  f"A50 at u2 = {args.u2_fixed * 100:.1f} cm"),
+                                 (ax[3], "onset", 100,
+                                  f"onset u2 (cm), A50 < {args.a50_onset}")):
         vals = np.array([r[key] for r in rows], dtype=float) * scale
         a.hist(vals[np.isfinite(vals)], bins=max(3, len(rows) // 2), color="C0", alpha=0.7)
         a.set(xlabel=label, ylabel="realizations")
@@ -404,7 +418,7 @@ def main(argv=None):
         u2_lim = limit_u2(res["history"], res["sigma_limit"])
         a2, a5 = (at_u2(res["rows"], "A50", u) for u in (0.002, 0.005))
         lines.append(
-            f"{interface:12s} {case:11s}: {res['stop'][:90]}; last u2 = "
+            f"{interface:12s} {case:11s}: {res['stop']}; last u2 = "
             f"{res['history'][-1].u2 * 100:.2f} cm, {res['seconds']:.0f} s; onset "
             + (f"{on * 100:.2f} cm" if on is not None else "not reached")
             + f"; A50(0.2 cm) = {a2:.3f}, A50(0.5 cm) = {a5:.3f}; sigma_limit "
@@ -413,7 +427,8 @@ def main(argv=None):
         rows = write_realizations(out, run_realizations(args, echo),
                                   realization_summary(args, first), args)
         for key, scale, unit in (("u2_final", 100, "cm"), ("p_v_fixed", 1e-3, "kPa"),
-                                 ("A50_fixed", 1, "")):
+                                 ("F_v_fixed", 1e-3, "kN/m"), ("A50_fixed", 1, ""),
+                                 ("onset", 100, "cm")):
             v = np.array([r[key] for r in rows], dtype=float) * scale
             v = v[np.isfinite(v)]
             head = f"realizations ({len(rows)}, frictionless): {key}"
