@@ -166,3 +166,31 @@ def test_scene_file_random_keys_round_trip():
     scene = loads_scene("[material]\ne0_std = 0.0078\ne0_seed = 5\n")
     assert scene["material"]["e0_std"] == 0.0078 and scene["material"]["e0_seed"] == 5
     assert loads_scene(dumps_scene(scene)) == scene
+
+
+def test_cli_runs_a_random_scene(tmp_path, monkeypatch):
+    """The shipped random scene on the coarse smoke mesh: soilbag run draws the field."""
+    from soilbag_fenicsx import cli
+    from soilbag_fenicsx.fem.random_field import RandomVoidRatio
+    from soilbag_fenicsx.scene_file import load_scene
+    from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+    seen = {}
+    init = Soilbag.__init__
+
+    def spy(self, sm, law, **kwargs):
+        seen.update(kwargs)
+        init(self, sm, law, **kwargs)
+
+    monkeypatch.setattr(Soilbag, "__init__", spy)
+
+    scene = load_scene(HERE.parent / "scenes" / "frictionless_random.toml")
+    assert scene["material"]["e0_std"] == 0.0078 and scene["material"]["e0_seed"] == 1
+    scene["geometry"]["h"] = 0.02
+    scene["loading"].update(u2_end=5e-4, du_first=5e-4)
+    hist = cli.run_scene(scene, tmp_path)
+    assert hist[-1].u2 == 5e-4 and hist[-1].F_v > 0
+    assert (tmp_path / "deformed_e.png").stat().st_size > 0
+    field = seen["e0"]
+    assert isinstance(field, RandomVoidRatio) and field.seed == 1
+    assert (field.distribution.e_m, field.distribution.d) == (0.6, 0.0078)
