@@ -88,7 +88,11 @@ def parse(argv):
     ap.add_argument("--u2-fixed", type=float, default=0.003,
                     help="u2 (m) at which the realizations are compared")
     ap.add_argument("--realization", type=int, default=None, help=argparse.SUPPRESS)
-    return ap.parse_args(argv)
+    args = ap.parse_args(argv)
+    if args.realizations > 0 and "frictionless" not in args.interfaces:
+        ap.error("--realizations compares with the frictionless runs: keep 'frictionless' "
+                 "in --interfaces or pass --realizations 0")
+    return args
 
 
 def distribution(args) -> BetaVoidRatio:
@@ -331,7 +335,9 @@ def run_realizations(args, echo):
         return list(pool.map(one, seeds))
 
 
-def write_realizations(out, rows, first, args):
+def write_realizations(out, rows, first, homogeneous, args):
+    """realizations.csv (the random runs: ``first`` and ``rows``) and realizations.png,
+    with the ``homogeneous`` run's values as red lines."""
     rows = [first] + rows
     keys = list(first)
     with (out / "realizations.csv").open("w", newline="") as f:
@@ -349,6 +355,9 @@ def write_realizations(out, rows, first, args):
                                   f"onset u2 (cm), A50 < {args.a50_onset}")):
         vals = np.array([r[key] for r in rows], dtype=float) * scale
         a.hist(vals[np.isfinite(vals)], bins=max(3, len(rows) // 2), color="C0", alpha=0.7)
+        if math.isfinite(homogeneous[key]):
+            a.axvline(homogeneous[key] * scale, color="r", ls="--", label="homogeneous")
+            a.legend(fontsize=8)
         a.set(xlabel=label, ylabel="realizations")
         a.grid(alpha=0.3)
     fig.suptitle(f"{len(rows)} realizations of the random frictionless soilbag "
@@ -424,8 +433,10 @@ def main(argv=None):
             + f"; A50(0.2 cm) = {a2:.3f}, A50(0.5 cm) = {a5:.3f}; sigma_limit "
             + (f"at {u2_lim * 100:.2f} cm" if u2_lim is not None else "not reached"))
     if args.realizations > 0:
-        rows = write_realizations(out, run_realizations(args, echo),
-                                  realization_summary(args, first), args)
+        homogeneous = realization_summary(args, results["frictionless", "homogeneous"])
+        random1 = realization_summary(args, results["frictionless", "random"])
+        rows = write_realizations(out, run_realizations(args, echo), random1, homogeneous,
+                                  args)
         for key, scale, unit in (("u2_final", 100, "cm"), ("p_v_fixed", 1e-3, "kPa"),
                                  ("F_v_fixed", 1e-3, "kN/m"), ("A50_fixed", 1, ""),
                                  ("onset", 100, "cm")):
@@ -435,7 +446,8 @@ def main(argv=None):
             lines.append(f"{head}: no finite values (not reached)" if not v.size else
                          f"{head} mean {v.mean():.4g} {unit}, std "
                          f"{v.std(ddof=1) if v.size > 1 else 0:.3g}, min {v.min():.4g}, "
-                         f"max {v.max():.4g} ({v.size} finite)")
+                         f"max {v.max():.4g} ({v.size} finite); homogeneous "
+                         f"{homogeneous[key] * scale:.4g}")
     (out / "summary.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines), flush=True)
     return results
