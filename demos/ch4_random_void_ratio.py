@@ -51,7 +51,7 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 import ufl
 from dolfinx import fem
 
-from soilbag_fenicsx.fem.output import strain_rate_measures
+from soilbag_fenicsx.fem.output import cell_averages, strain_rate_measures
 from soilbag_fenicsx.fem.random_field import RandomVoidRatio
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
 from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
@@ -108,8 +108,6 @@ def cell_areas(problem) -> np.ndarray:
 
 def a50(problem) -> float:
     """Localization measure A50 of the last increment (module docstring; all ranks)."""
-    from soilbag_fenicsx.fem.output import cell_averages
-
     rec = problem.last_increment
     if rec is None:
         return math.nan
@@ -156,8 +154,7 @@ def run_case(args, interface, e0, echo=None):
     if scene.history[-1].u2 > 0:
         snaps["last"] = _snapshot(scene)
     return dict(history=scene.history, rows=rows, snaps=snaps, stop=stop,
-                seconds=time.perf_counter() - t0, cells=sm.statistics()["cells"],
-                sigma_limit=scene.bag.bag.sigma_limit)
+                seconds=time.perf_counter() - t0, sigma_limit=scene.bag.bag.sigma_limit)
 
 
 def _snapshot(scene):
