@@ -15,6 +15,8 @@ field, and writes into ``--out``:
   interlocked interface): void ratio e and the deviatoric strain rate ||d^d|| per unit
   platen displacement (1/m), homogeneous (left) against random (right), at the requested
   u2 (thesis 0.2, 0.5 and 1.9 cm) that were reached, and at the last converged state;
+  the default ``--u2 0.006`` keeps the run short (minutes at h = 1 cm): the frictionless
+  runs stop before it anyway, ``--u2 0.019`` runs the interlocked ones until they stop;
 * localization.png, localization.csv: the localization measure A50 against u2 (below);
 * history_<interface>_<case>.csv, summary.txt.
 
@@ -68,7 +70,10 @@ def parse(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/ch4_random_void_ratio"))
     ap.add_argument("--h", type=float, default=0.01, help="element size (m); thesis 0.002")
-    ap.add_argument("--u2", type=float, default=0.019, help="final platen displacement (m)")
+    ap.add_argument("--u2", type=float, default=0.006,
+                    help="final platen displacement (m); the thesis figures go to 0.019, "
+                         "the runs currently stop at about 0.005 (frictionless) and 0.01 "
+                         "(interlocked)")
     ap.add_argument("--snapshots", type=float, nargs="*", default=[0.002, 0.005, 0.019],
                     help="u2 (m) of the contour plots (thesis 0.2, 0.5, 1.9 cm)")
     ap.add_argument("--every", type=float, default=5e-4,
