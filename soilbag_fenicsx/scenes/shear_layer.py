@@ -206,11 +206,6 @@ class ShearLayer:
             K0 = 1.0 - math.sin(math.radians(params.phi_c)) if params is not None else 1.0
         if not K0 > 0:
             raise ValueError(f"K0 must be > 0, got {K0}")
-        if params is not None and hasattr(params, "limit_void_ratios") and not callable(e0):
-            ei, _, ed = params.limit_void_ratios(-(1.0 + 2.0 * K0) * p0)
-            if not ed <= e0 <= ei:
-                raise ValueError(f"e0 = {e0} is outside [e_d, e_i] = [{ed:.4f}, {ei:.4f}] "
-                                 f"at the initial stress")
         self.law, self.params = law, params
         self.p0, self.h0, self.K0 = float(p0), float(h0), float(K0)
         self.comm = comm
@@ -223,7 +218,26 @@ class ShearLayer:
         options = {"snes_atol": 1e-12 * p0, **(petsc_options or {})}
         return S0, options
 
+    def _check_initial_void_ratio(self):
+        """Every initial e of the problem within [e_d, e_i] (Eq. 2.41) at the initial
+        stress, for any form of e0 (number, function, per-cell field)."""
+        if self.params is None or not hasattr(self.params, "limit_void_ratios"):
+            return
+        ei, _, ed = self.params.limit_void_ratios(-(1.0 + 2.0 * self.K0) * self.p0)
+        e_n = self.problem.e_n
+        lo = self.comm.allreduce(float(e_n.min(initial=np.inf)), op=MPI.MIN)
+        hi = self.comm.allreduce(float(e_n.max(initial=-np.inf)), op=MPI.MAX)
+        if not ed <= lo <= hi <= ei:
+            raise ValueError(f"e0 (from {lo:.4f} to {hi:.4f}) is outside [e_d, e_i] = "
+                             f"[{ed:.4f}, {ei:.4f}] at the initial stress")
+
+    @staticmethod
+    def _constant_or_field(e0):
+        """A number, or a per-cell field with quadrature_values (fem.random_field)."""
+        return e0 if hasattr(e0, "quadrature_values") else float(e0)
+
     def _start(self):
+        self._check_initial_void_ratio()
         self.u1B = 0.0
         self._last = None           # (dw array, d_lambda) of the last committed increment
         self._rate = np.zeros(self.problem.rule.size)
@@ -358,7 +372,9 @@ class ShearColumn(ShearLayer):
     """The sheared layer as a 1D Cosserat column (see module docstring).
 
     law           point law (`HypoplasticLaw`, `LinearCosseratElastic`, ...)
-    e0            initial void ratio, number or callable of x2 (m) -> e0
+    e0            initial void ratio: number, callable of x2 (m) -> e0, or a per-cell
+                  field (`soilbag_fenicsx.fem.random_field.RandomVoidRatio`); checked
+                  against [e_d, e_i] (Eq. 2.41) at the initial stress
     p0            vertical pressure on the top (Pa, > 0)
     h0            initial height (m); element_size (m) gives round(h0 / element_size) cells
     K0            initial sigma11/sigma22 = sigma33/sigma22; None: 1 - sin(phi_c) of the
@@ -379,7 +395,7 @@ class ShearColumn(ShearLayer):
         self.n_cells = max(1, int(round(h0 / element_size)))
         self.msh = interval_column(comm, h0, self.n_cells)
         e_init = (lambda x: np.asarray(e0(x), dtype=float) * np.ones_like(x)) if callable(e0) \
-            else float(e0)
+            else self._constant_or_field(e0)
         self.column = self.problem = C = CosseratColumn(
             self.msh, law, S0, e_init, u_degree=u_degree, w_degree=w_degree,
             quad_degree=quad_degree, large=large, petsc_options=options)

@@ -103,7 +103,7 @@ class ShearStrip(ShearLayer):
         self.msh = msh = mesh.create_rectangle(comm, [[0.0, 0.0], [b, h0]], [nx, ny],
                                                mesh.CellType.quadrilateral)
         e_init = (lambda xq: np.asarray(e0(xq[:, 1]), dtype=float) * np.ones(xq.shape[0])) \
-            if callable(e0) else float(e0)
+            if callable(e0) else self._constant_or_field(e0)
         self.problem = P = PeriodicCosseratProblem(
             msh, law, S0, e_init, u_degree=u_degree, w_degree=w_degree,
             quad_degree=quad_degree, large=large, petsc_options=options)
