@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import subprocess
@@ -80,6 +81,8 @@ def parse(argv):
                     help="u2 interval (m) of the localization measure")
     ap.add_argument("--du", type=float, default=5e-4, help="first increment (m)")
     ap.add_argument("--p-init", type=float, default=1e4, help="initial isotropic pressure (Pa)")
+    ap.add_argument("--p-cut", type=float, default=100.0,
+                    help="tension cut-off of the soil (Pa, apex -p_cut 1); 0 = off")
     ap.add_argument("--e-m", type=float, default=0.6, help="mean void ratio e_m")
     ap.add_argument("--rel-std", type=float, default=0.013,
                     help="standard deviation as a fraction of e_m (thesis 1.3 %%)")
@@ -132,7 +135,8 @@ def run_case(args, interface, e0, echo=None):
     """One soilbag run in chunks of ``--every``; returns the history, the A50 rows, the
     gathered snapshots (rank 0) and how the run ended."""
     sm = build_mesh("rounded", h=args.h)
-    law = HypoplasticLaw(QUARTZ_SAND, IntegratorSettings(polar=True))
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=args.p_cut),
+                         IntegratorSettings(polar=True))
     scene = Soilbag(sm, law, e0=e0, p_init=args.p_init, bag=BagParameters(),
                     interface=interface)
     P = scene.problem
@@ -311,7 +315,7 @@ def realization_summary(args, res) -> dict:
 
 
 #: options passed on to the realization processes
-SHARED_OPTIONS = ("h", "u2", "every", "du", "p_init", "e_m", "rel_std", "a50_onset",
+SHARED_OPTIONS = ("h", "u2", "every", "du", "p_init", "p_cut", "e_m", "rel_std", "a50_onset",
                   "u2_fixed")
 
 
