@@ -1,0 +1,106 @@
+"""Wall time and Newton iterations of the full frictionless soilbag run, 1 against 2 ranks.
+
+Runs ``demos/ch4_soilbag_frictionless.py`` (tension cut-off 100 Pa, p_init = 10 kPa, the
+demo's step control) to ``--u2`` under ``mpirun -n R`` for each R of ``--ranks``, one
+after the other, and reads the run's history.csv and log.csv. Per run it reports
+
+    wall       seconds of the whole process (mesh, set-up, run, figures)
+    run        seconds of all attempted increments (the log), split into
+               law       kernel + quadrature bookkeeping (``law_seconds``)
+               residual  residual assembly, jacobian  Jacobian assembly
+               rest      run - law - residual - jacobian: mostly the MUMPS factorization and
+                         solves, plus SNES overhead
+               wasted    the share of ``run`` spent in attempts that did not converge
+    increments, attempts, failed, Newton iterations (all attempts), u2 at sigma_limit.
+
+The machine's other load is sampled over each run (busy cores besides ours, from
+/proc/stat) so the noise is on record. Timings are for comparing the runs side by side.
+
+Run: ``NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/soilbag_full.py --h 0.005 --ranks 1 2``
+Output: ``--out`` (default results/benchmarks/soilbag_full/): summary.csv and one results
+folder per run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from fem_block import cpu_busy_seconds, git_state  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO = ROOT / "demos" / "ch4_soilbag_frictionless.py"
+SIGMA_LIMIT = 70.0e6
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def summarize(run_dir: Path, wall: float, ranks: int, other_load: float) -> dict:
+    """The table row of one finished run (see the module docstring)."""
+    log = _rows(run_dir / "log.csv")
+    hist = _rows(run_dir / "history.csv")
+    secs = {k: sum(float(r[f"{k}seconds"]) for r in log) for k in ("", "law_", "residual_",
+                                                                      "jacobian_")}
+    failed = [r for r in log if r["converged"] != "True"]
+    limit = next((float(r["u2"]) for r in hist if float(r["sigma_bag"]) >= SIGMA_LIMIT * (1 - 1e-9)),
+                 float("nan"))
+    run = secs[""]
+    return dict(ranks=ranks, wall=round(wall, 1), run=round(run, 1),
+                law=round(secs["law_"], 1), residual=round(secs["residual_"], 1),
+                jacobian=round(secs["jacobian_"], 1),
+                rest=round(run - secs["law_"] - secs["residual_"] - secs["jacobian_"], 1),
+                wasted=round(sum(float(r["seconds"]) for r in failed) / run, 3),
+                increments=len(hist) - 1, attempts=len(log), failed=len(failed),
+                newton=sum(int(r["iterations"]) for r in log),
+                u2_end=float(hist[-1]["u2"]), u2_sigma_limit=limit,
+                other_busy_cores=round(other_load, 2))
+
+
+def run_one(ranks: int, h: float, u2: float, out: Path) -> dict:
+    mpirun = Path(sys.executable).parent / "mpirun"
+    env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    run_dir = out / f"h{h * 1000:g}mm_np{ranks}"
+    cmd = [str(mpirun), "-n", str(ranks), sys.executable, str(DEMO), "--h", str(h),
+           "--u2", str(u2), "--out", str(run_dir)]
+    busy0, t0 = cpu_busy_seconds(), time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - t0
+    busy = (cpu_busy_seconds() - busy0) / wall
+    if proc.returncode != 0:
+        raise RuntimeError(f"{ranks}-rank run failed:\n{proc.stderr[-3000:]}")
+    return summarize(run_dir, wall, ranks, max(busy - ranks, 0.0))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--h", type=float, default=0.005, help="element size (m); thesis 0.002")
+    ap.add_argument("--u2", type=float, default=0.02, help="final platen displacement (m)")
+    ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--out", type=Path, default=ROOT / "results/benchmarks/soilbag_full")
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = [run_one(r, args.h, args.u2, args.out) for r in args.ranks]
+    with open(args.out / "summary.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[*rows[0], "commit"])
+        w.writeheader()
+        for r in rows:
+            w.writerow(dict(r, commit=git_state()))
+    for r in rows:
+        print(", ".join(f"{k} {v}" for k, v in r.items()))
+    if len(rows) > 1:
+        print(f"speed-up {rows[0]['ranks']} -> {rows[-1]['ranks']} ranks: "
+              f"{rows[0]['wall'] / rows[-1]['wall']:.2f} (wall)")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
