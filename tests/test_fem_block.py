@@ -1,18 +1,15 @@
 """FE core on the homogeneous block: the FE twin of the element test (issue 4)."""
 
-import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from mpi_run import needs_mpirun, run_on_ranks
+
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE / "mpi"))
 from block_vs_element_test import compare  # noqa: E402
-
-MPIRUN = Path(sys.executable).parent / "mpirun"
 
 
 @pytest.mark.parametrize("e0,polar", [(0.60, True), (0.80, False)])
@@ -31,16 +28,10 @@ def test_block_newton_converges_quadratically():
     assert max(r["iterations"]) <= 6
 
 
-@pytest.mark.skipif(not MPIRUN.exists(), reason="mpirun of the MPICH wheel not found")
+@needs_mpirun
 def test_block_on_two_ranks_equals_serial():
     args = ["0.6", "100000", "0.03", "15", "polar"]
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    out = subprocess.run([str(MPIRUN), "-n", "2", sys.executable,
-                          str(HERE / "mpi" / "block_vs_element_test.py"), *args],
-                         capture_output=True, text=True, timeout=600, env=env)
-    assert out.returncode == 0, out.stderr[-3000:]
-    line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")][-1]
-    par = json.loads(line[len("RESULT "):])
+    par = run_on_ranks([str(HERE / "mpi" / "block_vs_element_test.py"), *args], timeout=600)
     assert par["ranks"] == 2
     assert par["stress_rel"] < 1e-6 and par["e_rel"] < 1e-6
     ser = compare(0.6, 100e3, 0.03, 15, True)

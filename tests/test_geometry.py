@@ -24,13 +24,13 @@ import pytest
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx import mesh_soilbag as ms
+from mpi_run import needs_mpirun, run_on_ranks
 
 import dolfinx  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 CLI = REPO / "geometry" / "soilbag.py"
-MPIRUN = Path(sys.executable).parent / "mpirun"
 
 B0, H0, R = 0.40, 0.10, 0.02
 L0_THESIS = 2 * (B0 - 2 * R) + 2 * (H0 - 2 * R) + 2 * math.pi * R   # 0.96566 m
@@ -234,13 +234,10 @@ def test_cli_msh_without_bag_group_reads_in_dolfinx(tmp_path):
     assert set(np.unique(data.facet_tags.values)) == set(range(11, 19))
 
 
-@pytest.mark.skipif(not MPIRUN.exists(), reason="mpirun of the MPICH wheel not found")
+@needs_mpirun
 @pytest.mark.skipif(MPI.COMM_WORLD.size > 1, reason="spawns its own ranks")
 def test_two_ranks_same_perimeter():
-    r = subprocess.run([str(MPIRUN), "-n", "2", sys.executable, "-m", "soilbag_fenicsx.mesh_soilbag",
-                        "--h", "0.005"], capture_output=True, text=True, timeout=300, cwd=REPO)
-    assert r.returncode == 0, r.stderr[-3000:]
-    par = json.loads([ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")][-1][7:])
+    par = run_on_ranks(["-m", "soilbag_fenicsx.mesh_soilbag", "--h", "0.005"], timeout=300, cwd=REPO)
     ser = mesh(h=0.005).statistics()
     assert par["ranks"] == 2
     assert (par["cells"], par["vertices"], par["boundary_facets"]) == \

@@ -1,8 +1,5 @@
 """Random initial void ratio (issue 7, thesis section 4.2.4, Eq. 4.40-4.47)."""
 
-import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -12,9 +9,9 @@ from scipy import integrate, special
 
 from soilbag_fenicsx.material import QUARTZ_SAND
 from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
+from mpi_run import needs_mpirun, run_on_ranks
 
 HERE = Path(__file__).parent
-MPIRUN = Path(sys.executable).parent / "mpirun"
 
 THESIS = BetaVoidRatio.from_relative_std(0.6, 0.013)            # d = 0.0078
 WIDE = BetaVoidRatio(0.7, 0.25)                                  # p, q < 1: U-shaped, skewed
@@ -117,20 +114,14 @@ def test_field_reaches_the_quadrature_states_serial():
     np.testing.assert_array_equal(e_col, np.repeat(drawn, 2))
 
 
-@pytest.mark.skipif(not MPIRUN.exists(), reason="mpirun of the MPICH wheel not found")
+@needs_mpirun
 def test_same_field_on_one_and_two_ranks():
     sys.path.insert(0, str(HERE / "mpi"))
     from random_field_cells import run
     from mpi4py import MPI
 
     serial = run(MPI.COMM_SELF)
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    res = subprocess.run([str(MPIRUN), "-n", "2", sys.executable,
-                          str(HERE / "mpi" / "random_field_cells.py")],
-                         capture_output=True, text=True, timeout=600, env=env)
-    assert res.returncode == 0, res.stderr[-3000:]
-    line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")][-1]
-    par = json.loads(line[len("RESULT "):])
+    par = run_on_ranks([str(HERE / "mpi" / "random_field_cells.py")], timeout=600)
     assert par["ranks"] == 2
     for key in ("e_bag", "x2_col", "e_col"):
         np.testing.assert_array_equal(np.array(par[key]), np.array(serial[key]), err_msg=key)

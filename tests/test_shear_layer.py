@@ -13,9 +13,6 @@ u1(h) - u1(0) = -U fixing A, C, tau (the 2D test tests/test_fem_cosserat_elastic
 same equations with the fixed end at the base).
 """
 
-import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -31,8 +28,8 @@ from soilbag_fenicsx.fem.column import CosseratColumn, interval_column
 from soilbag_fenicsx.fem.stepping import StepControl, run_steps
 from soilbag_fenicsx.material import LinearCosseratElastic
 from fd_jacobian import central_difference_jacobian  # noqa: E402
+from mpi_run import needs_mpirun, print_result, run_on_ranks  # noqa: E402
 
-MPIRUN = Path(sys.executable).parent / "mpirun"
 
 G, GC, BEND, LAM = 10e6, 5e6, 10e6 * (2e-3) ** 2, 10e6   # Pa, Pa, N, Pa: 1/k = 1.7 mm
 H, U, P_TOP = 0.02, 1e-4, 1e3
@@ -386,14 +383,9 @@ def _mpi_summary(comm):
                 thickness=res.band.thickness)
 
 
-@pytest.mark.skipif(not MPIRUN.exists(), reason="mpirun of the MPICH wheel not found")
+@needs_mpirun
 def test_layer_on_two_ranks_equals_serial():
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    out = subprocess.run([str(MPIRUN), "-n", "2", sys.executable, __file__],
-                         capture_output=True, text=True, timeout=600, env=env)
-    assert out.returncode == 0, out.stderr[-3000:]
-    line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")][-1]
-    par = json.loads(line[len("RESULT "):])
+    par = run_on_ranks([__file__], timeout=600)
     assert par["ranks"] == 2
     ser = _mpi_summary(MPI.COMM_SELF)
     for key in ("phi_m", "h", "omega_B", "e", "omega"):
@@ -438,4 +430,4 @@ def test_demo_quick_writes_tables_and_figures(tmp_path):
 if __name__ == "__main__":    # run under mpirun by test_layer_on_two_ranks_equals_serial
     summary = _mpi_summary(MPI.COMM_WORLD)
     if MPI.COMM_WORLD.rank == 0:
-        print("RESULT " + json.dumps(summary))
+        print_result(summary)

@@ -3,9 +3,6 @@ prolongation and reduced Newton of `fem.periodic` against the 1D column (case 1)
 periodic constraint, 2 ranks against serial, and the bit-by-bit locking (cases 2, 3).
 Coarse meshes (2.5-5 mm elements) and few increments keep the fast target near 45 s."""
 
-import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -18,8 +15,8 @@ from mpi4py import MPI
 from soilbag_fenicsx.fem.stepping import StepControl
 from soilbag_fenicsx.scenes.shear_layer import ShearColumn, stratified_e0, thesis_law
 from soilbag_fenicsx.scenes.shear_strip import ShearStrip
+from mpi_run import needs_mpirun, print_result, run_on_ranks
 
-MPIRUN = Path(sys.executable).parent / "mpirun"
 H0, P0 = 0.04, 100e3
 STEPS = StepControl(H0 / 250, H0 * 1e-7, H0 / 250)
 
@@ -145,14 +142,9 @@ def _mpi_summary(comm):
                 iterations=h["iterations"].tolist())
 
 
-@pytest.mark.skipif(not MPIRUN.exists(), reason="mpirun of the MPICH wheel not found")
+@needs_mpirun
 def test_strip_on_two_ranks_equals_serial():
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    out = subprocess.run([str(MPIRUN), "-n", "2", sys.executable, __file__],
-                         capture_output=True, text=True, timeout=300, env=env)
-    assert out.returncode == 0, out.stderr[-3000:]
-    line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")][-1]
-    par = json.loads(line[len("RESULT "):])
+    par = run_on_ranks([__file__], timeout=300)
     assert par["ranks"] == 2
     assert par["off_rank"] > 0          # some masters live on the other rank
     ser = _mpi_summary(MPI.COMM_SELF)
@@ -243,4 +235,4 @@ def test_demo_2d_quick_writes_tables_and_figures(tmp_path):
 if __name__ == "__main__":    # run under mpirun by test_strip_on_two_ranks_equals_serial
     summary = _mpi_summary(MPI.COMM_WORLD)
     if MPI.COMM_WORLD.rank == 0:
-        print("RESULT " + json.dumps(summary))
+        print_result(summary)

@@ -9,6 +9,7 @@ from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
 from fd_jacobian import central_difference_jacobian  # noqa: E402
+from mpi_run import needs_mpirun, run_on_ranks  # noqa: E402
 
 
 def test_truss_law_elastic_ideally_plastic_no_compression():
@@ -101,28 +102,18 @@ def test_soilbag_global_equilibrium_and_bag_consistency(coarse_hypoplastic_run):
     assert max(r["iterations"] for r in log.rows if r["converged"]) <= 8
 
 
+@needs_mpirun
 def test_soilbag_on_two_ranks_equals_serial():
     """Block problem (soil, real-space bag unknowns) with VI contact bounds on 2 ranks."""
-    import json
-    import os
-    import subprocess
     import sys
     from pathlib import Path
 
     here = Path(__file__).parent
-    mpirun = Path(sys.executable).parent / "mpirun"
-    if not mpirun.exists():
-        pytest.skip("mpirun of the MPICH wheel not found")
     sys.path.insert(0, str(here / "mpi"))
     from soilbag_short import run
 
     serial = run()
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    out = subprocess.run([str(mpirun), "-n", "2", sys.executable, str(here / "mpi" / "soilbag_short.py")],
-                         capture_output=True, text=True, timeout=900, env=env)
-    assert out.returncode == 0, out.stderr[-3000:]
-    line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")][-1]
-    par = json.loads(line[len("RESULT "):])
+    par = run_on_ranks([str(here / "mpi" / "soilbag_short.py")], timeout=900)
     assert par["ranks"] == 2
     for key in ("F_v", "F_v_bottom", "T", "L", "dV_over_V0", "contact_top"):
         assert par[key] == pytest.approx(serial[key], rel=1e-7, abs=1e-12), key

@@ -1,7 +1,7 @@
 """Run under mpirun: homogeneous block against the element test; prints JSON on rank 0."""
 
-import json
 import sys
+from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
@@ -9,6 +9,9 @@ from mpi4py import MPI
 from soilbag_fenicsx import element_test as et
 from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.scenes.homogeneous_block import HomogeneousBlock
+
+sys.path.insert(0, str(Path(__file__).parents[1]))   # tests/ (mpi_run), also under mpirun
+from mpi_run import print_result  # noqa: E402
 
 
 def compare(e0, p0, strain, steps, polar, nx=3, ny=3):
@@ -34,4 +37,4 @@ if __name__ == "__main__":
     out = compare(float(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]),
                   sys.argv[5] == "polar")
     if MPI.COMM_WORLD.rank == 0:
-        print("RESULT " + json.dumps(out))
+        print_result(out)

@@ -1,7 +1,8 @@
 """Run under mpirun (or call `run`): the random initial void ratio of issue 7 in the
 soilbag and the shear-column quadrature states; prints JSON on rank 0."""
 
-import json
+import sys
+from pathlib import Path
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 import numpy as np
@@ -14,6 +15,9 @@ from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.shear_layer import ShearColumn, thesis_law
 from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+sys.path.insert(0, str(Path(__file__).parents[1]))   # tests/ (mpi_run), also under mpirun
+from mpi_run import print_result  # noqa: E402
 
 FIELD = RandomVoidRatio(BetaVoidRatio.from_relative_std(0.6, 0.013), seed=7)
 
@@ -42,4 +46,4 @@ def run(comm=MPI.COMM_WORLD):
 if __name__ == "__main__":
     out = run()
     if MPI.COMM_WORLD.rank == 0:
-        print("RESULT " + json.dumps(out))
+        print_result(out)

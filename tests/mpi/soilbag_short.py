@@ -1,6 +1,7 @@
 """Run under mpirun: a short frictionless soilbag compression; prints JSON on rank 0."""
 
-import json
+import sys
+from pathlib import Path
 
 from mpi4py import MPI
 
@@ -8,6 +9,9 @@ from soilbag_fenicsx.fem.stepping import StepControl
 from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+sys.path.insert(0, str(Path(__file__).parents[1]))   # tests/ (mpi_run), also under mpirun
+from mpi_run import print_result  # noqa: E402
 
 
 def run():
@@ -21,4 +25,4 @@ def run():
 if __name__ == "__main__":
     out = run()
     if MPI.COMM_WORLD.rank == 0:
-        print("RESULT " + json.dumps(out))
+        print_result(out)
