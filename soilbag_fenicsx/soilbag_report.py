@@ -89,9 +89,17 @@ def first_limit_index(sigma_bag_max, sigma_limit):
 
 
 def limit_u2(hist, sigma_limit):
-    """u2 at which the largest bag stress first reaches sigma_limit (Pa; None if never)."""
-    i = first_limit_index([st.sigma_bag_max for st in hist], sigma_limit)
-    return None if i is None else hist[i].u2
+    """u2 (m) at which the largest bag stress first reaches sigma_limit (Pa; None if
+    never): linear in sigma_bag_max within the increment where it is first reached, so
+    the estimate does not depend on where the increments end (coarse output steps)."""
+    sig = [st.sigma_bag_max for st in hist]
+    i = first_limit_index(sig, sigma_limit)
+    if i is None:
+        return None
+    if i == 0 or sig[i] <= sig[i - 1]:
+        return hist[i].u2
+    w = min(max((sigma_limit - sig[i - 1]) / (sig[i] - sig[i - 1]), 0.0), 1.0)
+    return hist[i - 1].u2 + w * (hist[i].u2 - hist[i - 1].u2)
 
 
 def _bands(scene):

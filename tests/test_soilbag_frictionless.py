@@ -229,3 +229,19 @@ def test_penalty_platens_approach_the_vi_contact():
         errors.append(abs(b.F_v / a.F_v - 1))
         assert b.T == pytest.approx(a.T, rel=1e-4)
     assert max(errors) < 5e-4
+
+
+def test_u2_at_sigma_limit_is_interpolated_within_the_increment():
+    from types import SimpleNamespace
+
+    from soilbag_fenicsx.soilbag_report import limit_u2
+
+    hist = [SimpleNamespace(u2=u, sigma_bag_max=s) for u, s in
+            ((0.0, 0.0), (0.018, 60e6), (0.020, 70e6), (0.022, 70e6))]
+    assert limit_u2(hist, 70e6) == pytest.approx(0.020)
+    hist[2].sigma_bag_max = 70e6
+    hist[1].sigma_bag_max = 65e6
+    assert limit_u2(hist, 70e6) == pytest.approx(0.020)
+    hist[2] = SimpleNamespace(u2=0.020, sigma_bag_max=75e6)   # 65 -> 75 MPa: halfway
+    assert limit_u2(hist, 70e6) == pytest.approx(0.018 + 0.5 * 0.002)
+    assert limit_u2(hist[:2], 70e6) is None
