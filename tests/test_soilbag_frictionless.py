@@ -198,3 +198,15 @@ def test_tension_cutoff_carries_the_1cm_mesh_to_sigma_limit():
     hist, err = _frictionless_run(0.01, 100.0, 0.02)
     assert err is None
     assert 0.017 < _u2_at_sigma_limit(hist) < 0.02
+
+
+def test_p_init_at_or_below_the_tension_cutoff_is_rejected():
+    """Regression (issue 8 stability table): p_init = p_cut = 100 Pa put every point at the
+    cut-off apex (zero tangent) and the run failed at u2 = 0.7 mm on DIVERGED_MAX_IT."""
+    import dataclasses
+
+    from soilbag_fenicsx.material import QUARTZ_SAND
+
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0))
+    with pytest.raises(ValueError, match="p_cut"):
+        Soilbag(build_mesh("rounded", h=0.04), law, p_init=100.0)

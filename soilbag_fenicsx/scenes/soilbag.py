@@ -84,6 +84,12 @@ class Soilbag:
                  w_degree=1, quad_degree=2, petsc_options=None):
         if p_init < 0:
             raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
+        p_cut = getattr(getattr(law, "params", None), "p_cut", 0.0)
+        if p_cut > 0 and p_init <= p_cut:
+            # every point would start at the cut-off apex, where the tangent is zero: the
+            # first compression increment has no soil stiffness and Newton diverges
+            raise ValueError(f"p_init = {p_init} Pa must exceed the tension cut-off p_cut = "
+                             f"{p_cut} Pa of the law")
         self.sm = sm
         self.H0 = sm.H0
         msh = sm.mesh
