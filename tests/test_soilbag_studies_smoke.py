@@ -1,0 +1,70 @@
+"""Smoke tests of the soilbag accuracy and stability studies (benchmarks/, issue 8): each
+runs its ``--quick`` version (8 cm meshes, u2 of 1-2 mm) so that the scripts cannot rot.
+No accuracy or timing figures are asserted here beyond sanity; those are in the docs."""
+
+import csv
+import math
+import runpy
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _quick(tmp_path, script):
+    module = runpy.run_path(str(BENCH / script), run_name="study_smoke")
+    assert module["main"](["--quick", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "run_info.txt").stat().st_size > 0
+
+
+def _rows(file):
+    with open(file, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_fe_discretization_study(tmp_path):
+    _quick(tmp_path, "accuracy/fe_discretization.py")
+    assert (tmp_path / "error_vs_time.png").stat().st_size > 0
+    rows = _rows(tmp_path / "fe_discretization.csv")
+    assert {(r["element"], float(r["h_cm"])) for r in rows} == {
+        ("P2/P1 q2", 8.0), ("P2/P1 q2", 4.0), ("P1/P1 q1", 8.0)}
+    assert all(r["outcome"] != "failed" for r in rows)
+    err = {(r["element"], float(r["h_cm"])): float(r["err_p_v_vs_finest"]) for r in rows}
+    assert err[("P2/P1 q2", 4.0)] == 0.0            # the finest run is the reference
+    assert 0 < err[("P2/P1 q2", 8.0)] < 0.2
+
+
+def test_step_control_study(tmp_path):
+    _quick(tmp_path, "accuracy/step_control.py")
+    assert (tmp_path / "error_vs_time.png").stat().st_size > 0
+    rows = _rows(tmp_path / "step_control.csv")
+    assert len(rows) == 4 and all(r["outcome"] != "failed" for r in rows)
+    for r in rows:
+        assert 0 <= float(r["err_F_v"]) < 0.1, r
+    ref = _rows(tmp_path / "reference.csv")[0]
+    assert math.isfinite(float(ref["check_0.5mm_err_F_v"]))
+
+
+def test_stability_table(tmp_path):
+    _quick(tmp_path, "stability/extreme_cases.py")
+    rows = _rows(tmp_path / "stability.csv")
+    assert len(rows) == 19
+    for r in rows:
+        # nothing silently wrong: a case either reaches its u2 with finite results, or
+        # fails with a message and keeps its converged increments
+        assert r["all_finite"] == "True", r
+        if r["outcome"] in ("failed", "rejected"):
+            assert r["message"], r
+        else:
+            assert float(r["u2_reached_cm"]) == pytest.approx(float(r["u2_end_cm"])), r
+
+
+def test_fluid_stadium_study(tmp_path):
+    _quick(tmp_path, "accuracy/fluid_stadium.py")
+    (row,) = _rows(tmp_path / "fluid_stadium.csv")
+    assert not row["failed"] and float(row["u2_mm"]) == pytest.approx(3.0)
+    # h = 2 cm, the coarsest row of the full study (measured: T -10.9 %, dV/V0 -5.2e-3)
+    for key in ("err_T", "err_dL", "err_p_fill"):
+        assert 0 < float(row[key]) < 0.15, (key, row)
+    assert 0 < float(row["dV_over_V0"]) < 1e-2
