@@ -39,6 +39,8 @@ class Case:
     e0, p_init    initial void ratio and isotropic pressure (Pa, held by confinement)
     p_cut         tension cut-off of the law (Pa); d50 grain size (m, None: quartz sand)
     bag           BagParameters; bag_coupling "lagrange" or "penalty"
+    interface     "frictionless" or "interlocked"; rotation_penalty of the interlocked
+                  rotation tie (N/m, None: the scene default 100 E t)
     u_degree, w_degree, quad_degree
                   displacement and rotation degrees, quadrature degree
     u2_end        platen displacement to reach (m); control: StepControl of u2 (m)
@@ -55,6 +57,8 @@ class Case:
     d50: float | None = None
     bag: BagParameters = dataclasses.field(default_factory=BagParameters)
     bag_coupling: str = "lagrange"
+    interface: str = "frictionless"
+    rotation_penalty: float | None = None
     u_degree: int = 2
     w_degree: int = 1
     quad_degree: int = 2
@@ -67,15 +71,16 @@ class Case:
                                      **({} if self.d50 is None else {"d50": self.d50}))
         sm = build_mesh("rounded", B0=self.B0, H0=self.H0, r=self.r, h=self.h)
         return Soilbag(sm, HypoplasticLaw(params), e0=self.e0, p_init=self.p_init,
-                       bag=self.bag, bag_coupling=self.bag_coupling, u_degree=self.u_degree,
+                       bag=self.bag, bag_coupling=self.bag_coupling, interface=self.interface,
+                       rotation_penalty=self.rotation_penalty, u_degree=self.u_degree,
                        w_degree=self.w_degree, quad_degree=self.quad_degree)
 
 
 @dataclasses.dataclass
 class Result:
     """Outcome of `run_case`: the history (list of SoilbagState), the step log rows, the
-    wall and CPU seconds of the run (scene set-up excluded), the yield length of the bag
-    (m) and the outcome."""
+    wall and CPU seconds of the run (scene set-up excluded), the yield length of the
+    uniform (frictionless) bag (m; nan for the interlocked bag) and the outcome."""
 
     case: Case
     history: list
@@ -115,7 +120,12 @@ class Result:
     def u2_at_sigma_limit(self):
         """u2 (m) at which the bag perimeter reaches the yield length L_free (1 +
         sigma_limit / E), linear in L between the bracketing increments (L is continuous
-        through yield, sigma_bag is clipped); nan if not reached."""
+        through yield, sigma_bag is clipped); nan if not reached. Interlocked bag (no
+        uniform yield length): the first increment end where the largest bag stress
+        reaches sigma_limit (resolution: the load step)."""
+        if math.isnan(self.L_yield):
+            limit = self.case.bag.sigma_limit * (1 - 1e-9)
+            return next((s.u2 for s in self.history if s.sigma_bag_max >= limit), math.nan)
         L = np.array([s.L for s in self.history])
         u = np.array([s.u2 for s in self.history])
         above = np.nonzero(L >= self.L_yield)[0]
@@ -139,7 +149,8 @@ def run_case(case: Case) -> Result:
     except ValueError as err:
         return Result(case, [], [], 0.0, 0.0, math.nan, 0, "rejected", str(err))
     cells = scene.sm.mesh.topology.index_map(2).size_global
-    L_yield = scene.bag.L_free * (1.0 + case.bag.sigma_limit / case.bag.E)
+    L_yield = (scene.bag.L_free * (1.0 + case.bag.sigma_limit / case.bag.E)
+               if case.interface == "frictionless" else math.nan)
     message = ""
     w0, c0 = time.perf_counter(), time.process_time()
     try:

@@ -3,7 +3,8 @@
 Each case changes one thing of the thesis soilbag on a coarse mesh (h = 2 cm, P2/P1,
 polar quartz sand e0 = 0.60, p_init = 10 kPa, p_cut = 100 Pa, step control of the demos:
 first 0.5 mm, min 1 um, max 2 mm) and is compressed to u2 = 2.2 cm (beyond the thesis
-sigma_limit at 1.9 cm) unless the case says otherwise. Per case: the outcome (converged,
+sigma_limit at 1.9 cm) unless the case says otherwise. The interlocked cases sweep the penalty of the rotation
+tie over four decades (the scene default is 100 E t). Per case: the outcome (converged,
 cut back = converged after cut-backs, failed with the message, rejected = invalid input
 refused by the scene), increments, cut-backs,
 Newton iterations, u2 reached, u2 at sigma_limit, F_v at u2 = 1 cm (N/m), dV/V0 at the
@@ -54,6 +55,8 @@ def cases(h=0.02, u2_end=U2_END) -> list[Case]:
         Case("first step 5 mm, max 1 cm", control=StepControl(5e-3, 1e-6, 1e-2), **base),
         Case("one step of u2_end", control=StepControl(u2_end, 1e-6, u2_end), **base),
         Case("penalty bag coupling", bag_coupling="penalty", **base),
+        *[Case(f"interlocked, rotation penalty {k:g} E t", interface="interlocked",
+               rotation_penalty=k * E * t, **base) for k in (1.0, 1e2, 1e4)],
         Case("d50 = 5 mm", d50=5e-3, **base),
         Case("d50 = 0.05 mm", d50=5e-5, **base),
         Case("B0/H0 = 1 (10 x 10 cm)", B0=0.10, **base),
