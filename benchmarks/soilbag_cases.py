@@ -1,6 +1,6 @@
 """Shared helpers of the soilbag accuracy and stability studies (issue 8).
 
-One frictionless soilbag run (`run_case`) with its outcome, cost and physical results,
+One soilbag run (`run_case`) with its outcome, cost and physical results,
 read-outs of the history (values at a platen displacement, u2 at sigma_limit), Richardson
 extrapolation, CSV and log-log plot writers and the run information. Units are SI: u2 in
 m, forces per metre depth in N/m, pressures and stresses in Pa, times in s.
@@ -33,7 +33,7 @@ DEFAULT_CONTROL = StepControl(5e-4, 1e-6, 2e-3)
 
 @dataclasses.dataclass
 class Case:
-    """One frictionless soilbag run (thesis soilbag unless changed).
+    """One soilbag run (the frictionless thesis soilbag unless changed).
 
     h             element size (m); B0, H0, r: bag width, height, corner radius (m)
     e0, p_init    initial void ratio and isotropic pressure (Pa, held by confinement)

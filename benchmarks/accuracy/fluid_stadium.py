@@ -5,8 +5,8 @@ of `soilbag_fenicsx.fem.fluid` (regularizing shear modulus G = 10 kPa), bag with
 cross-section update and pretensioned at p_init = 100 Pa, as in
 `tests/test_fluid_stadium.py`, compressed to u2 = 3 mm (the fill gets fragile beyond
 3-5 mm, see `docs/soilbag.md`; at h = 2 cm Newton fails at 3.2 mm). A run that fails is
-compared at its last converged state, and the row says so. Reference: the exact semicircle model with K = 1
-(`soilbag_fenicsx.analytical.semicircle`, Eq. 4.33-4.39). Errors at the end, relative:
+compared at its last converged state, and the row says so. Reference: the exact
+semicircle model with K = 1 (`soilbag_fenicsx.analytical.semicircle`, Eq. 4.33-4.39). Errors at the end, relative:
 bag tension T, perimeter change dL/L0, fill pressure, platen pressure p_v; and the volume
 change dV/V0 itself (the exact value is 0). Cost: CPU seconds (plotted) and wall seconds.
 

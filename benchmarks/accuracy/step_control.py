@@ -21,7 +21,7 @@ most 0.5 mm apart: an interpolation error of about 1e-3 on p_v); sigma_bag the s
 before yield; u2 at sigma_limit as in `fe_discretization.py`.
 Cost: CPU seconds of the run (plotted) and wall seconds, on a shared machine.
 
-    NUMBA_NUM_THREADS=1 python benchmarks/accuracy/step_control.py [--quick] [--out DIR]
+    NUMBA_NUM_THREADS=1 python benchmarks/accuracy/step_control.py [--quick] [--h H] [--out DIR]
 """
 
 from __future__ import annotations
@@ -74,9 +74,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results/benchmarks/step_control"))
     parser.add_argument("--quick", action="store_true", help="tiny version for the smoke test")
+    parser.add_argument("--h", type=float, help="element size (m; default 0.02, quick 0.08)")
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
-    plan = QUICK if args.quick else FULL
+    plan = dict(QUICK if args.quick else FULL)
+    if args.h:
+        plan["h"] = args.h
     args.out.mkdir(parents=True, exist_ok=True)
     t_start, load_start = time.perf_counter(), os.getloadavg()[0]
     warm_up()

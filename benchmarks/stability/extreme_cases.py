@@ -3,8 +3,8 @@
 Each case changes one thing of the thesis soilbag on a coarse mesh (h = 2 cm, P2/P1,
 polar quartz sand e0 = 0.60, p_init = 10 kPa, p_cut = 100 Pa, step control of the demos:
 first 0.5 mm, min 1 um, max 2 mm) and is compressed to u2 = 2.2 cm (beyond the thesis
-sigma_limit at 1.9 cm) unless the case says otherwise. The interlocked cases sweep the penalty of the rotation
-tie over four decades (the scene default is 100 E t). Per case: the outcome (converged,
+sigma_limit at 1.9 cm) unless the case says otherwise. The interlocked cases sweep the
+penalty of the rotation tie over four decades (the scene default is 100 E t). Per case: the outcome (converged,
 cut back = converged after cut-backs, failed with the message, rejected = invalid input
 refused by the scene), increments, cut-backs,
 Newton iterations, u2 reached, u2 at sigma_limit, F_v at u2 = 1 cm (N/m), dV/V0 at the
