@@ -287,6 +287,18 @@ def test_compression_from_the_apex_follows_the_law_with_a_consistent_tangent():
     assert np.abs(cut.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
 
 
+@pytest.mark.xfail(strict=True, reason="open (issue 8): a dense point unloaded towards the "
+                   "apex falls below e_d(p), which rises as p drops; no rule for it yet")
+def test_dense_point_opened_to_the_apex_stays_admissible():
+    """A point just denser than e_d(p_cut) but admissible at 2 kPa (e_d = 0.502), pulled
+    apart: the cut-off should take it to the apex. Today the rates fail with E_BELOW_ED
+    on the way (e_d(100 Pa) = 0.5075 > e), which is what stops the soilbag studies of
+    docs/stability.md at small load steps."""
+    S = np.array([-2e3, -2e3, -2e3, 0, 0, 0, 0])
+    res = update(S, 0.503, np.array([0.0, 3e-3, 0, 0, 0, 0, 0]), 0.0, params=CUT)
+    assert res.ok
+
+
 def test_cutoff_needs_the_rk23_scheme():
     with pytest.raises(ValueError, match="p_cut"):
         update(S_LOW, 0.6, D_OPEN, 0.0, params=CUT, settings=IntegratorSettings(scheme="theta"))
