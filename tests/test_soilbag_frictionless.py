@@ -245,3 +245,15 @@ def test_u2_at_sigma_limit_is_interpolated_within_the_increment():
     hist[2] = SimpleNamespace(u2=0.020, sigma_bag_max=75e6)   # 65 -> 75 MPa: halfway
     assert limit_u2(hist, 70e6) == pytest.approx(0.018 + 0.5 * 0.002)
     assert limit_u2(hist[:2], 70e6) is None
+
+
+def test_p_init_at_or_below_the_tension_cutoff_is_rejected():
+    """Regression (issue 8 stability table): p_init = p_cut = 100 Pa put every point at the
+    cut-off apex (zero tangent) and the run failed at u2 = 0.7 mm on DIVERGED_MAX_IT."""
+    import dataclasses
+
+    from soilbag_fenicsx.material import QUARTZ_SAND
+
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0))
+    with pytest.raises(ValueError, match="p_cut"):
+        Soilbag(build_mesh("rounded", h=0.04), law, p_init=100.0)
