@@ -287,16 +287,25 @@ def test_compression_from_the_apex_follows_the_law_with_a_consistent_tangent():
     assert np.abs(cut.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
 
 
-@pytest.mark.xfail(strict=True, reason="open (issue 8): a dense point unloaded towards the "
-                   "apex falls below e_d(p), which rises as p drops; no rule for it yet")
 def test_dense_point_opened_to_the_apex_stays_admissible():
-    """A point just denser than e_d(p_cut) but admissible at 2 kPa (e_d = 0.502), pulled
-    apart: the cut-off should take it to the apex. Today the rates fail with E_BELOW_ED
-    on the way (e_d(100 Pa) = 0.5075 > e), which is what stops the soilbag studies of
-    docs/stability.md at small load steps."""
+    """Regression (issue 8): a point just denser than e_d(p_cut) but admissible at 2 kPa
+    (e_d = 0.502), pulled apart. The rates failed with E_BELOW_ED on the way
+    (e_d(100 Pa) = 0.5075 > e), which stopped the soilbag studies of docs/stability.md at
+    small load steps. With the cut-off on, f_d = 0 below e_d and the update goes on; the
+    law as written still reports E_BELOW_ED."""
     S = np.array([-2e3, -2e3, -2e3, 0, 0, 0, 0])
-    res = update(S, 0.503, np.array([0.0, 3e-3, 0, 0, 0, 0, 0]), 0.0, params=CUT)
-    assert res.ok
+    D = np.array([0.0, 3e-3, 0, 0, 0, 0, 0])
+    res = update(S, 0.503, D, 0.0, params=CUT)
+    assert res.ok and -res.S[0, :3].sum() / 3 < 300.0       # unloaded from 2 kPa
+    assert update(S, 0.503, D, 0.0).status[0] == E_BELOW_ED
+    # below e_d the tangent is still the derivative of the update (f_d = 0 there)
+    S_dense = np.array([-3e2, -4e2, -3.5e2, 20.0, 20.0, 0.0, 0.0])
+    D_small = np.array([-1e-5, 2e-5, 0.0, 1e-5, 1e-5, 0.0, 0.0])
+    dense = update(S_dense, 0.503, D_small, 0.0, params=CUT)
+    assert dense.ok
+    C_fd, _ = _central_difference_tangent(S_dense, 0.503, D_small, 0.0, IntegratorSettings(),
+                                          h=1e-10, params=CUT)
+    assert np.abs(dense.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
 
 
 def test_cutoff_needs_the_rk23_scheme():

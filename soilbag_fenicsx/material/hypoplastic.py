@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 from .parameters import (P_AM, P_ALPHA, P_BETA, P_D50, P_EC0, P_ED0, P_EI0, P_HI, P_HS, P_N,
-                         P_PRMIN, P_SINPHI)
+                         P_PCUT, P_PRMIN, P_SINPHI)
 
 #: Status codes of a point update (0 = success).
 OK = 0
@@ -44,9 +44,13 @@ BOUND_SLACK = 1.0e-9
 
 @numba.njit(cache=True, inline="always")
 def _void_ratio_status(e, g, p):
-    """E_BELOW_ED / E_ABOVE_EI / OK for e against e_d0 g and e_i0 g (Eq. 2.41)."""
+    """E_BELOW_ED / E_ABOVE_EI / OK for e against e_d0 g and e_i0 g (Eq. 2.41).
+
+    With the tension cut-off on (p_cut > 0) a state denser than e_d is admissible: a
+    point compacted below e_d0 and then unloaded towards zero stress crosses e_d(p),
+    which rises as p drops; there f_d of Eq. 2.40 is taken as 0 (e clipped at e_d)."""
     if e < p[P_ED0] * g * (1.0 - BOUND_SLACK):
-        return E_BELOW_ED
+        return OK if p[P_PCUT] > 0.0 else E_BELOW_ED
     if e > p[P_EI0] * g * (1.0 + BOUND_SLACK):
         return E_ABOVE_EI
     return OK
@@ -153,7 +157,7 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     floored = pr < p[P_PRMIN]        # optional stiffness floor (p_min), off by default
     barotropy = p[P_PRMIN] ** (1.0 - nn) if floored else pr / prn
     fs = (ei / e) ** beta * p[P_HS] * (1.0 + ei) / (nn * p[P_HI] * hh * ei) * barotropy
-    fd = ((e - ed) / (ec - ed)) ** alpha
+    fd = (max(e - ed, 0.0) / (ec - ed)) ** alpha    # 0 below e_d (cut-off on only)
 
     norm2 = ks1 * ks1 + ks2 * ks2
     inner = mh1 * ks1 + mh2 * ks2
