@@ -11,7 +11,8 @@ after the other, and reads the run's history.csv and log.csv. Per run it reports
                rest      run - law - residual - jacobian: mostly the MUMPS factorization and
                          solves, plus SNES overhead
                wasted    the share of ``run`` spent in attempts that did not converge
-    increments, attempts, failed, Newton iterations (all attempts), u2 at sigma_limit.
+    increments, attempts, failed, Newton iterations (all attempts), u2 at sigma_limit,
+    for each value of ``--max-it`` (the Newton iterations before a cut-back).
 
 The machine's other load is sampled over each run (busy cores besides ours, from
 /proc/stat) so the noise is on record. Timings are for comparing the runs side by side.
@@ -65,19 +66,19 @@ def summarize(run_dir: Path, wall: float, ranks: int, other_load: float) -> dict
                 other_busy_cores=round(other_load, 2))
 
 
-def run_one(ranks: int, h: float, u2: float, out: Path) -> dict:
+def run_one(ranks: int, h: float, u2: float, max_it: int, out: Path) -> dict:
     mpirun = Path(sys.executable).parent / "mpirun"
     env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    run_dir = out / f"h{h * 1000:g}mm_np{ranks}"
+    run_dir = out / f"h{h * 1000:g}mm_np{ranks}_maxit{max_it}"
     cmd = [str(mpirun), "-n", str(ranks), sys.executable, str(DEMO), "--h", str(h),
-           "--u2", str(u2), "--out", str(run_dir)]
+           "--u2", str(u2), "--snes-max-it", str(max_it), "--out", str(run_dir)]
     busy0, t0 = cpu_busy_seconds(), time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
     busy = (cpu_busy_seconds() - busy0) / wall
     if proc.returncode != 0:
         raise RuntimeError(f"{ranks}-rank run failed:\n{proc.stderr[-3000:]}")
-    return summarize(run_dir, wall, ranks, max(busy - ranks, 0.0))
+    return dict(summarize(run_dir, wall, ranks, max(busy - ranks, 0.0)), snes_max_it=max_it)
 
 
 def main(argv=None):
@@ -85,10 +86,12 @@ def main(argv=None):
     ap.add_argument("--h", type=float, default=0.005, help="element size (m); thesis 0.002")
     ap.add_argument("--u2", type=float, default=0.02, help="final platen displacement (m)")
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--max-it", type=int, nargs="+", default=[25],
+                    help="snes_max_it values; every (ranks, max_it) pair is run")
     ap.add_argument("--out", type=Path, default=ROOT / "results/benchmarks/soilbag_full")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = [run_one(r, args.h, args.u2, args.out) for r in args.ranks]
+    rows = [run_one(r, args.h, args.u2, m, args.out) for m in args.max_it for r in args.ranks]
     with open(args.out / "summary.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=[*rows[0], "commit"])
         w.writeheader()
@@ -96,9 +99,12 @@ def main(argv=None):
             w.writerow(dict(r, commit=git_state()))
     for r in rows:
         print(", ".join(f"{k} {v}" for k, v in r.items()))
-    if len(rows) > 1:
-        print(f"speed-up {rows[0]['ranks']} -> {rows[-1]['ranks']} ranks: "
-              f"{rows[0]['wall'] / rows[-1]['wall']:.2f} (wall)")
+    if len(args.ranks) > 1:
+        for m in args.max_it:
+            same = [r for r in rows if r["snes_max_it"] == m]
+            a, b = same[0], same[-1]
+            print(f"snes_max_it {m}: speed-up {a['ranks']} -> {b['ranks']} ranks: "
+                  f"{a['wall'] / b['wall']:.2f} (wall)")
     return rows
 
 

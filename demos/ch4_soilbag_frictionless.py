@@ -56,6 +56,8 @@ def parse(argv):
     ap.add_argument("--interface", choices=("frictionless", "interlocked"),
                     default="frictionless")
     ap.add_argument("--fields", type=int, default=0, help="write fields every N increments")
+    ap.add_argument("--snes-max-it", type=int, default=25,
+                    help="Newton iterations before an increment is cut back (BENCHMARKS.md)")
     return ap.parse_args(argv)
 
 
@@ -71,7 +73,8 @@ def main(argv=None):
     law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
                     interface=args.interface, bag_coupling=args.coupling,
-                    confinement_release=args.release)
+                    confinement_release=args.release,
+                    petsc_options={"snes_max_it": args.snes_max_it})
     return run_and_report(scene, args.u2, StepControl(args.du, 1e-6, 2e-3), args.out,
                           fields_every=args.fields, echo=echo)
 
