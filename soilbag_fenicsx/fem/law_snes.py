@@ -16,6 +16,7 @@ iterate) and ``_before_solve(lam0, dlam)`` (per increment).
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -88,6 +89,22 @@ class IncrementRecord:
 def reason_text(reason: int) -> str:
     names = {v: k for k, v in PETSc.SNES.ConvergedReason.__dict__.items() if isinstance(v, int)}
     return f"SNES diverged ({names.get(reason, reason)})"
+
+
+def weak_callback(method):
+    """``method`` (a bound method) called through a weak reference.
+
+    A PETSc object keeps the Python callables set on it (SNES function, Jacobian,
+    monitor) where the garbage collector cannot see them, so a strong bound method makes
+    problem -> SNES -> method -> problem an uncollectable cycle: every problem of a process
+    stayed alive with its mesh and the mesh's MPI communicators, and a long test session
+    ran out of MPICH's 2048 context ids ("Too many communicators", exit code 15)."""
+    ref = weakref.WeakMethod(method)
+
+    def call(*args, **kwargs):
+        return ref()(*args, **kwargs)
+
+    return call
 
 
 def nonlinear_problem(F, u, J, bcs, prefix, options, kind=None) -> NonlinearProblem:
@@ -207,14 +224,17 @@ class QuadratureLawProblem:
         jctx = {"u": u_ctx, "jacobian": problem.J, "preconditioner": None,
                 "bcs": self._dirichlet}
         self._u_ctx = u_ctx
-        snes.setFunction(self._residual, problem.b, kargs=fctx)
-        snes.setJacobian(self._jacobian, problem.A, None, kargs=jctx)
+        snes.setFunction(weak_callback(self._residual), problem.b, kargs=fctx)
+        snes.setJacobian(weak_callback(self._jacobian), problem.A, None, kargs=jctx)
         self._residuals = []
-        snes.setMonitor(lambda _s, _it, rnorm: self._residuals.append(float(rnorm)))
+        snes.setMonitor(weak_callback(self._monitor))
         self._snes_problem = problem
         self._x_evaluated = problem.x.duplicate()
         self._x_work = problem.x.duplicate()
         self._evaluated = False
+
+    def _monitor(self, snes, iteration, rnorm):
+        self._residuals.append(float(rnorm))
 
     @property
     def snes_objects(self):

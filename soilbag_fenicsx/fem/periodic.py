@@ -31,6 +31,7 @@ from dolfinx.fem.petsc import assemble_matrix
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from .law_snes import weak_callback
 from .parallel import global_max, global_min
 from .problem import CosseratProblem
 
@@ -192,9 +193,9 @@ class PeriodicCosseratProblem(CosseratProblem):
                 db.delValue(f"{self.prefix}{key}")  # the full system is never factorized
             else:                                   # (mat_mumps_*: read at factorization)
                 db.delValue(f"{prefix}{key}")
-        snes.setFunction(self._residual_reduced, self._F_red)
-        snes.setJacobian(self._jacobian_reduced, self._J_red)
-        snes.setMonitor(lambda _s, _it, rnorm: self._residuals.append(float(rnorm)))
+        snes.setFunction(weak_callback(self._residual_reduced), self._F_red)
+        snes.setJacobian(weak_callback(self._jacobian_reduced), self._J_red)
+        snes.setMonitor(weak_callback(self._monitor))
         self._snes_reduced = snes
 
     def _residual_reduced(self, snes, x_red, F_red):
