@@ -90,16 +90,19 @@ def first_limit_index(sigma_bag_max, sigma_limit):
 
 def limit_u2(hist, sigma_limit):
     """u2 (m) at which the largest bag stress first reaches sigma_limit (Pa; None if
-    never): linear in sigma_bag_max within the increment where it is first reached, so
-    the estimate does not depend on where the increments end (coarse output steps)."""
+    never). The bag stress is capped at sigma_limit, so within the increment where it is
+    first reached the crossing is extrapolated with the slope of the increment before
+    (clipped to that increment); the estimate then does not depend on where coarse output
+    steps end."""
     sig = [st.sigma_bag_max for st in hist]
     i = first_limit_index(sig, sigma_limit)
     if i is None:
         return None
-    if i == 0 or sig[i] <= sig[i - 1]:
+    if i < 2 or not sig[i - 1] > sig[i - 2]:
         return hist[i].u2
-    w = min(max((sigma_limit - sig[i - 1]) / (sig[i] - sig[i - 1]), 0.0), 1.0)
-    return hist[i - 1].u2 + w * (hist[i].u2 - hist[i - 1].u2)
+    u_prev, u_end = hist[i - 1].u2, hist[i].u2
+    slope = (sig[i - 1] - sig[i - 2]) / (u_prev - hist[i - 2].u2)
+    return min(max(u_prev + (sigma_limit - sig[i - 1]) / slope, u_prev), u_end)
 
 
 def _bands(scene):

@@ -232,19 +232,25 @@ def test_penalty_platens_approach_the_vi_contact():
 
 
 def test_u2_at_sigma_limit_is_interpolated_within_the_increment():
+    """The stress is capped at the limit: the crossing is extrapolated with the slope of
+    the increment before, clipped to the increment."""
     from types import SimpleNamespace
 
     from soilbag_fenicsx.soilbag_report import limit_u2
 
-    hist = [SimpleNamespace(u2=u, sigma_bag_max=s) for u, s in
-            ((0.0, 0.0), (0.018, 60e6), (0.020, 70e6), (0.022, 70e6))]
-    assert limit_u2(hist, 70e6) == pytest.approx(0.020)
-    hist[2].sigma_bag_max = 70e6
-    hist[1].sigma_bag_max = 65e6
-    assert limit_u2(hist, 70e6) == pytest.approx(0.020)
-    hist[2] = SimpleNamespace(u2=0.020, sigma_bag_max=75e6)   # 65 -> 75 MPa: halfway
-    assert limit_u2(hist, 70e6) == pytest.approx(0.018 + 0.5 * 0.002)
-    assert limit_u2(hist[:2], 70e6) is None
+    def hist(*pairs):
+        return [SimpleNamespace(u2=u, sigma_bag_max=s) for u, s in pairs]
+
+    # 60 -> 65 MPa over 1 mm: 70 MPa is 1 mm after 0.018, inside (0.018, 0.020]
+    assert limit_u2(hist((0.0, 0.0), (0.017, 60e6), (0.018, 65e6), (0.020, 70e6)),
+                    70e6) == pytest.approx(0.019)
+    # a steep slope before: the crossing is clipped to the start of the increment
+    assert limit_u2(hist((0.0, 0.0), (0.017, 10e6), (0.018, 69.9e6), (0.020, 70e6)),
+                    70e6) == pytest.approx(0.018, abs=1e-5)
+    # a flat slope: clipped to its end
+    assert limit_u2(hist((0.0, 0.0), (0.017, 64.9e6), (0.018, 65e6), (0.020, 70e6)),
+                    70e6) == pytest.approx(0.020)
+    assert limit_u2(hist((0.0, 0.0), (0.018, 60e6)), 70e6) is None
 
 
 def test_p_init_at_or_below_the_tension_cutoff_is_rejected():
