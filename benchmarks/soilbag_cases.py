@@ -13,7 +13,6 @@ import dataclasses
 import math
 import os
 import platform
-import subprocess
 import time
 import traceback
 from pathlib import Path
@@ -26,6 +25,8 @@ from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
+
+from provenance import git_head
 
 #: the step control of the soilbag demos and tests: first 0.5 mm, min 1 um, max 2 mm
 DEFAULT_CONTROL = StepControl(5e-4, 1e-6, 2e-3)
@@ -231,11 +232,7 @@ def loglog_plot(file: Path, rows, curve_key, x_key, y_keys, title, labels=None) 
 def run_info(script: str, argv, t_start: float, load_start) -> str:
     """Command, date, git HEAD, versions, wall time and the load average (1 min) at the
     start and the end: the machine is shared, so absolute times are indicative only."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, cwd=Path(__file__).parent, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        head = "unknown"
+    head = git_head()
     return (f"command: python {script} {' '.join(argv)}\n"
             f"date: {time.strftime('%Y-%m-%d %H:%M:%S')}\ngit HEAD: {head}\n"
             f"python {platform.python_version()} on {platform.machine()}, "

@@ -48,7 +48,6 @@ import math
 import os
 import platform
 import random
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -61,6 +60,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from provenance import git_head  # noqa: E402
 from soilbag_fenicsx.material import (QUARTZ_SAND, IntegratorSettings,  # noqa: E402
                                       update)
 
@@ -580,11 +581,7 @@ def summary(configs, ref_rows, fe_rows, plan, target) -> None:
 
 
 def run_info(argv) -> str:
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, cwd=Path(__file__).parent, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        head = "unknown"
+    head = git_head()
     import numba
     return (f"command: python benchmarks/accuracy/point_integrator.py {' '.join(argv)}\n"
             f"date: {time.strftime('%Y-%m-%d %H:%M:%S')}\ngit HEAD: {head}\n"
