@@ -8,11 +8,13 @@ m, forces per metre depth in N/m, pressures and stresses in Pa, times in s.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import dataclasses
 import math
 import os
 import platform
+import sys
 import time
 import traceback
 from pathlib import Path
@@ -227,6 +229,23 @@ def loglog_plot(file: Path, rows, curve_key, x_key, y_keys, title, labels=None) 
     fig.tight_layout()
     fig.savefig(file, dpi=120)
     plt.close(fig)
+
+
+def study_parser(doc: str, name: str, quick_help: str = "tiny version for the smoke test"):
+    """Parser with the options of every study: --out (results/benchmarks/<name>), --quick."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path(f"results/benchmarks/{name}"))
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    return parser
+
+
+def start_study(parser, argv):
+    """Parse ``argv`` (None: the command line) and create the output folder; returns
+    (args, argv as a list, start time, load average at the start) for `run_info`."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    return args, argv, time.perf_counter(), os.getloadavg()[0]
 
 
 def run_info(script: str, argv, t_start: float, load_start) -> str:

@@ -27,16 +27,14 @@ other jobs; the CPU time is the robust cost measure and is the one plotted.
 
 from __future__ import annotations
 
-import argparse
 import math
-import os
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from soilbag_cases import (Case, StepControl, loglog_plot, relerr, richardson,  # noqa: E402
-                           run_case, run_info, warm_up, write_csv)
+from soilbag_cases import (  # noqa: E402
+    Case, StepControl, loglog_plot, relerr, richardson, run_case, run_info, start_study,
+    study_parser, warm_up, write_csv)
 
 ELEMENTS = {"P2/P1 q2": dict(u_degree=2, w_degree=1, quad_degree=2),
             "P1/P1 q1": dict(u_degree=1, w_degree=1, quad_degree=1),
@@ -71,14 +69,9 @@ def errors(q, ref, limit):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results/benchmarks/fe_discretization"))
-    parser.add_argument("--quick", action="store_true", help="tiny version for the smoke test")
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(argv)
+    parser = study_parser(__doc__, "fe_discretization")
+    args, argv, t_start, load_start = start_study(parser, argv)
     plan = QUICK if args.quick else FULL
-    args.out.mkdir(parents=True, exist_ok=True)
-    t_start, load_start = time.perf_counter(), os.getloadavg()[0]
     warm_up()
     control = StepControl(plan["step"], 1e-6, plan["step"])
     runs = []

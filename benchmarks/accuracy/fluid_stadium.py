@@ -15,15 +15,14 @@ change dV/V0 itself (the exact value is 0). Cost: CPU seconds (plotted) and wall
 
 from __future__ import annotations
 
-import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from soilbag_cases import (BagParameters, StepControl, StepSizeError, loglog_plot,  # noqa: E402
-                           run_info, write_csv)
+from soilbag_cases import (  # noqa: E402
+    BagParameters, StepControl, StepSizeError, loglog_plot, run_info, start_study, study_parser,
+    write_csv)
 
 from soilbag_fenicsx import analytical  # noqa: E402
 from soilbag_fenicsx.fem.fluid import IncompressibleFill  # noqa: E402
@@ -64,14 +63,9 @@ def run(h, u2_end) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results/benchmarks/fluid_stadium"))
-    parser.add_argument("--quick", action="store_true", help="tiny version for the smoke test")
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(argv)
+    parser = study_parser(__doc__, "fluid_stadium")
+    args, argv, t_start, load_start = start_study(parser, argv)
     plan = QUICK if args.quick else FULL
-    args.out.mkdir(parents=True, exist_ok=True)
-    t_start, load_start = time.perf_counter(), os.getloadavg()[0]
     run(plan["sizes"][0], 2e-4)                 # warm-up: forms and kernels compiled once
     rows = []
     for h in plan["sizes"]:

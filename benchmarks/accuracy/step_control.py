@@ -26,16 +26,14 @@ Cost: CPU seconds of the run (plotted) and wall seconds, on a shared machine.
 
 from __future__ import annotations
 
-import argparse
 import math
-import os
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from soilbag_cases import (Case, StepControl, loglog_plot, relerr, run_case,  # noqa: E402
-                           run_info, warm_up, write_csv)
+from soilbag_cases import (  # noqa: E402
+    Case, StepControl, loglog_plot, relerr, run_case, run_info, start_study, study_parser,
+    warm_up, write_csv)
 
 FULL = dict(h=0.02, u2_end=0.02, ref_step=5e-4, fixed=(4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4),
             first=(1e-4, 5e-4, 2e-3), largest=(1e-3, 2e-3, 4e-3, 8e-3), u2_min=0.002)
@@ -71,17 +69,12 @@ def errors(res, ref, u2_min):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results/benchmarks/step_control"))
-    parser.add_argument("--quick", action="store_true", help="tiny version for the smoke test")
+    parser = study_parser(__doc__, "step_control")
     parser.add_argument("--h", type=float, help="element size (m; default 0.02, quick 0.08)")
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(argv)
+    args, argv, t_start, load_start = start_study(parser, argv)
     plan = dict(QUICK if args.quick else FULL)
     if args.h:
         plan["h"] = args.h
-    args.out.mkdir(parents=True, exist_ok=True)
-    t_start, load_start = time.perf_counter(), os.getloadavg()[0]
     warm_up()
 
     def run(label, control):

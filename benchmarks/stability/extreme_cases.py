@@ -15,17 +15,15 @@ end, and whether every recorded value is finite.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
-import os
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from soilbag_cases import (DEFAULT_CONTROL, BagParameters, Case, StepControl,  # noqa: E402
-                           run_case, run_info, warm_up, write_csv)
+from soilbag_cases import (  # noqa: E402
+    BagParameters, Case, DEFAULT_CONTROL, StepControl, run_case, run_info, start_study,
+    study_parser, warm_up, write_csv)
 
 U2_END = 0.022
 U2_FORCE = 0.01
@@ -81,15 +79,10 @@ def row(res) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results/benchmarks/stability"))
-    parser.add_argument("--quick", action="store_true",
-                        help="tiny version for the smoke test (h = 8 cm, u2 = 2 mm)")
+    parser = study_parser(__doc__, "stability",
+                          "tiny version for the smoke test (h = 8 cm, u2 = 2 mm)")
     parser.add_argument("--only", nargs="*", help="run only the cases whose names start so")
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-    t_start, load_start = time.perf_counter(), os.getloadavg()[0]
+    args, argv, t_start, load_start = start_study(parser, argv)
     warm_up()
     todo = cases(0.08, 0.002) if args.quick else cases()
     if args.only:
