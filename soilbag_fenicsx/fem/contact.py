@@ -57,7 +57,7 @@ class PenaltyPlatens:
         problem.add_coupling(self)
 
     def residuals(self, problem):
-        v = self._test(problem)
+        v = problem._v          # the displacement test function of the problem
         return (self._p_top - self._p_bottom) * v[1] * self.ds, []
 
     def prepare(self, problem, lam0, dlam):
@@ -75,8 +75,3 @@ class PenaltyPlatens:
         if self._force_forms is None:
             self._force_forms = [fem.form(p * self.ds) for p in (self._p_top, self._p_bottom)]
         return tuple(global_sum(self.comm, fem.assemble_scalar(f)) for f in self._force_forms)
-
-    @staticmethod
-    def _test(problem):
-        v = ufl.TestFunction(problem.W)
-        return ufl.split(v)[0] if problem.micropolar else v

@@ -62,8 +62,7 @@ class IncompressibleFill:
     # -- coupling interface ------------------------------------------------------------
     def residuals(self, problem):
         du = problem._du
-        v = ufl.split(ufl.TestFunction(problem.W))[0] if problem.micropolar else \
-            ufl.TestFunction(problem.W)
+        v = problem._v          # the displacement test function of the problem
         p = self.p
         zero = 0.0 * p
         work = stress_vector_work(ufl.as_vector([-p, -p, zero, zero, zero, zero]), v, None,
