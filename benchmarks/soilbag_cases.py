@@ -26,12 +26,12 @@ from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
 from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import Soilbag
+from soilbag_fenicsx.scenes.soilbag import Soilbag, step_control
 
 from provenance import git_head
 
-#: the step control of the soilbag demos and tests: first 0.5 mm, min 1 um, max 2 mm
-DEFAULT_CONTROL = StepControl(5e-4, 1e-6, 2e-3)
+#: the step control of the soilbag demos: first and largest step 0.5 mm, min 1 um
+DEFAULT_CONTROL = step_control()
 
 
 @dataclasses.dataclass

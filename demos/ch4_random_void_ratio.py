@@ -56,12 +56,12 @@ from dolfinx import fem
 
 from soilbag_fenicsx.fem.output import cell_averages, strain_rate_measures
 from soilbag_fenicsx.fem.random_field import RandomVoidRatio
-from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
+from soilbag_fenicsx.fem.stepping import StepSizeError
 from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, Soilbag
+from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, Soilbag, step_control
 from soilbag_fenicsx.soilbag_report import gather_cells, limit_u2, plot_cells
 
 FIGURES = {"frictionless": ("fig4_40", "fig4_41"), "interlocked": ("fig4_42", "fig4_43")}
@@ -145,7 +145,7 @@ def run_case(args, interface, e0, echo=None):
                       np.arange(args.every, args.u2 + 1e-12, args.every)}
                      | {round(s, 9) for s in args.snapshots if s <= args.u2})
     rows, stop, t0 = [], "reached the final displacement", time.perf_counter()
-    control = StepControl(args.du, 1e-6, 2e-3)
+    control = step_control(args.du)
     for target in targets:
         try:
             scene.run(target, control)

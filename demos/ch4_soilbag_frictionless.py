@@ -27,11 +27,10 @@ import sys
 from pathlib import Path
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
-from soilbag_fenicsx.fem.stepping import StepControl
 from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import Soilbag
+from soilbag_fenicsx.scenes.soilbag import DEFAULT_DU_MAX, Soilbag, step_control
 from soilbag_fenicsx.soilbag_report import run_and_report
 
 
@@ -41,6 +40,9 @@ def parse(argv):
     ap.add_argument("--h", type=float, default=0.005, help="element size (m); thesis 0.002")
     ap.add_argument("--u2", type=float, default=0.025, help="final platen displacement (m)")
     ap.add_argument("--du", type=float, default=5e-4, help="first increment (m)")
+    ap.add_argument("--du-max", type=float, default=DEFAULT_DU_MAX,
+                    help="largest increment (m); the load-step error grows with it "
+                         "(docs/accuracy.md)")
     ap.add_argument("--p-init", type=float, default=1e4, help="initial isotropic pressure (Pa)")
     ap.add_argument("--release", type=float, default=None,
                     help="platen displacement (m) over which the initial confinement is "
@@ -58,6 +60,8 @@ def parse(argv):
     ap.add_argument("--fields", type=int, default=0, help="write fields every N increments")
     ap.add_argument("--snes-max-it", type=int, default=25,
                     help="Newton iterations before an increment is cut back (BENCHMARKS.md)")
+    ap.add_argument("--residual-tol", type=float, default=1e-6,
+                    help="Newton's absolute residual tolerance relative to the platen force")
     return ap.parse_args(argv)
 
 
@@ -74,8 +78,9 @@ def main(argv=None):
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
                     interface=args.interface, bag_coupling=args.coupling,
                     confinement_release=args.release,
+                    residual_tolerance=args.residual_tol,
                     petsc_options={"snes_max_it": args.snes_max_it})
-    return run_and_report(scene, args.u2, StepControl(args.du, 1e-6, 2e-3), args.out,
+    return run_and_report(scene, args.u2, step_control(args.du, args.du_max), args.out,
                           fields_every=args.fields, echo=echo)
 
 

@@ -159,11 +159,10 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
     from mpi4py import MPI
 
     from soilbag_fenicsx import checkpoint
-    from soilbag_fenicsx.fem.stepping import StepControl
     from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
     from soilbag_fenicsx.material.truss import BagParameters
     from soilbag_fenicsx.mesh_soilbag import build_mesh
-    from soilbag_fenicsx.scenes.soilbag import Soilbag
+    from soilbag_fenicsx.scenes.soilbag import Soilbag, step_control
     from soilbag_fenicsx.soilbag_report import run_and_report
 
     comm = MPI.COMM_WORLD
@@ -174,8 +173,7 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
         bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"])
         params = dataclasses.replace(QUARTZ_SAND, p_min=m["p_min"], p_cut=m["p_cut"],
                                      d50=m["d50"])
-        control = StepControl(ld["du_first"], min(1e-6, ld["du_first"]),
-                              max(2e-3, ld["du_first"]))
+        control = step_control(ld["du_first"], ld["du_max"])
     except ValueError as err:
         raise SceneError(str(err)) from None
     if rank0:
@@ -209,7 +207,8 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
         e0 = RandomVoidRatio(BetaVoidRatio.from_parameters(e0, m["e0_std"], params),
                              m["e0_seed"])
     fe = Soilbag(sm, law, e0=e0, p_init=m["p_init"], bag=bag,
-                 interface=b["interface"], bag_coupling=b["coupling"])
+                 interface=b["interface"], bag_coupling=b["coupling"],
+                 residual_tolerance=ld["residual_tolerance"])
     every = scene["output"]["checkpoint_every"]
     with checkpoint.StopRequest(echo) as stop:
         resume = log = None

@@ -8,7 +8,7 @@ u2_end = 2.5 cm)::
     [material]  e0, e0_std, e0_seed, p_init, p_min, p_cut, polar, d50
     [bag]       E, t, sigma_limit, interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty"
-    [loading]   u2_end, du_first
+    [loading]   u2_end, du_first, du_max, residual_tolerance
     [output]    fields_every, checkpoint_every
 
 For ``kind = "stadium"`` ``B0`` is the total width (flat part ``B0* = B0 - H0`` plus two
@@ -64,6 +64,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
     "loading": {
         "u2_end": (0.025, "float", "positive"),
         "du_first": (5.0e-4, "float", "positive"),
+        "du_max": (5.0e-4, "float", "positive"),
+        "residual_tolerance": (1.0e-6, "float", "nonneg"),
     },
     "output": {
         "fields_every": (0, "int", "nonneg"),
@@ -94,6 +96,9 @@ DESCRIPTIONS = {
     "bag.coupling": "frictionless bag: Lagrange multiplier or lagged penalty",
     "loading.u2_end": "final platen displacement (m)",
     "loading.du_first": "first increment (m)",
+    "loading.du_max": "largest increment (m); the load-step error grows with it",
+    "loading.residual_tolerance": "Newton's absolute residual tolerance relative to the "
+                                  "platen force F_v",
     "output.fields_every": "write ParaView fields every N increments (0 = never)",
     "output.checkpoint_every": "write checkpoint.npz every N increments (0 = only when "
                                "stopped by a signal)",

@@ -7,7 +7,7 @@ from soilbag_fenicsx.fem.stepping import StepControl
 from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings, LinearCosseratElastic
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import Soilbag
+from soilbag_fenicsx.scenes.soilbag import Soilbag, step_control
 from fd_jacobian import central_difference_jacobian  # noqa: E402
 from mpi_run import needs_mpirun, run_on_ranks  # noqa: E402
 
@@ -120,12 +120,14 @@ def test_soilbag_on_two_ranks_equals_serial():
 
 
 def test_lagrange_and_lagged_penalty_bag_couplings_agree():
-    """Same increments, same solution; the lagged penalty converges only linearly."""
+    """Same increments, same solution; the lagged penalty converges only linearly.
+    Both are solved to the tight floor tolerance (residual_tolerance = 0): with the
+    default 1e-6 F_v the linearly converging penalty stops 3e-6 away."""
     out = {}
     for coupling in ("lagrange", "penalty"):
         sm = build_mesh("rounded", h=0.02)
         scene = Soilbag(sm, HypoplasticLaw(settings=IntegratorSettings(polar=False)),
-                        p_init=1e4, bag_coupling=coupling)
+                        p_init=1e4, bag_coupling=coupling, residual_tolerance=0.0)
         hist, log = scene.run(5e-4, StepControl(1e-4, 1e-7, 1e-4, grow=1.0))
         out[coupling] = (hist[-1], max(r["iterations"] for r in log.rows))
     (a, it_a), (b, it_b) = out["lagrange"], out["penalty"]
@@ -155,7 +157,7 @@ def _frictionless_scene(h, p_cut, u2_end, **options):
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=p_cut))
     scene = Soilbag(build_mesh("rounded", h=h), law, p_init=1e4, **options)
     try:
-        scene.run(u2_end, StepControl(5e-4, 1e-6, 2e-3))
+        scene.run(u2_end, step_control())
         return scene, None
     except StepSizeError as err:
         return scene, err
@@ -182,7 +184,10 @@ def test_coarse_frictionless_run_reaches_sigma_limit():
     after = [s for s in hist if s.u2 >= u2_limit]
     assert all(s.sigma_bag == pytest.approx(BagParameters().sigma_limit, rel=1e-9) for s in after)
     assert all(abs(s.F_v_bottom / s.F_v - 1) < 1e-6 for s in hist[1:])
-    assert abs(hist[-1].dV_over_V0) < 0.02
+    # measured -2.18 % here with 0.5 mm steps (-1.42 % at h = 1 cm, -1.24 % at 0.2 cm).
+    # The bound was 2 % while steps of up to 2 mm were allowed: they gave -1.3 % on this
+    # coarse mesh (and F_v 2 % lower), while at h = 1 cm 0.25-2 mm steps agree to 0.05 %
+    assert abs(hist[-1].dV_over_V0) < 0.025
 
 
 @pytest.mark.slow
@@ -205,19 +210,22 @@ def _bottom_penetration(scene):
 
 
 def test_penalty_platens_approach_the_vi_contact():
-    """2 cm mesh to u2 = 2.2 cm: a rolling corner then presses on the bottom platen
-    between the prescribed flats' ends. The VI contact does not penetrate; the penalty
-    (k in Pa/m) penetrates by at most a few p/k (the vertices of the moved P1 mesh are
-    checked), and its F_v and T agree with the VI values. Measured F_v differences:
-    6.6e-5 (k = 1e10) and 2.0e-4 (k = 1e11). They do not shrink with k here: past the
-    bag's yield and with localized bands the path matters more than the penetration
-    (about 1e-5 of the height), so the check is a bound, not a rate."""
-    vi, err = _frictionless_scene(0.02, 100.0, 0.022)
+    """1 cm mesh to u2 = 2.6 cm: after the bag yields, a rolling corner presses on the
+    bottom platen beyond the prescribed flats' ends (from about 2.2 cm; on the 2 cm mesh
+    with 0.5 mm steps no corner node reaches a platen before 3 cm). The VI contact does not
+    penetrate; the penalty (k in Pa/m) penetrates by k^-1 times a local pressure (measured
+    k * penetration = 3.2 and 7.9 MPa at the corner, p_v = 1.66 MPa), and its F_v and T
+    agree with the VI values. Measured F_v differences: 3.2e-3 (k = 1e10) and 1.9e-3
+    (k = 1e11), T 4.9e-4 and 3.3e-4. They hardly shrink with k: past the bag's yield and
+    with localized bands the path matters more than the penetration, so the check is a
+    bound, not a rate. (Until the step control got its 0.5 mm maximum the test ran the
+    2 cm mesh to 2.2 cm with up to 2 mm steps, where a corner touched, and bounded the F_v
+    difference by 5e-4; that agreement belonged to the coarse path.)"""
+    vi, err = _frictionless_scene(0.01, 100.0, 0.026)
     assert err is None and _bottom_penetration(vi) < 1e-12
     a = vi.history[-1]
-    errors = []
     for k in (1e10, 1e11):
-        pen, err = _frictionless_scene(0.02, 100.0, 0.022, contact="penalty", contact_penalty=k)
+        pen, err = _frictionless_scene(0.01, 100.0, 0.026, contact="penalty", contact_penalty=k)
         assert err is None
         b = pen.history[-1]
         # regression: the penalty integral took the quadrature degree of the terms it was
@@ -225,10 +233,9 @@ def test_penalty_platens_approach_the_vi_contact():
         # 3.7e-4 of F_v, growing with k); one explicit degree for both
         assert abs(b.F_v_bottom / b.F_v - 1) < 1e-6
         assert pen.platens.forces()[1] > 0                       # compressive contact
-        assert _bottom_penetration(pen) < 3 * a.p_v / k          # at most a few p/k
-        errors.append(abs(b.F_v / a.F_v - 1))
-        assert b.T == pytest.approx(a.T, rel=1e-4)
-    assert max(errors) < 5e-4
+        assert 0 < _bottom_penetration(pen) < 10 * a.p_v / k     # k^-1 x a local pressure
+        assert b.F_v == pytest.approx(a.F_v, rel=5e-3)
+        assert b.T == pytest.approx(a.T, rel=1e-3)
 
 
 def test_u2_at_sigma_limit_is_interpolated_within_the_increment():

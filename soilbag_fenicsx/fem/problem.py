@@ -48,6 +48,10 @@ class CosseratProblem(QuadratureLawProblem):
     u_degree, w_degree, quad_degree
               Lagrange degrees of u and omega, and the one quadrature degree
     large     updated Lagrangian with mesh motion (True) or small strain (False)
+
+    ``bounds(lam0, dlam)`` (set after construction) gives the VI bounds of an increment;
+    ``absolute_tolerance()`` the SNES absolute residual tolerance of the next increment
+    (e.g. relative to the current load level); None keeps the option value.
     """
 
     def __init__(self, msh, law, S0, e0, *, u_degree=2, w_degree=1, quad_degree=2,
@@ -65,6 +69,7 @@ class CosseratProblem(QuadratureLawProblem):
         self.pressures: list[Pressure] = []
         self.couplings = []
         self.bounds = None
+        self.absolute_tolerance = None
         self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
         self.prefix = prefix
 
@@ -137,6 +142,8 @@ class CosseratProblem(QuadratureLawProblem):
     def _before_solve(self, lam0, dlam):
         if self.bounds is not None:
             self._set_bounds(lam0, dlam)
+        if self.absolute_tolerance is not None:
+            self._snes_problem.solver.setTolerances(atol=self.absolute_tolerance())
 
     # ----- one increment -----------------------------------------------------------------
     def prepare(self, lam0: float, dlam: float) -> None:

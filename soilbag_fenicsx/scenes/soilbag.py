@@ -22,6 +22,14 @@ Load parameter lambda = u2, the platen displacement (m). The initial state is is
 bag starts stress free (any shape); ``initial="pretensioned"``: the bag carries
 T0 = p_init r, exact for a stadium (r = H0/2) whose semicircles then balance p_init.
 An equilibration increment at u2 = 0 checks it. F_v is the platen reaction.
+
+Newton stops when the residual norm (N/m) is below ``residual_tolerance`` times the
+platen force F_v of the last converged increment (or 1e-9 E t of the bag, whichever is
+larger), or below snes_rtol times the first residual. A tight absolute tolerance cannot
+be met here: the tension cut-off and the contact active set are not smooth, and near
+localization Newton ends in a two-cycle at 1e-7 to 1e-6 F_v (BENCHMARKS.md). Since the
+stress is total, an imbalance left by one increment enters the next one's residual and is
+removed there: it does not accumulate.
 """
 
 from __future__ import annotations
@@ -40,6 +48,15 @@ from ..fem.parallel import global_max, global_min, global_sum
 from ..fem.problem import CosseratProblem
 from ..fem.stepping import StepControl, StepLog, StepperState, run_steps
 from ..material.truss import BagParameters
+
+DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 0.3 % of 0.25 mm steps
+
+
+def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX) -> StepControl:
+    """Step control of a soilbag run: first and largest increment of u2 (m); cut-backs
+    down to 1 um (or du_first if smaller)."""
+    return StepControl(du_first, min(1e-6, du_first), max(du_max, du_first))
+
 
 HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top",
                    "contact_bottom", "L", "dL_over_L0", "T", "T_over_T_limit", "sigma_bag",
@@ -82,13 +99,16 @@ class Soilbag:
                 platen displacement (m) over which the confining pressure of the
                 "confined" initial state is ramped linearly to zero (None: kept)
     contact     "vi" (SNES VI bounds) or "penalty" (``contact_penalty`` Pa/m)
+    residual_tolerance
+                Newton's absolute residual tolerance relative to the platen force
+                (see the module docstring)
     """
 
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
                  rotation_penalty=None, confinement_release=None, contact="vi",
-                 contact_penalty=1.0e12, large=True, u_degree=2, w_degree=1, quad_degree=2,
-                 petsc_options=None):
+                 contact_penalty=1.0e12, residual_tolerance=1.0e-6, large=True, u_degree=2,
+                 w_degree=1, quad_degree=2, petsc_options=None):
         if p_init < 0:
             raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
         p_cut = getattr(getattr(law, "params", None), "p_cut", 0.0)
@@ -103,12 +123,16 @@ class Soilbag:
         self.comm = msh.comm
         S0 = np.zeros(7)
         S0[:3] = -p_init
-        # absolute residual tolerance on the scale of the bag force (N/m): the initial
-        # residual of the equilibration increment is ~0, so rtol alone cannot stop it
-        options = {"snes_atol": 1e-9 * bag.E * bag.t, **(petsc_options or {})}
+        if not residual_tolerance >= 0:
+            raise ValueError(f"residual_tolerance must be >= 0, got {residual_tolerance}")
+        self.residual_tolerance = residual_tolerance
+        # the floor of the absolute tolerance is on the scale of the bag force (N/m): the
+        # initial residual of the equilibration increment is ~0, so rtol cannot stop it
+        self._atol_floor = 1e-9 * bag.E * bag.t
         P = CosseratProblem(msh, law, lambda x: np.tile(S0, (x.shape[0], 1)), e0,
                             u_degree=u_degree, w_degree=w_degree, quad_degree=quad_degree,
-                            large=large, petsc_options=options)
+                            large=large, petsc_options=petsc_options)
+        P.absolute_tolerance = self._absolute_tolerance
         self.problem = P
         if initial not in ("confined", "pretensioned"):
             raise ValueError(f"initial must be 'confined' or 'pretensioned', got {initial!r}")
@@ -168,6 +192,11 @@ class Soilbag:
             raise ValueError(f"contact must be 'vi' or 'penalty', got {contact!r}")
         self.V0 = sm.area()
         self.history: list[SoilbagState] = []
+
+    def _absolute_tolerance(self):
+        """SNES atol of the next increment (N/m), see the module docstring."""
+        F_v = abs(self.history[-1].F_v) if self.history else 0.0
+        return max(self.residual_tolerance * F_v, self._atol_floor)
 
     # -- platen contact ------------------------------------------------------------------
     def _dof_x(self, w_dofs):
