@@ -107,16 +107,18 @@ def weak_callback(method):
     return call
 
 
-def nonlinear_problem(F, u, J, bcs, prefix, options, kind=None) -> NonlinearProblem:
+def nonlinear_problem(F, u, J, bcs, prefix, options, kind=None,
+                      entity_maps=None) -> NonlinearProblem:
     """`NonlinearProblem` whose factor-matrix options (``mat_mumps_*``) survive: they are
     read at the first PC set-up, after NonlinearProblem has removed its options again, so
-    they are kept in the database under the prefix."""
+    they are kept in the database under the prefix. ``entity_maps``: for forms with
+    unknowns on a submesh (see `dolfinx.fem.form`)."""
     options = dict(options)
     db = PETSc.Options()
     for key in [k for k in options if k.startswith("mat_mumps")]:
         db[f"{prefix}{key}"] = options.pop(key)
     return NonlinearProblem(F, u, bcs=bcs, J=J, kind=kind, petsc_options_prefix=prefix,
-                            petsc_options=options)
+                            petsc_options=options, entity_maps=entity_maps)
 
 
 class QuadratureLawProblem:

@@ -88,7 +88,9 @@ class CosseratProblem(QuadratureLawProblem):
         ``residuals(problem)`` -> (term added to the residual of W or None, list with one
         residual form per unknown), ``prepare(problem, lam0, dlam)`` (before an increment),
         ``update_iterate(problem)`` (per Newton iterate, before assembly) and
-        ``commit(problem)`` (after a converged increment, before the mesh moves).
+        ``commit(problem)`` (after a converged increment, before the mesh moves). An
+        unknown on a submesh (e.g. a multiplier on boundary facets) needs the coupling's
+        ``entity_maps`` (list of `dolfinx.mesh.EntityMap`, optional) in the forms.
         """
         self.couplings.append(coupling)
         self._snes_problem = None
@@ -118,8 +120,9 @@ class CosseratProblem(QuadratureLawProblem):
             J = [[ufl.derivative(Fi, uj, ufl.TrialFunction(uj.function_space))
                   for uj in unknowns] for Fi in Fs]
             J[0][0] = J[0][0] + self._J_material
+            entity_maps = [m for c in self.couplings for m in getattr(c, "entity_maps", [])]
             problem = nonlinear_problem(Fs, unknowns, J, self._dirichlet, self.prefix, options,
-                                        kind="mpi")
+                                        kind="mpi", entity_maps=entity_maps)
             self._attach_snes(problem, unknowns)
         else:
             J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
