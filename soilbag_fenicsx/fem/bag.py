@@ -165,6 +165,9 @@ class UniformTensionBag:
                     sigma_bag_min=sigma, sigma_bag_max=sigma)
 
 
+ROTATION_TIES = ("penalty", "lagrange")
+
+
 class InterlockedBag:
     """Interlocked interface: the bag shares the soil's boundary nodes (thesis 4.2.3).
 
@@ -179,20 +182,39 @@ class InterlockedBag:
     kept per boundary cell (DG0; a cell with two bag facets shares one value) and updated
     from the facet mean of eps after each converged increment.
 
-    The Cosserat rotation of the soil at the boundary is tied to the rotation of the bag
-    (of its tangent) by a penalty  k/2 int (d omega - d theta)^2 ds  with
-    d theta = atan2(tau_n x F tau_n, tau_n . F tau_n), k = ``rotation_penalty`` (N/m).
+    The Cosserat rotation increment of the soil at the boundary is tied to the rotation
+    increment of the bag tangent, mismatch m = d omega - d theta with
+    d theta = atan2(tau_n x F tau_n, tau_n . F tau_n) (rad), by ``rotation_tie``:
+
+    * ``"penalty"``: the energy  k/2 int_Gamma m^2 ds, i.e. the W residual term
+      int_Gamma k m dm[v] ds; k = ``rotation_penalty`` (N/m, default 100 E t);
+    * ``"lagrange"``: a multiplier mu on a facet submesh of the bag curve (P1, the space
+      of the P1 rotation trace, so the pair is inf-sup stable: the constraint operator
+      restricted to omega is the boundary mass matrix); residuals
+      int_Gamma mu dm[v] ds (W) and  k int_Gamma eta m ds (multiplier; k only scales
+      the constraint rows to forces, N per m depth, so that the SNES tolerance on them
+      means a mismatch of about atol/(k h)). The discrete tie is the projection of m on
+      the P1 trace space vanishing: d omega = Pi_P1 d theta on the boundary.
+
+    In both the tie moment per unit bag length (N m per m depth per m, i.e. N/m) is
+    mu = k m (penalty) or the multiplier; the penalty tends to the multiplier solution
+    as k grows, with a projected mismatch mu/k. The multiplier is the total interface
+    moment (not an increment): each increment starts from the committed one
+    (``moment_n``, kept on the P1 nodes of the parent mesh for the checkpoint).
     """
 
-    def __init__(self, problem, ds, bag, rotation_penalty=None):
+    def __init__(self, problem, ds, bag, rotation_penalty=None, rotation_tie="penalty"):
         if not problem.micropolar:
             raise ValueError("the interlocked bag ties the Cosserat rotation: it needs a "
                              "micro-polar law")
+        if rotation_tie not in ROTATION_TIES:
+            raise ValueError(f"rotation_tie must be one of {list(ROTATION_TIES)}, got "
+                             f"{rotation_tie!r}")
         self.bag = bag
         self.ds = ds
+        self.rotation_tie = rotation_tie
         msh = problem.mesh
         self.comm = msh.comm
-        self.unknowns = []
         V1 = fem.functionspace(msh, ("Lagrange", 1, (2,)))
         self.X0 = fem.Function(V1, name="X0")
         self.X0.interpolate(lambda x: x[:2])
@@ -214,17 +236,49 @@ class InterlockedBag:
         k = rotation_penalty if rotation_penalty is not None else 1e2 * bag.E * bag.t
         self._k = fem.Constant(msh, PETSc.ScalarType(k))
         self._dom = problem._dom
+        self._mismatch = self._dom - self._dtheta
         self._eps_form = fem.form(self.strain * self._test0 * ds)
         self._len_form = fem.form(self._test0 * ds)
         self._L_form = fem.form(self._stretch_n * ds)
         self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ds)))
+        P1 = fem.functionspace(msh, ("Lagrange", 1))
+        q = ufl.TestFunction(P1)
+        self._node_forms = (fem.form(self._mismatch * q * ds), fem.form(q * ds))
+        self._mismatch_sq_form = fem.form(self._mismatch ** 2 * ds)
+        if rotation_tie == "lagrange":
+            self._init_multiplier(msh, P1)
+        else:
+            self.moment = self.moment_n = None
+            self.unknowns, self.entity_maps = [], []
         self._last = self._measure()
         problem.add_coupling(self)
 
+    def _init_multiplier(self, msh, P1):
+        """The multiplier mu (N/m) in P1 on the facet submesh of the bag facets, its
+        entity map (for the mixed-dimensional forms) and the map of its dofs to the P1
+        dofs of the parent mesh, where the committed ``moment_n`` lives."""
+        from dolfinx import mesh as dmesh
+
+        facets = _measure_facets(self.ds, msh)
+        sub, entity_map, vertex_map, _ = dmesh.create_submesh(msh, 1, facets)
+        Q = fem.functionspace(sub, ("Lagrange", 1))
+        self.moment = fem.Function(Q, name="bag_tie_moment")
+        self.moment_n = fem.Function(P1, name="bag_tie_moment_n")
+        self.unknowns, self.entity_maps = [self.moment], [entity_map]
+        sub_vertex_dof = _vertex_dofs(sub, Q)
+        parent_vertex = vertex_map.sub_topology_to_topology(
+            np.arange(sub_vertex_dof.size, dtype=np.int32), False)
+        self._moment_dofs = np.empty(sub_vertex_dof.size, dtype=np.int64)
+        self._moment_dofs[sub_vertex_dof] = _vertex_dofs(msh, P1)[parent_vertex]
+
     def state_arrays(self) -> dict:
         """Committed bag state for a checkpoint: ``functions`` the plastic strain per
-        boundary cell (live, loaded in place) and ``scalars`` the last `state`."""
-        return {"functions": {"eps_p": self.eps_p}, "scalars": dict(self._last)}
+        boundary cell and, with the multiplier tie, the committed tie moment (N/m, on the
+        parent's P1 nodes; both live, loaded in place) and ``scalars`` the last `state`."""
+        functions = {"eps_p": self.eps_p}
+        if self.moment_n is not None:
+            functions["tie_moment"] = self.moment_n
+        return {"functions": functions, "scalars": dict(self._last)}
 
     def load_state(self, state: dict) -> None:
         """Set the last `state` from ``state["scalars"]`` (eps_p is loaded in place)."""
@@ -237,14 +291,21 @@ class InterlockedBag:
         return sig * self.bag.thickness(stretch, 1.0)
 
     def residuals(self, problem):
+        """W residual: bag work plus the tie  int_Gamma mu dm[v] ds, mu = k m (penalty)
+        or the multiplier; with the multiplier also its residual k int_Gamma eta m ds."""
         dwv = ufl.TestFunction(problem.W)
         work = self.tension() * ufl.derivative(self._stretch_n, problem.dw, dwv) * self.ds
-        mismatch = self._dom - self._dtheta
-        tie = self._k * mismatch * ufl.derivative(mismatch, problem.dw, dwv) * self.ds
-        return work + tie, []
+        moment = self._k * self._mismatch if self.moment is None else self.moment
+        tie = moment * ufl.derivative(self._mismatch, problem.dw, dwv) * self.ds
+        if self.moment is None:
+            return work + tie, []
+        eta = ufl.TestFunction(self.moment.function_space)
+        return work + tie, [self._k * eta * self._mismatch * self.ds]
 
     def prepare(self, problem, lam0, dlam):
-        pass
+        """Multiplier tie: start the increment (or its retry) from the committed moment."""
+        if self.moment is not None:
+            self.moment.x.array[:] = self.moment_n.x.array[self._moment_dofs]
 
     def update_iterate(self, problem):
         pass
@@ -253,6 +314,8 @@ class InterlockedBag:
         """Record the bag state and update the plastic strain from the facet-mean bag
         strain of the converged increment (called before the mesh moves)."""
         self._last = self._measure()
+        if self.moment is not None:
+            self.moment_n.x.array[self._moment_dofs] = self.moment.x.array
         eps = fem.assemble_vector(self._eps_form)
         length = fem.assemble_vector(self._len_form)
         for v in (eps, length):
@@ -287,8 +350,25 @@ class InterlockedBag:
 
     def state(self) -> dict:
         """Bag quantities after the last commit (SI): L, dL/L0, T and sigma_bag (mean
-        over the length, min, max), T_max / T_limit."""
+        over the length, min, max), T_max / T_limit, and the rotation tie mismatch of the
+        last increment (see `tie_mismatch`)."""
         return self._last
+
+    def tie_mismatch(self) -> dict:
+        """Mismatch m = d omega - d theta of the current increment iterate (rad; call
+        before the mesh moves): ``tie_mismatch_nodal`` the largest nodal weighted mean
+        |int phi_i m ds| / int phi_i ds over the P1 boundary nodes (zero to the solver
+        tolerance with the multiplier, mu/k with the penalty) and ``tie_mismatch_rms``
+        sqrt(int m^2 ds / L0) (the part of d theta outside the P1 trace remains in it)."""
+        num, den = (fem.assemble_vector(f) for f in self._node_forms)
+        for v in (num, den):
+            v.scatter_reverse(la_insert_add())
+        n_owned = num.index_map.size_local
+        has = den.array[:n_owned] > 0
+        local = np.abs(num.array[:n_owned][has] / den.array[:n_owned][has])
+        nodal = self.comm.allreduce(local.max() if local.size else 0.0, op=_mpi_max())
+        sq = self.comm.allreduce(fem.assemble_scalar(self._mismatch_sq_form))
+        return dict(tie_mismatch_nodal=nodal, tie_mismatch_rms=float(np.sqrt(sq / self.L0)))
 
     def _measure(self) -> dict:
         """`state` of the current increment iterate (evaluate before the mesh moves)."""
@@ -304,7 +384,30 @@ class InterlockedBag:
         s_max = self.comm.allreduce(s_cells.max() if s_cells.size else -big, op=_mpi_max())
         return dict(L=L, dL_over_L0=L / self.L0 - 1.0, T=T_int / self.L0,
                     T_over_T_limit=T_max / self.bag.T_limit, sigma_bag=s_int / self.L0,
-                    sigma_bag_min=s_min, sigma_bag_max=s_max)
+                    sigma_bag_min=s_min, sigma_bag_max=s_max, **self.tie_mismatch())
+
+
+def _measure_facets(ds, msh):
+    """Sorted local indices of the facets of ``msh`` a ``ds`` Measure integrates over (its
+    facet tags restricted to its subdomain ids, or every exterior facet)."""
+    from dolfinx import mesh as dmesh
+
+    tags, ids = ds.subdomain_data(), ds.subdomain_id()
+    if ids == "everywhere":
+        msh.topology.create_connectivity(1, 2)
+        return dmesh.exterior_facet_indices(msh.topology)
+    ids = ids if isinstance(ids, tuple) else (ids,)
+    return np.unique(tags.indices[np.isin(tags.values, ids)]).astype(np.int32)
+
+
+def _vertex_dofs(msh, V):
+    """Dof of each local vertex of ``msh`` in its scalar P1 space V."""
+    tdim = msh.topology.dim
+    msh.topology.create_connectivity(tdim, 0)
+    vertices = msh.topology.index_map(0)
+    out = np.empty(vertices.size_local + vertices.num_ghosts, dtype=np.int64)
+    out[msh.topology.connectivity(tdim, 0).array.reshape(V.dofmap.list.shape)] = V.dofmap.list
+    return out
 
 
 def _mpi_max():

@@ -94,7 +94,12 @@ class Soilbag:
     e0, p_init  initial void ratio (a number, or a per-cell field such as
                 `soilbag_fenicsx.fem.random_field.RandomVoidRatio`) and isotropic
                 pressure (Pa)
-    bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty"
+    bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty" (frictionless)
+    rotation_penalty, rotation_tie
+                interlocked bag: the tie of the Cosserat rotation to the bag rotation,
+                "penalty" (default, stiffness ``rotation_penalty`` N/m) or "lagrange"
+                (a multiplier on the bag facets), see `InterlockedBag`; a ValueError for
+                a frictionless interface, which has no rotation tie
     confinement_release
                 platen displacement (m) over which the confining pressure of the
                 "confined" initial state is ramped linearly to zero (None: kept)
@@ -106,7 +111,8 @@ class Soilbag:
 
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
-                 rotation_penalty=None, confinement_release=None, contact="vi",
+                 rotation_penalty=None, rotation_tie=None, confinement_release=None,
+                 contact="vi",
                  contact_penalty=1.0e12, residual_tolerance=1.0e-6, large=True, u_degree=2,
                  w_degree=1, quad_degree=2, petsc_options=None):
         if p_init < 0:
@@ -149,12 +155,16 @@ class Soilbag:
                                sm.ds("bag"))
         T0 = p_init * sm.r if initial == "pretensioned" else 0.0
         if interface == "frictionless":
+            if rotation_tie is not None:
+                raise ValueError(f"rotation_tie = {rotation_tie!r} needs interface="
+                                 "'interlocked' (the frictionless bag has no rotation tie)")
             self.bag = UniformTensionBag(P, sm.ds("bag"), bag, T0=T0, coupling=bag_coupling)
         elif interface == "interlocked":
             if T0:
                 raise ValueError("the interlocked bag starts stress free: use initial="
                                  "'confined'")
-            self.bag = InterlockedBag(P, sm.ds("bag"), bag, rotation_penalty)
+            self.bag = InterlockedBag(P, sm.ds("bag"), bag, rotation_penalty,
+                                      rotation_tie or "penalty")
         else:
             raise ValueError(f"interface must be 'frictionless' or 'interlocked', got "
                              f"{interface!r}")
