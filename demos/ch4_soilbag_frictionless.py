@@ -57,6 +57,10 @@ def parse(argv):
                     help="frictionless bag: Lagrange multiplier or lagged penalty")
     ap.add_argument("--interface", choices=("frictionless", "interlocked"),
                     default="frictionless")
+    ap.add_argument("--rotation-tie", choices=("penalty", "lagrange"), default=None,
+                    help="interlocked bag: tie of the Cosserat rotation to the bag rotation "
+                         "by a penalty (default) or a Lagrange multiplier on the bag facets "
+                         "(docs/soilbag.md)")
     ap.add_argument("--fields", type=int, default=0, help="write fields every N increments")
     ap.add_argument("--snes-max-it", type=int, default=25,
                     help="Newton iterations before an increment is cut back (BENCHMARKS.md)")
@@ -77,6 +81,7 @@ def main(argv=None):
     law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
                     interface=args.interface, bag_coupling=args.coupling,
+                    rotation_tie=args.rotation_tie,
                     confinement_release=args.release,
                     residual_tolerance=args.residual_tol,
                     petsc_options={"snes_max_it": args.snes_max_it})

@@ -206,8 +206,10 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
 
         e0 = RandomVoidRatio(BetaVoidRatio.from_parameters(e0, m["e0_std"], params),
                              m["e0_seed"])
+    interlocked = b["interface"] == "interlocked"
     fe = Soilbag(sm, law, e0=e0, p_init=m["p_init"], bag=bag,
                  interface=b["interface"], bag_coupling=b["coupling"],
+                 rotation_tie=b["rotation_tie"] if interlocked else None,
                  residual_tolerance=ld["residual_tolerance"])
     every = scene["output"]["checkpoint_every"]
     with checkpoint.StopRequest(echo) as stop:

@@ -7,7 +7,7 @@ u2_end = 2.5 cm)::
     [geometry]  kind = "rounded"|"stadium", B0, H0, r, h
     [material]  e0, e0_std, e0_seed, p_init, p_min, p_cut, polar, d50
     [bag]       E, t, sigma_limit, interface = "frictionless"|"interlocked",
-                coupling = "lagrange"|"penalty"
+                coupling = "lagrange"|"penalty", rotation_tie = "penalty"|"lagrange"
     [loading]   u2_end, du_first, du_max, residual_tolerance
     [output]    fields_every, checkpoint_every
 
@@ -60,6 +60,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "sigma_limit": (70.0e6, "float", "positive"),
         "interface": ("frictionless", "str", ("frictionless", "interlocked")),
         "coupling": ("lagrange", "str", ("lagrange", "penalty")),
+        "rotation_tie": ("penalty", "str", ("penalty", "lagrange")),
     },
     "loading": {
         "u2_end": (0.025, "float", "positive"),
@@ -94,6 +95,9 @@ DESCRIPTIONS = {
     "bag.sigma_limit": "bag tensile strength (Pa)",
     "bag.interface": "bag-soil interface",
     "bag.coupling": "frictionless bag: Lagrange multiplier or lagged penalty",
+    "bag.rotation_tie": "interlocked bag: tie of the Cosserat rotation to the bag "
+                        "rotation, penalty (k = 100 E t) or a Lagrange multiplier on the "
+                        "bag facets; not used by a frictionless bag",
     "loading.u2_end": "final platen displacement (m)",
     "loading.du_first": "first increment (m)",
     "loading.du_max": "largest increment (m); the load-step error grows with it",

@@ -1,4 +1,7 @@
-"""Run under mpirun: a short frictionless soilbag compression; prints JSON on rank 0."""
+"""Run under mpirun: a short soilbag compression; prints JSON on rank 0.
+
+``python soilbag_short.py [KEY=VALUE ...]``: extra `Soilbag` keywords (strings), e.g.
+``interface=interlocked rotation_tie=lagrange``; none: the frictionless soilbag."""
 
 import sys
 from pathlib import Path
@@ -14,15 +17,17 @@ sys.path.insert(0, str(Path(__file__).parents[1]))   # tests/ (mpi_run), also un
 from mpi_run import print_result  # noqa: E402
 
 
-def run():
+def run(**scene):
     sm = build_mesh("rounded", h=0.02)
-    scene = Soilbag(sm, HypoplasticLaw(settings=IntegratorSettings(polar=True)), p_init=1e4)
-    hist, log = scene.run(0.001, StepControl(2.5e-4, 1e-6, 2.5e-4))
+    fe = Soilbag(sm, HypoplasticLaw(settings=IntegratorSettings(polar=True)), p_init=1e4,
+                 **scene)
+    hist, log = fe.run(0.001, StepControl(2.5e-4, 1e-6, 2.5e-4))
     return {k: v for k, v in hist[-1].__dict__.items() if k not in ("seconds",)} | {
-        "ranks": MPI.COMM_WORLD.size, "iterations": [r["iterations"] for r in log.rows]}
+        "ranks": MPI.COMM_WORLD.size, "iterations": [r["iterations"] for r in log.rows],
+        "bag": {k: float(v) for k, v in fe.bag.state().items()}}
 
 
 if __name__ == "__main__":
-    out = run()
+    out = run(**dict(arg.split("=", 1) for arg in sys.argv[1:]))
     if MPI.COMM_WORLD.rank == 0:
         print_result(out)
