@@ -244,7 +244,7 @@ class InterlockedBag:
         P1 = fem.functionspace(msh, ("Lagrange", 1))
         q = ufl.TestFunction(P1)
         self._node_forms = (fem.form(self._mismatch * q * ds), fem.form(q * ds))
-        self._mismatch_sq_form = fem.form(self._mismatch ** 2 * ds)
+        self._sq_forms = (fem.form(self._mismatch ** 2 * ds), fem.form(self._dtheta ** 2 * ds))
         if rotation_tie == "lagrange":
             self._init_multiplier(msh, P1)
         else:
@@ -358,8 +358,9 @@ class InterlockedBag:
         """Mismatch m = d omega - d theta of the current increment iterate (rad; call
         before the mesh moves): ``tie_mismatch_nodal`` the largest nodal weighted mean
         |int phi_i m ds| / int phi_i ds over the P1 boundary nodes (zero to the solver
-        tolerance with the multiplier, mu/k with the penalty) and ``tie_mismatch_rms``
-        sqrt(int m^2 ds / L0) (the part of d theta outside the P1 trace remains in it)."""
+        tolerance with the multiplier, mu/k with the penalty), ``tie_mismatch_rms``
+        sqrt(int m^2 ds / L0) (the part of d theta outside the P1 trace remains in it) and,
+        for scale, ``bag_rotation_rms`` sqrt(int d theta^2 ds / L0)."""
         num, den = (fem.assemble_vector(f) for f in self._node_forms)
         for v in (num, den):
             v.scatter_reverse(la_insert_add())
@@ -367,8 +368,9 @@ class InterlockedBag:
         has = den.array[:n_owned] > 0
         local = np.abs(num.array[:n_owned][has] / den.array[:n_owned][has])
         nodal = self.comm.allreduce(local.max() if local.size else 0.0, op=_mpi_max())
-        sq = self.comm.allreduce(fem.assemble_scalar(self._mismatch_sq_form))
-        return dict(tie_mismatch_nodal=nodal, tie_mismatch_rms=float(np.sqrt(sq / self.L0)))
+        rms = [float(np.sqrt(self.comm.allreduce(fem.assemble_scalar(f)) / self.L0))
+               for f in self._sq_forms]
+        return dict(tie_mismatch_nodal=nodal, tie_mismatch_rms=rms[0], bag_rotation_rms=rms[1])
 
     def _measure(self) -> dict:
         """`state` of the current increment iterate (evaluate before the mesh moves)."""
