@@ -95,11 +95,16 @@ def test_restart_equals_uninterrupted_bitwise(runs):
     assert "# restart" in (part / cli.VERSIONS_FILE).read_text()
 
 
-def test_interlocked_restart_equals_uninterrupted_bitwise(tmp_path):
-    """The interlocked bag has its own state (plastic strain per boundary cell)."""
-    r = _run_interrupted_and_restarted(tmp_path, SCENE + '[bag]\ninterface = "interlocked"\n')
+@pytest.mark.parametrize("tie", ["penalty", "lagrange"])
+def test_interlocked_restart_equals_uninterrupted_bitwise(tmp_path, tie):
+    """The interlocked bag has its own state (plastic strain per boundary cell; with the
+    multiplier tie also the committed tie moment, the next increment's start)."""
+    r = _run_interrupted_and_restarted(
+        tmp_path, SCENE + f'[bag]\ninterface = "interlocked"\nrotation_tie = "{tie}"\n')
     assert r["rc"] == 128 + signal.SIGTERM and r["rc_restart"] == 0
-    assert "functions.bag.eps_p" in _arrays(r["part"])
+    arrays = _arrays(r["part"])
+    assert "functions.bag.eps_p" in arrays
+    assert ("functions.bag.tie_moment" in arrays) == (tie == "lagrange")
     _assert_same_run(r["full"], r["part"])
 
 
