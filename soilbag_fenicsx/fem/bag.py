@@ -197,8 +197,11 @@ class InterlockedBag:
       the P1 trace space vanishing: d omega = Pi_P1 d theta on the boundary.
 
     In both the tie moment per unit bag length (N m per m depth per m, i.e. N/m) is
-    mu = k m (penalty) or the multiplier; the penalty tends to the multiplier solution
-    as k grows, with a projected mismatch mu/k. The multiplier is the total interface
+    mu = k m (penalty) or the multiplier. The penalty does not tend to the multiplier
+    solution as k grows: it drives all of m to zero (as 1/k), also the part of d theta
+    (from the P2 displacement) outside the P1 trace, and so converges to a stiffer
+    limit; the gap closes with the mesh (F_v 3.4 % at h = 2 cm, 0.35 % at h = 1 cm,
+    docs/soilbag.md). The multiplier is the total interface
     moment (not an increment): each increment starts from the committed one
     (``moment_n``, kept on the P1 nodes of the parent mesh for the checkpoint).
     """
