@@ -12,7 +12,9 @@ after the other, and reads the run's history.csv and log.csv. Per run it reports
                          solves, plus SNES overhead
                wasted    the share of ``run`` spent in attempts that did not converge
     increments, attempts, failed, Newton iterations (all attempts), u2 at sigma_limit,
-    for each value of ``--max-it`` (the Newton iterations before a cut-back).
+    for each combination of ``--max-it`` (the Newton iterations before a cut-back),
+    ``--residual-tol`` (Newton's absolute tolerance relative to F_v; 0 = the floor
+    1e-9 E t, the tolerance before it was relative) and ``--du-max`` (largest step, m).
 
 The machine's other load is sampled over each run (busy cores besides ours, from
 /proc/stat) so the noise is on record. Timings are for comparing the runs side by side.
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import itertools
 import os
 import subprocess
 import sys
@@ -34,6 +37,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from fem_block import cpu_busy_seconds, git_state  # noqa: E402
+
+import soilbag_fenicsx  # noqa: E402,F401  (MPI before dolfinx)
+from soilbag_fenicsx.scenes.soilbag import DEFAULT_DU_MAX  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "demos" / "ch4_soilbag_frictionless.py"
@@ -66,19 +72,23 @@ def summarize(run_dir: Path, wall: float, ranks: int, other_load: float) -> dict
                 other_busy_cores=round(other_load, 2))
 
 
-def run_one(ranks: int, h: float, u2: float, max_it: int, out: Path) -> dict:
+def run_one(ranks: int, h: float, u2: float, solver: dict, out: Path) -> dict:
+    """One demo run; ``solver``: snes_max_it, residual_tol, du_max."""
     mpirun = Path(sys.executable).parent / "mpirun"
     env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    run_dir = out / f"h{h * 1000:g}mm_np{ranks}_maxit{max_it}"
+    run_dir = out / (f"h{h * 1000:g}mm_np{ranks}_maxit{solver['snes_max_it']}"
+                     f"_rtol{solver['residual_tol']:g}_dumax{solver['du_max'] * 1000:g}mm")
     cmd = [str(mpirun), "-n", str(ranks), sys.executable, str(DEMO), "--h", str(h),
-           "--u2", str(u2), "--snes-max-it", str(max_it), "--out", str(run_dir)]
+           "--u2", str(u2), "--snes-max-it", str(solver["snes_max_it"]),
+           "--residual-tol", str(solver["residual_tol"]), "--du-max", str(solver["du_max"]),
+           "--out", str(run_dir)]
     busy0, t0 = cpu_busy_seconds(), time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
     busy = (cpu_busy_seconds() - busy0) / wall
     if proc.returncode != 0:
         raise RuntimeError(f"{ranks}-rank run failed:\n{proc.stderr[-3000:]}")
-    return dict(summarize(run_dir, wall, ranks, max(busy - ranks, 0.0)), snes_max_it=max_it)
+    return dict(summarize(run_dir, wall, ranks, max(busy - ranks, 0.0)), **solver)
 
 
 def main(argv=None):
@@ -87,11 +97,17 @@ def main(argv=None):
     ap.add_argument("--u2", type=float, default=0.02, help="final platen displacement (m)")
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--max-it", type=int, nargs="+", default=[25],
-                    help="snes_max_it values; every (ranks, max_it) pair is run")
+                    help="snes_max_it values")
+    ap.add_argument("--residual-tol", type=float, nargs="+", default=[1e-6],
+                    help="residual tolerances relative to F_v (0: the fixed floor)")
+    ap.add_argument("--du-max", type=float, nargs="+", default=[DEFAULT_DU_MAX],
+                    help="largest steps (m); every combination with --ranks is run")
     ap.add_argument("--out", type=Path, default=ROOT / "results/benchmarks/soilbag_full")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = [run_one(r, args.h, args.u2, m, args.out) for m in args.max_it for r in args.ranks]
+    solvers = [dict(snes_max_it=m, residual_tol=t, du_max=d) for m, t, d in
+               itertools.product(args.max_it, args.residual_tol, args.du_max)]
+    rows = [run_one(r, args.h, args.u2, sv, args.out) for sv in solvers for r in args.ranks]
     with open(args.out / "summary.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=[*rows[0], "commit"])
         w.writeheader()
@@ -100,10 +116,10 @@ def main(argv=None):
     for r in rows:
         print(", ".join(f"{k} {v}" for k, v in r.items()))
     if len(args.ranks) > 1:
-        for m in args.max_it:
-            same = [r for r in rows if r["snes_max_it"] == m]
+        for sv in solvers:
+            same = [r for r in rows if all(r[k] == v for k, v in sv.items())]
             a, b = same[0], same[-1]
-            print(f"snes_max_it {m}: speed-up {a['ranks']} -> {b['ranks']} ranks: "
+            print(f"{sv}: speed-up {a['ranks']} -> {b['ranks']} ranks: "
                   f"{a['wall'] / b['wall']:.2f} (wall)")
     return rows
 
