@@ -47,6 +47,7 @@ class StepLog:
 
     rows: list = field(default_factory=list)
     echo: object = None       # callable(str) for progress output, e.g. print on rank 0
+    echo_failures: object = None   # callable(str): one line per failed attempt only
 
     def add(self, lam0, dlam, rec):
         row = dict(lambda0=lam0, d_lambda=dlam, converged=rec.converged,
@@ -55,6 +56,9 @@ class StepLog:
                    law_seconds=rec.timers["law"], residual_seconds=rec.timers["residual"],
                    jacobian_seconds=rec.timers["jacobian"], message=rec.message)
         self.rows.append(row)
+        if self.echo_failures is not None and not rec.converged:
+            self.echo_failures(f"  {lam0:.6g} + {dlam:.3g} failed after {rec.iterations} it "
+                               f"({rec.message[:120]}): cut back")
         if self.echo is not None:
             norms = " ".join(f"{r:.2e}" for r in rec.residuals)
             self.echo(f"  lambda {lam0:.6g} + {dlam:.3g}: {rec.message}, {rec.iterations} it "

@@ -333,6 +333,8 @@ class Soilbag:
             if writer:
                 writer.write(st.__dict__)
         log = log or StepLog()
+        if echo and log.echo is None and log.echo_failures is None:
+            log.echo_failures = echo
         t_start = time.perf_counter()
         u2_start = self.history[-1].u2
         stepper = resume or StepperState(u2_start, control.d_lambda)
