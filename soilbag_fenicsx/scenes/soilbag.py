@@ -49,7 +49,8 @@ from ..fem.problem import CosseratProblem
 from ..fem.stepping import StepControl, StepLog, StepperState, run_steps
 from ..material.truss import BagParameters
 
-DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 0.3 % of 0.25 mm steps
+DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 1.4 % of 0.25 mm steps
+                          # over the run, 1 mm steps cost 6 % (docs/accuracy.md)
 
 
 def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX) -> StepControl:
