@@ -44,8 +44,9 @@ class Case:
     bag           BagParameters; bag_coupling "lagrange" or "penalty"
     interface     "frictionless" or "interlocked"; rotation_penalty of the interlocked
                   rotation tie (N/m, None: the scene default 100 E t)
-    u_degree, w_degree, quad_degree
-                  displacement and rotation degrees, quadrature degree
+    u_degree, w_degree, quad_degree, geometry_degree
+                  displacement and rotation degrees, quadrature degree, cell geometry
+                  degree (the studies in docs/accuracy.md ran with 1)
     u2_end        platen displacement to reach (m); control: StepControl of u2 (m)
     """
 
@@ -63,6 +64,7 @@ class Case:
     interface: str = "frictionless"
     rotation_penalty: float | None = None
     u_degree: int = 2
+    geometry_degree: int = 2
     w_degree: int = 1
     quad_degree: int = 2
     u2_end: float = 0.02
@@ -72,7 +74,8 @@ class Case:
     def scene(self) -> Soilbag:
         params = dataclasses.replace(QUARTZ_SAND, p_cut=self.p_cut,
                                      **({} if self.d50 is None else {"d50": self.d50}))
-        sm = build_mesh("rounded", B0=self.B0, H0=self.H0, r=self.r, h=self.h)
+        sm = build_mesh("rounded", B0=self.B0, H0=self.H0, r=self.r, h=self.h,
+                        geometry_degree=self.geometry_degree)
         return Soilbag(sm, HypoplasticLaw(params), e0=self.e0, p_init=self.p_init,
                        bag=self.bag, bag_coupling=self.bag_coupling, interface=self.interface,
                        rotation_penalty=self.rotation_penalty, u_degree=self.u_degree,

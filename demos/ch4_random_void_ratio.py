@@ -134,7 +134,7 @@ def a50(problem) -> float:
 def run_case(args, interface, e0, echo=None):
     """One soilbag run in chunks of ``--every``; returns the history, the A50 rows, the
     gathered snapshots (rank 0) and how the run ended."""
-    sm = build_mesh("rounded", h=args.h)
+    sm = build_mesh("rounded", h=args.h, geometry_degree=2)
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=args.p_cut),
                          IntegratorSettings(polar=True))
     scene = Soilbag(sm, law, e0=e0, p_init=args.p_init, bag=BagParameters(),

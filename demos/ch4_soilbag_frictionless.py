@@ -59,8 +59,11 @@ def parse(argv):
                     default="frictionless")
     ap.add_argument("--rotation-tie", choices=("penalty", "lagrange"), default=None,
                     help="interlocked bag: tie of the Cosserat rotation to the bag rotation "
-                         "by a penalty (default) or a Lagrange multiplier on the bag facets "
+                         "by a Lagrange multiplier on the bag facets (default) or a penalty "
                          "(docs/soilbag.md)")
+    ap.add_argument("--geometry-degree", type=int, choices=(1, 2), default=2,
+                    help="degree of the cells' geometry: 2 (curved, the mesh follows the P2 "
+                         "displacement exactly) or 1 (straight; loses volume every increment)")
     ap.add_argument("--fields", type=int, default=0, help="write fields every N increments")
     ap.add_argument("--snes-max-it", type=int, default=25,
                     help="Newton iterations before an increment is cut back (BENCHMARKS.md)")
@@ -71,7 +74,7 @@ def parse(argv):
 
 def main(argv=None):
     args = parse(argv)
-    sm = build_mesh("rounded", h=args.h)
+    sm = build_mesh("rounded", h=args.h, geometry_degree=args.geometry_degree)
     echo = print if sm.comm.rank == 0 else None
     stats = sm.statistics()          # collective: every rank calls it
     if echo:

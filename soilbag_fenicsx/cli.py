@@ -190,9 +190,11 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
         path.write_text(text)
     comm.barrier()
     if g["kind"] == "stadium":
-        sm = build_mesh("stadium", B0_star=g["B0"] - g["H0"], H0=g["H0"], h=g["h"])
+        sm = build_mesh("stadium", B0_star=g["B0"] - g["H0"], H0=g["H0"], h=g["h"],
+                        geometry_degree=g["degree"])
     else:
-        sm = build_mesh("rounded", B0=g["B0"], H0=g["H0"], r=g["r"], h=g["h"])
+        sm = build_mesh("rounded", B0=g["B0"], H0=g["H0"], r=g["r"], h=g["h"],
+                        geometry_degree=g["degree"])
     stats = sm.statistics()
     echo = print if rank0 else None
     if rank0:

@@ -504,9 +504,14 @@ class SoilbagMesh:
         }
 
 
-def build_mesh(kind="rounded", comm=None, rank=0, verbose=False, **geometry_kwargs) -> SoilbagMesh:
+def build_mesh(kind="rounded", comm=None, rank=0, verbose=False, geometry_degree=1,
+               **geometry_kwargs) -> SoilbagMesh:
     """Build the gmsh model on ``rank`` of ``comm`` (default ``MPI.COMM_WORLD``) and
     distribute it with ``dolfinx.io.gmsh.model_to_mesh(..., gdim=2)``.
+
+    ``geometry_degree`` 1 (straight-sided cells) or 2 (quadratic cells, gmsh order 2:
+    the boundary nodes lie on the arcs, and an updated-Lagrangian mesh can follow a P2
+    displacement exactly).
 
     ``geometry_kwargs`` go to :func:`rounded_rectangle` (``B0, H0, r, h, h_boundary,
     quad, platen_factor``) or :func:`stadium` (``B0_star, H0, h, ...``). Parameters are
@@ -516,6 +521,8 @@ def build_mesh(kind="rounded", comm=None, rank=0, verbose=False, **geometry_kwar
     import dolfinx.io.gmsh as dgmsh
 
     comm = MPI.COMM_WORLD if comm is None else comm
+    if geometry_degree not in (1, 2):
+        raise ValueError(f"geometry_degree must be 1 or 2, got {geometry_degree!r}")
     geo = geometry(kind, **geometry_kwargs)          # validation on every rank
     if comm.rank != rank:
         err = comm.bcast(None, root=rank)
@@ -529,6 +536,8 @@ def build_mesh(kind="rounded", comm=None, rank=0, verbose=False, **geometry_kwar
             try:
                 # no overlapping "bag" group: MeshTags hold one value per facet
                 geo = build_gmsh(kind, bag_group=False, **geometry_kwargs)
+                if geometry_degree == 2:
+                    gmsh.model.mesh.setOrder(2)
                 err = None
             except Exception as e:  # noqa: BLE001  (re-raised below on every rank)
                 err = e

@@ -7,7 +7,7 @@ u2_end = 2.5 cm)::
     [geometry]  kind = "rounded"|"stadium", B0, H0, r, h
     [material]  e0, e0_std, e0_seed, p_init, p_min, p_cut, polar, d50
     [bag]       E, t, sigma_limit, interface = "frictionless"|"interlocked",
-                coupling = "lagrange"|"penalty", rotation_tie = "penalty"|"lagrange"
+                coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty"
     [loading]   u2_end, du_first, du_max, residual_tolerance
     [output]    fields_every, checkpoint_every
 
@@ -43,6 +43,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "H0": (0.10, "float", "positive"),
         "r": (0.02, "float", "nonneg"),
         "h": (0.005, "float", "positive"),
+        "degree": (2, "int", (1, 2)),
     },
     "material": {
         "e0": (0.60, "float", "positive"),
@@ -60,7 +61,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "sigma_limit": (70.0e6, "float", "positive"),
         "interface": ("frictionless", "str", ("frictionless", "interlocked")),
         "coupling": ("lagrange", "str", ("lagrange", "penalty")),
-        "rotation_tie": ("penalty", "str", ("penalty", "lagrange")),
+        "rotation_tie": ("lagrange", "str", ("lagrange", "penalty")),
     },
     "loading": {
         "u2_end": (0.025, "float", "positive"),
@@ -80,6 +81,8 @@ DESCRIPTIONS = {
     "geometry.H0": "height (m)",
     "geometry.r": "corner radius (m), <= min(B0, H0)/2; H0/2 for a stadium",
     "geometry.h": "element size (m); thesis 0.002",
+    "geometry.degree": "cell geometry: 2 curved (the mesh follows the P2 displacement "
+                       "exactly), 1 straight (loses volume every increment)",
     "material.e0": "initial void ratio (the mean e_m if e0_std > 0)",
     "material.e0_std": "standard deviation d of a random initial void ratio per cell "
                        "(beta distribution on [e_d0, e_i0], Eq. 4.42; thesis 0.0078); "

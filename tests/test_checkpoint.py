@@ -17,8 +17,11 @@ from soilbag_fenicsx import checkpoint, cli
 from soilbag_fenicsx.soilbag_report import thesis_table
 
 ROOT = Path(__file__).resolve().parents[1]
-# coarse scene with four increments (0.25, 0.375, 0.56 and 0.31 mm)
-SCENE = "[geometry]\nh = 0.02\n[loading]\nu2_end = 0.0015\ndu_first = 2.5e-4\n"
+# coarse scene with four increments (0.25, 0.375, 0.5 and 0.375 mm). The counts of
+# checkpoints and increments below are those of straight cells (degree 1); with curved
+# cells the same scene takes 5 increments.
+# The interlocked restart runs on curved cells.
+SCENE = "[geometry]\nh = 0.02\ndegree = 1\n[loading]\nu2_end = 0.0015\ndu_first = 2.5e-4\n"
 STOP_AFTER = 2   # checkpoints before the simulated SIGTERM
 
 
@@ -100,7 +103,8 @@ def test_interlocked_restart_equals_uninterrupted_bitwise(tmp_path, tie):
     """The interlocked bag has its own state (plastic strain per boundary cell; with the
     multiplier tie also the committed tie moment, the next increment's start)."""
     r = _run_interrupted_and_restarted(
-        tmp_path, SCENE + f'[bag]\ninterface = "interlocked"\nrotation_tie = "{tie}"\n')
+        tmp_path, SCENE.replace("degree = 1", "degree = 2")
+        + f'[bag]\ninterface = "interlocked"\nrotation_tie = "{tie}"\n')
     assert r["rc"] == 128 + signal.SIGTERM and r["rc_restart"] == 0
     arrays = _arrays(r["part"])
     assert "functions.bag.eps_p" in arrays

@@ -47,7 +47,7 @@ def test_resolved_scene_round_trips_through_toml():
      "bag.interface must be one of ['frictionless', 'interlocked'], got 'glued'"),
     ("[bag]\ncolour = 'red'\n", "unknown key bag.colour"),
     ("[bag]\nrotation_tie = 'glue'\n",
-     "bag.rotation_tie must be one of ['penalty', 'lagrange'], got 'glue'"),
+     "bag.rotation_tie must be one of ['lagrange', 'penalty'], got 'glue'"),
     ("[lighting]\nx = 1\n", "unknown section [lighting]"),
     ("[geometry]\nh = -0.01\n", "geometry.h must be > 0, got -0.01"),
     ("[geometry]\nB0 = 'wide'\n", "geometry.B0 must be a number, got 'wide'"),

@@ -28,6 +28,8 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
+from .law_snes import geometry_degree
+
 
 
 def _perimeter_density(du, n, large):
@@ -173,7 +175,7 @@ class InterlockedBag:
 
     The bag is a truss along the soil boundary whose tension T(s) varies along it. Its
     stretch against the stress-free initial bag follows from the original coordinates X0
-    carried by the nodes (a P1 Function; the mesh moves, X0 stays material):
+    carried by the nodes (a Function of the geometry degree; the mesh moves, X0 stays material):
 
         lambda = |F tau_n| / |grad_n X0 tau_n|,   eps = lambda - 1,
         T = sigma_bag(eps, eps_p) t,  t = t0 / lambda (incompressible) or t0,
@@ -206,7 +208,7 @@ class InterlockedBag:
     (``moment_n``, kept on the P1 nodes of the parent mesh for the checkpoint).
     """
 
-    def __init__(self, problem, ds, bag, rotation_penalty=None, rotation_tie="penalty"):
+    def __init__(self, problem, ds, bag, rotation_penalty=None, rotation_tie="lagrange"):
         if not problem.micropolar:
             raise ValueError("the interlocked bag ties the Cosserat rotation: it needs a "
                              "micro-polar law")
@@ -218,7 +220,9 @@ class InterlockedBag:
         self.rotation_tie = rotation_tie
         msh = problem.mesh
         self.comm = msh.comm
-        V1 = fem.functionspace(msh, ("Lagrange", 1, (2,)))
+        # the original coordinates on the geometry's nodes: grad X0 is then exact on
+        # curved (quadratic) cells too
+        V1 = fem.functionspace(msh, ("Lagrange", geometry_degree(msh), (2,)))
         self.X0 = fem.Function(V1, name="X0")
         self.X0.interpolate(lambda x: x[:2])
         D0 = fem.functionspace(msh, ("DG", 0))

@@ -121,6 +121,11 @@ def nonlinear_problem(F, u, J, bcs, prefix, options, kind=None,
                             petsc_options=options, entity_maps=entity_maps)
 
 
+def geometry_degree(msh) -> int:
+    """Degree of the coordinate element of ``msh`` (1: straight-sided cells)."""
+    return msh.geometry.cmaps[0].degree
+
+
 class QuadratureLawProblem:
     """Base class: the law in the SNES callbacks, one increment, commit (see module)."""
 
@@ -374,7 +379,8 @@ class QuadratureLawProblem:
         self.rule.write(self.S_q, self.S_n)
 
     def _geometry_node_map(self, V1):
-        """Map from geometry nodes to the dofs of a P1 space (same cell-wise layout)."""
+        """Map from geometry nodes to the dofs of a Lagrange space of the geometry's
+        degree (same cell-wise layout)."""
         gdm = self.mesh.geometry.dofmaps[0]
         gmap = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
         gmap[gdm.ravel()] = V1.dofmap.list.ravel()

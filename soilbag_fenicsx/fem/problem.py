@@ -27,7 +27,8 @@ from petsc4py import PETSc
 
 from .kinematics import (WEAK_FORM_COMPONENTS, follower_pressure_work,
                          generalized_strain_increment, stress_vector_work)
-from .law_snes import DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, nonlinear_problem
+from .law_snes import (DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, geometry_degree,
+                       nonlinear_problem)
 from .quadrature import QuadratureRule
 
 @dataclass
@@ -197,7 +198,7 @@ class CosseratProblem(QuadratureLawProblem):
 
     def _move_mesh(self):
         if self._geometry_map is None:
-            V1 = fem.functionspace(self.mesh, ("Lagrange", 1, (2,)))
+            V1 = fem.functionspace(self.mesh, ("Lagrange", geometry_degree(self.mesh), (2,)))
             self._geometry_map = (V1, fem.Function(V1), self._geometry_node_map(V1))
         V1, f, gmap = self._geometry_map
         f.interpolate(self.dw.sub(0).collapse() if self.micropolar else self.dw)

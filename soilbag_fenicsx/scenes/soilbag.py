@@ -165,7 +165,7 @@ class Soilbag:
                 raise ValueError("the interlocked bag starts stress free: use initial="
                                  "'confined'")
             self.bag = InterlockedBag(P, sm.ds("bag"), bag, rotation_penalty,
-                                      rotation_tie or "penalty")
+                                      rotation_tie or "lagrange")
         else:
             raise ValueError(f"interface must be 'frictionless' or 'interlocked', got "
                              f"{interface!r}")
