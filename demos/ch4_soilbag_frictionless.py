@@ -61,6 +61,9 @@ def parse(argv):
                     help="interlocked bag: tie of the Cosserat rotation to the bag rotation "
                          "by a Lagrange multiplier on the bag facets (default) or a penalty "
                          "(docs/soilbag.md)")
+    ap.add_argument("--constant-section", action="store_true",
+                    help="keep the bag thickness t0 (default: incompressible update "
+                         "t = t0 / stretch, under which the yielded bag softens in force)")
     ap.add_argument("--geometry-degree", type=int, choices=(1, 2), default=2,
                     help="degree of the cells' geometry: 2 (curved, the mesh follows the P2 "
                          "displacement exactly) or 1 (straight; loses volume every increment)")
@@ -82,7 +85,8 @@ def main(argv=None):
              f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
     params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min, p_cut=args.p_cut)
     law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
-    scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=BagParameters(),
+    bag = BagParameters(update_section=not args.constant_section)
+    scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=bag,
                     interface=args.interface, bag_coupling=args.coupling,
                     rotation_tie=args.rotation_tie,
                     confinement_release=args.release,

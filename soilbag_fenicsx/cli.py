@@ -170,7 +170,8 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
     g, m, b, ld = scene["geometry"], scene["material"], scene["bag"], scene["loading"]
     # the bag and sand parameters are built (and validated) before anything is written
     try:
-        bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"])
+        bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"],
+                            update_section=b["update_section"])
         params = dataclasses.replace(QUARTZ_SAND, p_min=m["p_min"], p_cut=m["p_cut"],
                                      d50=m["d50"])
         control = step_control(ld["du_first"], ld["du_max"])

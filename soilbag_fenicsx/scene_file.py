@@ -6,7 +6,7 @@ u2_end = 2.5 cm)::
 
     [geometry]  kind = "rounded"|"stadium", B0, H0, r, h
     [material]  e0, e0_std, e0_seed, p_init, p_min, p_cut, polar, d50
-    [bag]       E, t, sigma_limit, interface = "frictionless"|"interlocked",
+    [bag]       E, t, sigma_limit, update_section, interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty"
     [loading]   u2_end, du_first, du_max, residual_tolerance
     [output]    fields_every, checkpoint_every
@@ -59,6 +59,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "E": (533.0e6, "float", "positive"),
         "t": (0.3e-3, "float", "positive"),
         "sigma_limit": (70.0e6, "float", "positive"),
+        "update_section": (True, "bool", None),
         "interface": ("frictionless", "str", ("frictionless", "interlocked")),
         "coupling": ("lagrange", "str", ("lagrange", "penalty")),
         "rotation_tie": ("lagrange", "str", ("lagrange", "penalty")),
@@ -96,6 +97,8 @@ DESCRIPTIONS = {
     "bag.E": "plane-strain modulus of the bag (Pa)",
     "bag.t": "bag thickness (m)",
     "bag.sigma_limit": "bag tensile strength (Pa)",
+    "bag.update_section": "incompressible thickness update t = t0 / stretch (the thesis FE "
+                          "model); false keeps t0",
     "bag.interface": "bag-soil interface",
     "bag.coupling": "frictionless bag: Lagrange multiplier or lagged penalty",
     "bag.rotation_tie": "interlocked bag: tie of the Cosserat rotation to the bag "
