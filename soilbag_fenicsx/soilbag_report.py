@@ -1,7 +1,7 @@
 """Run a soilbag scene to its end and write its results folder (shared by the demos
 and the command line): history.csv and log.csv, the figures (cf. thesis Figs. 4.13-4.16,
 4.28) with the analytical models, the deformed void-ratio plot, the shear-band estimate
-and summary.txt (u2 at sigma_limit against the thesis FE value of the frictionless case).
+and summary.txt (u2 at sigma_limit against the thesis FE value of the run's interface).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from . import analytical
+from .fem.bag import InterlockedBag
 from .fem.stepping import StepSizeError
 
 KEY_RESULTS = "key_results.json"
@@ -22,7 +23,6 @@ THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u
                          thickness="12.5-16 d50"),
     "interlocked": dict(u2_limit=0.014),
 }
-THESIS_U2_LIMIT = THESIS["frictionless"]["u2_limit"]
 
 
 def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
@@ -63,8 +63,9 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
         _figures(out, hist, scene.sm)
         _deformed(out / "deformed_e.png", scene)
         _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
+        interface = "interlocked" if isinstance(scene.bag, InterlockedBag) else "frictionless"
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
-                 checkpoint, restarted=resume is not None)
+                 interface, checkpoint, restarted=resume is not None)
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
         print((out / "summary.txt").read_text(), flush=True)
     else:
@@ -159,10 +160,11 @@ def _bag_distribution(path, dist, scene):
     plt.close(fig)
 
 
-def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, checkpoint=None,
-             restarted=False):
+def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
+             checkpoint=None, restarted=False):
     last = hist[-1]
     u2_lim = limit_u2(hist, sigma_limit)
+    thesis = f"thesis {interface} FE: {THESIS[interface]['u2_limit'] * 100:.1f} cm"
     lines = [
         f"run: {stop}",
         f"mesh: {stats['cells']} cells (h = {stats['h'] * 100:.2f} cm), wall time {wall:.0f} s"
@@ -171,11 +173,9 @@ def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, checkpoint=
         f"{last.p_v / 1e3:.0f} kPa, sigma_bag = {last.sigma_bag / 1e6:.2f} MPa (min "
         f"{last.sigma_bag_min / 1e6:.2f}, max {last.sigma_bag_max / 1e6:.2f}), "
         f"dL/L0 = {last.dL_over_L0:.4f}, dV/V0 = {last.dV_over_V0:.2e}",
-        ("sigma_limit first reached at u2 = "
-         f"{u2_lim * 100:.2f} cm (thesis FE: {THESIS_U2_LIMIT * 100:.1f} cm)")
+        f"sigma_limit first reached at u2 = {u2_lim * 100:.2f} cm ({thesis})"
         if u2_lim is not None else
-        f"sigma_limit not reached up to u2 = {last.u2 * 100:.2f} cm (thesis FE: "
-        f"{THESIS_U2_LIMIT * 100:.1f} cm)",
+        f"sigma_limit not reached up to u2 = {last.u2 * 100:.2f} cm ({thesis})",
     ]
     if bands is not None:
         lines.append(
