@@ -378,10 +378,10 @@ class QuadratureLawProblem:
         self.last_increment = self._kin_trial = None if inc is None else np.array(inc)
         self.rule.write(self.S_q, self.S_n)
 
-    def _geometry_node_map(self, V1):
+    def _geometry_node_map(self, V):
         """Map from geometry nodes to the dofs of a Lagrange space of the geometry's
         degree (same cell-wise layout)."""
         gdm = self.mesh.geometry.dofmaps[0]
         gmap = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
-        gmap[gdm.ravel()] = V1.dofmap.list.ravel()
+        gmap[gdm.ravel()] = V.dofmap.list.ravel()
         return gmap

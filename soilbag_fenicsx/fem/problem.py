@@ -198,9 +198,9 @@ class CosseratProblem(QuadratureLawProblem):
 
     def _move_mesh(self):
         if self._geometry_map is None:
-            V1 = fem.functionspace(self.mesh, ("Lagrange", geometry_degree(self.mesh), (2,)))
-            self._geometry_map = (V1, fem.Function(V1), self._geometry_node_map(V1))
-        V1, f, gmap = self._geometry_map
+            V = fem.functionspace(self.mesh, ("Lagrange", geometry_degree(self.mesh), (2,)))
+            self._geometry_map = (V, fem.Function(V), self._geometry_node_map(V))
+        _, f, gmap = self._geometry_map
         f.interpolate(self.dw.sub(0).collapse() if self.micropolar else self.dw)
         f.x.scatter_forward()
         self.mesh.geometry.x[:, :2] += f.x.array.reshape(-1, 2)[gmap]

@@ -98,9 +98,9 @@ class Soilbag:
     bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty" (frictionless)
     rotation_penalty, rotation_tie
                 interlocked bag: the tie of the Cosserat rotation to the bag rotation,
-                "penalty" (default, stiffness ``rotation_penalty`` N/m) or "lagrange"
-                (a multiplier on the bag facets), see `InterlockedBag`; a ValueError for
-                a frictionless interface, which has no rotation tie
+                "lagrange" (default: a multiplier on the bag facets) or "penalty"
+                (stiffness ``rotation_penalty`` N/m), see `InterlockedBag`; a ValueError
+                for a frictionless interface, which has no rotation tie
     confinement_release
                 platen displacement (m) over which the confining pressure of the
                 "confined" initial state is ramped linearly to zero (None: kept)
@@ -113,9 +113,8 @@ class Soilbag:
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
                  rotation_penalty=None, rotation_tie=None, confinement_release=None,
-                 contact="vi",
-                 contact_penalty=1.0e12, residual_tolerance=1.0e-6, large=True, u_degree=2,
-                 w_degree=1, quad_degree=2, petsc_options=None):
+                 contact="vi", contact_penalty=1.0e12, residual_tolerance=1.0e-6,
+                 large=True, u_degree=2, w_degree=1, quad_degree=2, petsc_options=None):
         if p_init < 0:
             raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
         p_cut = getattr(getattr(law, "params", None), "p_cut", 0.0)
