@@ -62,7 +62,7 @@ from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, Soilbag, step_control
-from soilbag_fenicsx.soilbag_report import gather_cells, limit_u2, plot_cells
+from soilbag_fenicsx.soilbag_report import gather_cells, history_limit_u2, plot_cells
 
 FIGURES = {"frictionless": ("fig4_40", "fig4_41"), "interlocked": ("fig4_42", "fig4_43")}
 
@@ -303,7 +303,7 @@ def write_history(path, history):
 
 def realization_summary(args, res) -> dict:
     """What the realization table records for one run (SI units)."""
-    u2_lim = limit_u2(res["history"], res["sigma_limit"])
+    u2_lim = history_limit_u2(res["history"], res["sigma_limit"])
     hist = [st.__dict__ for st in res["history"]]
     return dict(seed=args.seed, u2_limit=u2_lim if u2_lim is not None else math.nan,
                 u2_final=res["history"][-1].u2,
@@ -430,7 +430,7 @@ def main(argv=None):
              f"onset of localization: first u2 with A50 < {args.a50_onset}"]
     for (interface, case), res in results.items():
         on = onset(res["rows"], args.a50_onset)
-        u2_lim = limit_u2(res["history"], res["sigma_limit"])
+        u2_lim = history_limit_u2(res["history"], res["sigma_limit"])
         a2, a5 = (at_u2(res["rows"], "A50", u) for u in (0.002, 0.005))
         lines.append(
             f"{interface:12s} {case:11s}: {res['stop']}; last u2 = "

@@ -30,7 +30,8 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import DEFAULT_DU_MAX, Soilbag, step_control
+from soilbag_fenicsx.scenes.soilbag import (DEFAULT_CONFINEMENT_RELEASE, DEFAULT_DU_MAX,
+                                            Soilbag, step_control)
 from soilbag_fenicsx.soilbag_report import run_and_report
 
 
@@ -44,9 +45,12 @@ def parse(argv):
                     help="largest increment (m); the load-step error grows with it "
                          "(docs/accuracy.md)")
     ap.add_argument("--p-init", type=float, default=1e4, help="initial isotropic pressure (Pa)")
-    ap.add_argument("--release", type=float, default=None,
+    ap.add_argument("--release", type=float, default=DEFAULT_CONFINEMENT_RELEASE,
                     help="platen displacement (m) over which the initial confinement is "
-                         "ramped to zero (default: kept)")
+                         "ramped to zero")
+    ap.add_argument("--keep-confinement", action="store_true",
+                    help="keep the initial confinement on the bag for the whole run (a "
+                         "comparison only: it loads the bag)")
     ap.add_argument("--e0", type=float, default=0.60)
     ap.add_argument("--p-min", type=float, default=0.0,
                     help="stiffness floor of f_s (Pa); 0 = the thesis law as written")
@@ -89,7 +93,7 @@ def main(argv=None):
     scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=bag,
                     interface=args.interface, bag_coupling=args.coupling,
                     rotation_tie=args.rotation_tie,
-                    confinement_release=args.release,
+                    confinement_release=None if args.keep_confinement else args.release,
                     residual_tolerance=args.residual_tol,
                     petsc_options={"snes_max_it": args.snes_max_it})
     return run_and_report(scene, args.u2, step_control(args.du, args.du_max), args.out,

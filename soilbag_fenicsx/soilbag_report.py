@@ -89,21 +89,27 @@ def first_limit_index(sigma_bag_max, sigma_limit):
     return int(reached[0]) if reached.size else None
 
 
-def limit_u2(hist, sigma_limit):
-    """u2 (m) at which the largest bag stress first reaches sigma_limit (Pa; None if
-    never). The bag stress is capped at sigma_limit, so within the increment where it is
-    first reached the crossing is extrapolated with the slope of the increment before
-    (clipped to that increment); the estimate then does not depend on where coarse output
-    steps end."""
-    sig = [st.sigma_bag_max for st in hist]
+def limit_u2(u2, sigma_bag_max, sigma_limit):
+    """"u2 at sigma_limit": the platen displacement (m) at which the largest bag stress
+    first reaches sigma_limit (Pa; None if never), from the per-increment columns u2 and
+    sigma_bag_max. This is the one definition used by the summary, the report, the
+    thesis table and the demos. The bag stress is capped at sigma_limit, so within the
+    increment where it is first reached the crossing is extrapolated with the slope of
+    the increment before (clipped to that increment); the value then does not depend on
+    where the increments end."""
+    u2, sig = np.asarray(u2, dtype=float), np.asarray(sigma_bag_max, dtype=float)
     i = first_limit_index(sig, sigma_limit)
     if i is None:
         return None
     if i < 2 or not sig[i - 1] > sig[i - 2]:
-        return hist[i].u2
-    u_prev, u_end = hist[i - 1].u2, hist[i].u2
-    slope = (sig[i - 1] - sig[i - 2]) / (u_prev - hist[i - 2].u2)
-    return min(max(u_prev + (sigma_limit - sig[i - 1]) / slope, u_prev), u_end)
+        return float(u2[i])
+    slope = (sig[i - 1] - sig[i - 2]) / (u2[i - 1] - u2[i - 2])
+    return float(min(max(u2[i - 1] + (sigma_limit - sig[i - 1]) / slope, u2[i - 1]), u2[i]))
+
+
+def history_limit_u2(hist, sigma_limit):
+    """`limit_u2` of a list of `SoilbagState` rows."""
+    return limit_u2([st.u2 for st in hist], [st.sigma_bag_max for st in hist], sigma_limit)
 
 
 def _bands(scene):
@@ -163,7 +169,7 @@ def _bag_distribution(path, dist, scene):
 def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
              checkpoint=None, restarted=False):
     last = hist[-1]
-    u2_lim = limit_u2(hist, sigma_limit)
+    u2_lim = history_limit_u2(hist, sigma_limit)
     thesis = f"thesis {interface} FE: {THESIS[interface]['u2_limit'] * 100:.1f} cm"
     lines = [
         f"run: {stop}",
@@ -233,7 +239,7 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
     """
     u2, last = hist["u2"], hist["u2"][-1]
     i = first_limit_index(hist["sigma_bag_max"], sigma_limit)
-    u2_lim = None if i is None else float(u2[i])
+    u2_lim = limit_u2(u2, hist["sigma_bag_max"], sigma_limit)
     upto = slice(None, None if i is None else i + 1)
     dv = hist["dV_over_V0"][upto]
     dv_ext = float(dv[np.argmax(np.abs(dv))])

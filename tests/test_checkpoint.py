@@ -188,7 +188,8 @@ def test_restart_on_another_mesh_is_refused(runs):
 
     d = runs["interrupted"]
     scene = load_scene(d / "scene.toml")
-    other = Soilbag(build_mesh("rounded", h=0.03), HypoplasticLaw(), p_init=1e4)
+    other = Soilbag(build_mesh("rounded", h=0.03), HypoplasticLaw(), p_init=1e4,
+                    confinement_release=None)
     with pytest.raises(checkpoint.CheckpointError, match="rebuilt mesh"):
         checkpoint.load(d, other, scene)
 

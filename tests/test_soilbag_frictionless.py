@@ -79,7 +79,7 @@ def test_bag_coupling_jacobian_matches_finite_differences():
 def coarse_hypoplastic_run():
     sm = build_mesh("rounded", h=0.02)
     law = HypoplasticLaw(settings=IntegratorSettings(polar=False))
-    scene = Soilbag(sm, law, p_init=1e4)
+    scene = Soilbag(sm, law, p_init=1e4, confinement_release=None)
     hist, log = scene.run(0.001, StepControl(2.5e-4, 1e-6, 5e-4))
     return scene, hist, log
 
@@ -127,7 +127,8 @@ def test_lagrange_and_lagged_penalty_bag_couplings_agree():
     for coupling in ("lagrange", "penalty"):
         sm = build_mesh("rounded", h=0.02)
         scene = Soilbag(sm, HypoplasticLaw(settings=IntegratorSettings(polar=False)),
-                        p_init=1e4, bag_coupling=coupling, residual_tolerance=0.0)
+                        p_init=1e4, confinement_release=None, bag_coupling=coupling,
+                        residual_tolerance=0.0)
         hist, log = scene.run(5e-4, StepControl(1e-4, 1e-7, 1e-4, grow=1.0))
         out[coupling] = (hist[-1], max(r["iterations"] for r in log.rows))
     (a, it_a), (b, it_b) = out["lagrange"], out["penalty"]
@@ -137,8 +138,13 @@ def test_lagrange_and_lagged_penalty_bag_couplings_agree():
 
 
 def test_confinement_release_ramps_the_confining_pressure_to_zero():
+    import dataclasses
+
+    from soilbag_fenicsx.material import QUARTZ_SAND
+
     sm = build_mesh("rounded", h=0.02)
-    scene = Soilbag(sm, HypoplasticLaw(), p_init=1e4, confinement_release=1e-3)
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0))
+    scene = Soilbag(sm, law, p_init=1e4)       # the default release: over 1 mm
     P = scene.problem
     (load,) = P.pressures
     for lam, expected in ((0.0, 1e4), (5e-4, 5e3), (2e-3, 0.0)):
@@ -155,6 +161,8 @@ def _frictionless_scene(h, p_cut, u2_end, **options):
     from soilbag_fenicsx.material import QUARTZ_SAND
 
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=p_cut))
+    if p_cut == 0:      # the law without cut-off cannot release the confinement
+        options.setdefault("confinement_release", None)
     scene = Soilbag(build_mesh("rounded", h=h), law, p_init=1e4, **options)
     try:
         scene.run(u2_end, step_control())
@@ -169,16 +177,42 @@ def _frictionless_run(h, p_cut, u2_end):
 
 
 def _u2_at_sigma_limit(hist):
-    limit = BagParameters().sigma_limit
-    return next((s.u2 for s in hist if s.sigma_bag >= limit * (1 - 1e-9)), None)
+    from soilbag_fenicsx.soilbag_report import history_limit_u2
+
+    return history_limit_u2(hist, BagParameters().sigma_limit)
+
+
+def _tensile_reaction(scene):
+    """Largest tensile nodal reaction (N/m) of the last increment over all boundary u2
+    dofs on a platen, recomputed from the residual (independent of the history column)."""
+    from dolfinx import fem
+
+    P = scene.problem
+    U2 = P.u_space(1)
+    V2, _ = U2.collapse()
+    w, v = fem.locate_dofs_topological((U2, V2), 1, scene.sm.facet_tags.indices)
+    owned = w < P.w_owned_size
+    w, v = w[owned], v[owned]
+    r = P.residual_at_solution()[w]
+    x2 = V2.tabulate_dof_coordinates()[v, 1]      # the mesh has moved: end positions
+    H = scene.H0 - scene.history[-1].u2
+    top, bottom = np.abs(x2 - H) < 1e-7 * H, np.abs(x2) < 1e-7 * H
+    pulls = np.concatenate([r[top], -r[bottom]])
+    return max(pulls.max(initial=0.0), 0.0)
 
 
 def test_coarse_frictionless_run_reaches_sigma_limit():
     """The whole thesis loading on a 2 cm mesh (252 cells, about 10 s): the bag yields at
     u2 of 1.5-2.2 cm (thesis FE 1.9 cm; measured 1.86 cm here, 1.88 cm at h = 1 cm) and
     then stays at sigma_limit; the platen forces balance throughout."""
-    hist, err = _frictionless_run(0.02, 100.0, 0.022)
+    scene, err = _frictionless_scene(0.02, 100.0, 0.022)
+    hist = scene.history
     assert err is None
+    # every boundary point is a unilateral candidate: no contact reaction pulls, at any
+    # increment, beyond the Newton tolerance (1e-6 F_v); the flats were glued before
+    # (tensile nodal reactions of up to 1.4 kN/m on their ends)
+    assert all(s.contact_tension <= 1e-6 * max(s.F_v, 1.0) for s in hist)
+    assert _tensile_reaction(scene) <= 1e-6 * hist[-1].F_v
     u2_limit = _u2_at_sigma_limit(hist)
     assert u2_limit is not None and 0.015 < u2_limit < 0.022
     after = [s for s in hist if s.u2 >= u2_limit]
@@ -243,7 +277,7 @@ def test_u2_at_sigma_limit_is_interpolated_within_the_increment():
     the increment before, clipped to the increment."""
     from types import SimpleNamespace
 
-    from soilbag_fenicsx.soilbag_report import limit_u2
+    from soilbag_fenicsx.soilbag_report import history_limit_u2 as limit_u2
 
     def hist(*pairs):
         return [SimpleNamespace(u2=u, sigma_bag_max=s) for u, s in pairs]

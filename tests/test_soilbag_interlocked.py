@@ -24,7 +24,7 @@ K0 = 1e2 * BagParameters().E * BagParameters().t        # default rotation penal
 def _scene(**kw):
     return Soilbag(build_mesh("rounded", h=0.02),
                    HypoplasticLaw(settings=IntegratorSettings(polar=True)), p_init=1e4,
-                   interface="interlocked", **kw)
+                   confinement_release=None, interface="interlocked", **kw)
 
 
 def _run(**kw):
@@ -108,4 +108,4 @@ def test_bad_rotation_tie_names_the_argument():
     with pytest.raises(ValueError, match="rotation_tie = 'lagrange' needs interface"):
         Soilbag(build_mesh("rounded", h=0.02),
                 HypoplasticLaw(settings=IntegratorSettings(polar=True)), p_init=1e4,
-                rotation_tie="lagrange")
+                confinement_release=None, rotation_tie="lagrange")

@@ -29,7 +29,7 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from .law_snes import geometry_degree
-
+from .quadrature import boundary_measure
 
 
 def _perimeter_density(du, n, large):
@@ -55,7 +55,7 @@ class UniformTensionBag:
         if coupling not in ("lagrange", "penalty"):
             raise ValueError(f"coupling must be 'lagrange' or 'penalty', got {coupling!r}")
         self.bag = bag
-        self.ds = ds
+        self.ds = ds = boundary_measure(ds)
         self.coupling = coupling
         msh = problem.mesh
         self.comm = msh.comm
@@ -74,7 +74,8 @@ class UniformTensionBag:
         self._c_gamma = fem.Constant(msh, PETSc.ScalarType(self.L0))     # |Gamma_n|
         self._c_T = fem.Constant(msh, PETSc.ScalarType(self.T_n))        # penalty: T fixed
         self._c_omega = fem.Constant(msh, PETSc.ScalarType(1.0))         # |Omega_n|
-        self._area_form = fem.form(fem.Constant(msh, 1.0) * ufl.dx(domain=msh))
+        self._dx = problem.rule.dx
+        self._area_form = fem.form(fem.Constant(msh, 1.0) * self._dx)
         if coupling == "lagrange":
             R = fem.functionspace(msh, basix.ufl.real_element(msh.basix_cell(), (2,)))
             self.R = fem.Function(R, name="bag_T_L")
@@ -93,6 +94,19 @@ class UniformTensionBag:
     def length(self) -> float:
         """L(u) at the current increment iterate (m)."""
         return self.comm.allreduce(fem.assemble_scalar(self._length_form))
+
+    def length_gradient(self, problem):
+        """dL/dw of the current iterate (owned W entries, m per unit of each dof): with
+        the penalty coupling the Jacobian leaves out the rank-one stiffness
+        T_bag'(L) dL x dL in this direction (see the module docstring)."""
+        from dolfinx.fem.petsc import assemble_vector
+
+        dL = ufl.derivative(self._density * self.ds, problem.dw, ufl.TestFunction(problem.W))
+        vec = assemble_vector(fem.form(dL))
+        vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        out = vec.getArray()[: problem.w_owned_size].copy()
+        vec.destroy()
+        return out
 
     def tension_of(self, L):
         return float(self.bag.tension(L, self.L_free, self.eps_p))
@@ -114,10 +128,9 @@ class UniformTensionBag:
             return self._c_T * dL, []
         T, L = self.R[0], self.R[1]
         q = ufl.TestFunction(self.R.function_space)
-        msh = problem.mesh
         k = self.bag.E * self.bag.t / self.L0        # N/m per m: scales the length equation
         Tbag = self.bag.tension(L, self._c_free, self._c_eps_p, ufl.max_value, ufl.min_value)
-        F_R = ((T - Tbag) * q[0] / self._c_omega * ufl.dx(domain=msh)
+        F_R = ((T - Tbag) * q[0] / self._c_omega * self._dx
                + k * (L / self._c_gamma - self._density) * q[1] * self.ds)
         return T * dL, [F_R]
 
@@ -216,7 +229,7 @@ class InterlockedBag:
             raise ValueError(f"rotation_tie must be one of {list(ROTATION_TIES)}, got "
                              f"{rotation_tie!r}")
         self.bag = bag
-        self.ds = ds
+        self.ds = ds = boundary_measure(ds)
         self.rotation_tie = rotation_tie
         msh = problem.mesh
         self.comm = msh.comm

@@ -21,10 +21,7 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from .parallel import global_sum
-
-
-#: Quadrature degree of the penalty integrals (P2 displacements, kinked integrand).
-QUADRATURE_DEGREE = 4
+from .quadrature import boundary_measure
 
 
 class PenaltyPlatens:
@@ -43,10 +40,10 @@ class PenaltyPlatens:
         self._height = height
         msh = problem.mesh
         self.comm = msh.comm
-        # one explicit rule for the residual and the force forms: an estimated degree
-        # would follow whatever the term is merged with, and the kink of <g> would be
-        # sampled differently in the two (measured: a 6.5e-5 force imbalance)
-        self.ds = ds.reconstruct(metadata={"quadrature_degree": QUADRATURE_DEGREE})
+        # one explicit rule for the residual, its Jacobian and the force forms: an
+        # estimated degree would follow whatever the term is merged with, and the kink of
+        # <g> would be sampled differently (measured: a 6.5e-5 force imbalance)
+        self.ds = boundary_measure(ds)
         self._k = fem.Constant(msh, PETSc.ScalarType(k))
         self._H = fem.Constant(msh, PETSc.ScalarType(height(0.0)))
         du = problem._du

@@ -29,7 +29,7 @@ from .kinematics import (WEAK_FORM_COMPONENTS, follower_pressure_work,
                          generalized_strain_increment, stress_vector_work)
 from .law_snes import (DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, geometry_degree,
                        nonlinear_problem)
-from .quadrature import QuadratureRule
+from .quadrature import QuadratureRule, boundary_measure
 
 @dataclass
 class Pressure:
@@ -76,7 +76,9 @@ class CosseratProblem(QuadratureLawProblem):
 
     # ----- set-up ------------------------------------------------------------------------
     def add_pressure(self, p, ds) -> Pressure:
-        load = Pressure(p, ds)
+        """Follower pressure p(lambda) (Pa) on the facets of ``ds``, integrated with the
+        explicit boundary rule (`quadrature.boundary_measure`)."""
+        load = Pressure(p, boundary_measure(ds))
         load.constant = fem.Constant(self.mesh, PETSc.ScalarType(p(0.0)))
         self.pressures.append(load)
         self._snes_problem = None

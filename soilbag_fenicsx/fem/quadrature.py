@@ -13,6 +13,21 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
+#: Quadrature degree of every boundary and coupling form (bag work and perimeter, rotation
+#: tie, follower pressure, penalty contact). Each such form is integrated with this one
+#: explicit rule, in its residual and in its Jacobian alike: UFL estimates a degree from
+#: the integrand, and the derivative of a non-polynomial integrand (|F tau|, atan2, max)
+#: gets a different estimate than the residual, so the assembled Jacobian would not be
+#: the derivative of the assembled residual (measured: 2 % on the corner rows of the
+#: interlocked bag). Degree 4 is a 3-point Gauss rule per facet.
+BOUNDARY_QUADRATURE_DEGREE = 4
+
+
+def boundary_measure(ds, degree: int = BOUNDARY_QUADRATURE_DEGREE):
+    """The ``ds`` Measure (same facets and subdomain data) with the explicit quadrature
+    degree shared by a coupling's residual and Jacobian."""
+    return ds.reconstruct(metadata={"quadrature_degree": degree})
+
 
 class QuadratureRule:
     """The quadrature rule of a mesh and the layout of its owned points."""

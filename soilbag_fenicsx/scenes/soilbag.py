@@ -23,6 +23,17 @@ bag starts stress free (any shape); ``initial="pretensioned"``: the bag carries
 T0 = p_init r, exact for a stadium (r = H0/2) whose semicircles then balance p_init.
 An equilibration increment at u2 = 0 checks it. F_v is the platen reaction.
 
+The start pressure is a numerical device only and must leave no load behind (the thesis
+bag starts stress free; a confinement kept for the whole run raised F_v by 41 % at
+u2 = 2 mm, docs/soilbag.md). The confining pressure is therefore ramped to zero over the
+first ``confinement_release`` of platen travel (1 mm by default), while the platens and
+the bag take the soil over. Releasing it at u2 = 0 with the platens holding does not work:
+the unsupported flat sides then fail actively, the soil flows at vanishing stress and
+the law's stiffness vanishes with it (measured: Newton and the point integrator fail
+below about 50-65 Pa of confinement at h = 1 cm). What the start pressure still changes
+is the soil's own stiffness, which grows with pressure (barotropy): see docs/soilbag.md
+for F_v against p_init.
+
 Newton stops when the residual norm (N/m) is below ``residual_tolerance`` times the
 platen force F_v of the last converged increment (or 1e-9 E t of the bag, whichever is
 larger), or below snes_rtol times the first residual. A tight absolute tolerance cannot
@@ -49,6 +60,7 @@ from ..fem.problem import CosseratProblem
 from ..fem.stepping import StepControl, StepLog, StepperState, run_steps
 from ..material.truss import BagParameters
 
+DEFAULT_CONFINEMENT_RELEASE = 1.0e-3   # m of platen travel (see the module docstring)
 DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 1.4 % of 0.25 mm steps
                           # over the run, 1 mm steps cost 6 % (docs/accuracy.md)
 
@@ -60,8 +72,9 @@ def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX) -> StepControl:
 
 
 HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top",
-                   "contact_bottom", "L", "dL_over_L0", "T", "T_over_T_limit", "sigma_bag",
-                   "sigma_bag_min", "sigma_bag_max", "dV_over_V0", "iterations", "seconds")
+                   "contact_bottom", "contact_tension", "L", "dL_over_L0", "T",
+                   "T_over_T_limit", "sigma_bag", "sigma_bag_min", "sigma_bag_max",
+                   "dV_over_V0", "iterations", "seconds")
 
 
 @dataclass
@@ -75,6 +88,7 @@ class SoilbagState:
     p_v_bottom: float
     contact_top: float    # contact widths (m)
     contact_bottom: float
+    contact_tension: float  # largest tensile nodal contact reaction (N/m); zero if sound
     L: float
     dL_over_L0: float
     T: float              # uniform tension, or its mean along the bag (interlocked)
@@ -103,7 +117,9 @@ class Soilbag:
                 for a frictionless interface, which has no rotation tie
     confinement_release
                 platen displacement (m) over which the confining pressure of the
-                "confined" initial state is ramped linearly to zero (None: kept)
+                "confined" initial state is ramped linearly to zero (default 1 mm, see
+                the module docstring); None keeps it for the whole run (a comparison
+                only: it loads the bag)
     contact     "vi" (SNES VI bounds) or "penalty" (``contact_penalty`` Pa/m)
     residual_tolerance
                 Newton's absolute residual tolerance relative to the platen force
@@ -112,7 +128,8 @@ class Soilbag:
 
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
-                 rotation_penalty=None, rotation_tie=None, confinement_release=None,
+                 rotation_penalty=None, rotation_tie=None,
+                 confinement_release=DEFAULT_CONFINEMENT_RELEASE,
                  contact="vi", contact_penalty=1.0e12, residual_tolerance=1.0e-6,
                  large=True, u_degree=2, w_degree=1, quad_degree=2, petsc_options=None):
         if p_init < 0:
@@ -145,14 +162,23 @@ class Soilbag:
         if initial == "pretensioned" and not math.isclose(sm.r, sm.H0 / 2):
             raise ValueError("initial='pretensioned' is an equilibrium only for a stadium "
                              "(r = H0/2); use 'confined'")
-        if initial == "confined" and p_init > 0:
+        if confinement_release is not None and not confinement_release > 0:
+            raise ValueError(f"confinement_release must be > 0 (m) or None, got "
+                             f"{confinement_release}")
+        if (initial == "confined" and p_init > 0 and confinement_release is not None
+                and hasattr(law, "params") and not p_cut > 0):
+            # released, the confinement leaves the unsupported flat sides at zero stress,
+            # where a law without a tension cut-off is singular (the run stops there)
+            raise ValueError("confinement_release needs a law with a tension cut-off "
+                             "(p_cut > 0); with p_cut = 0 keep the confinement "
+                             "(confinement_release=None)")
+        self.confinement_release = confinement_release
+        self.history: list[SoilbagState] = []
+        self._p_confine = p_init if initial == "confined" else 0.0
+        if self._p_confine > 0:
             # a uniform tension cannot balance -p_init on flat sides: a confining pressure
             # p_init on the bag holds it, and the bag starts stress free
-            if confinement_release is None:
-                P.add_pressure(lambda lam: p_init, sm.ds("bag"))
-            else:
-                P.add_pressure(lambda lam: p_init * max(0.0, 1.0 - lam / confinement_release),
-                               sm.ds("bag"))
+            P.add_pressure(self._confinement_at, sm.ds("bag"))
         T0 = p_init * sm.r if initial == "pretensioned" else 0.0
         if interface == "frictionless":
             if rotation_tie is not None:
@@ -169,25 +195,16 @@ class Soilbag:
             raise ValueError(f"interface must be 'frictionless' or 'interlocked', got "
                              f"{interface!r}")
         U1, U2 = P.u_space(0), P.u_space(1)
-        # the flat top and bottom stay on the platens during compression: u2 prescribed
-        # there (frictionless: u1 free); the VI bounds act on the rest of the boundary,
-        # where the corners roll onto the platens. This keeps the rigid-body modes out
-        # whatever the active set (at an exact equilibrium the VI solver sees zero
-        # contact forces). u1 = 0 at the bottom-centre vertex removes the sliding mode.
-        ft = sm.facet_tags
-        flats = {name: ft.find(sm.tags[name]) for name in ("bag_bottom_flat", "bag_top_flat")}
-        self._flat_dofs = {name: fem.locate_dofs_topological(U2, 1, f)
-                           for name, f in flats.items()}
-        P.add_bc(U2, self._flat_dofs["bag_bottom_flat"])
-        P.add_bc(U2, self._flat_dofs["bag_top_flat"], rate=-1.0)
+        # every boundary point is a unilateral contact candidate of both platens, the
+        # flats included: the soil may lift off anywhere, and a contact reaction is never
+        # tensile. u1 = 0 at the bottom-centre vertex removes the horizontal sliding mode;
+        # the vertical translation is held by the two platens (the predictor of every
+        # increment puts both in contact).
         pin = sm.vertex_tags.find(sm.tags["bottom_centre"])
         P.add_bc(U1, fem.locate_dofs_topological(U1, 0, pin))
         V2, _ = U2.collapse()
-        curved = np.setdiff1d(ft.indices, np.concatenate(list(flats.values())))
-        w_dofs, v_dofs = fem.locate_dofs_topological((U2, V2), 1, curved)
-        # the vertices where a flat meets a corner belong to both: they are prescribed
-        prescribed = np.concatenate(list(self._flat_dofs.values()))
-        owned = (w_dofs < P.w_owned_size) & ~np.isin(w_dofs, prescribed)
+        w_dofs, v_dofs = fem.locate_dofs_topological((U2, V2), 1, sm.facet_tags.indices)
+        owned = w_dofs < P.w_owned_size
         self._contact_w = w_dofs[owned]
         self._contact_v = v_dofs[owned]
         self._V2 = V2
@@ -195,13 +212,18 @@ class Soilbag:
             P.bounds = self._bounds
             self.platens = None
         elif contact == "penalty":
-            curved_tags = tuple(t for t in sm.tags["bag"] if t not in sm.tags["bag_flats"])
-            self.platens = PenaltyPlatens(P, sm.ds(curved_tags), lambda lam: self.H0 - lam,
+            self.platens = PenaltyPlatens(P, sm.ds("bag"), lambda lam: self.H0 - lam,
                                           contact_penalty)
         else:
             raise ValueError(f"contact must be 'vi' or 'penalty', got {contact!r}")
         self.V0 = sm.area()
-        self.history: list[SoilbagState] = []
+
+    def _confinement_at(self, lam):
+        """Confining pressure (Pa) on the bag at the platen displacement lam (m)."""
+        rel = self.confinement_release
+        if rel is None:
+            return self._p_confine
+        return self._p_confine * max(0.0, 1.0 - lam / rel)
 
     def _absolute_tolerance(self):
         """SNES atol of the next increment (N/m), see the module docstring."""
@@ -209,15 +231,6 @@ class Soilbag:
         return max(self.residual_tolerance * F_v, self._atol_floor)
 
     # -- platen contact ------------------------------------------------------------------
-    def _dof_x(self, w_dofs):
-        """x1 of W dofs of u2 (current mesh)."""
-        U2 = self.problem.u_space(1)
-        V2, dofs = U2.collapse()
-        dofs = np.ravel(dofs)
-        where = {d: i for i, d in enumerate(dofs)}
-        X = V2.tabulate_dof_coordinates()
-        return np.array([X[where[d], 0] for d in w_dofs])
-
     def _heights(self):
         """Current x1, x2 of the boundary u2 dofs (the mesh has moved to x_n)."""
         X = self._V2.tabulate_dof_coordinates()[self._contact_v]
@@ -235,31 +248,28 @@ class Soilbag:
         return lo, hi
 
     def _contact_forces(self, lam):
-        """Platen forces (N/m, compression positive) and contact widths from the residual
-        on the bounded dofs that sit on a platen."""
+        """Platen forces (N/m, compression positive), contact widths (m) and the largest
+        tensile nodal contact reaction (N/m, zero for a sound contact) of the current
+        iterate, from the residual on the boundary dofs that sit on a platen (VI) or from
+        the penalty pressure."""
         P = self.problem
-        r = P.residual_at_solution()
         x, y = self._heights()
-        du2 = P.dw.x.array[self._contact_w]
-        nw = P.w_owned_size
-        flat_top = self._flat_dofs["bag_top_flat"]
-        flat_bot = self._flat_dofs["bag_bottom_flat"]
-        flat_top, flat_bot = flat_top[flat_top < nw], flat_bot[flat_bot < nw]
-        if self.platens is None:       # VI: reactions on the dofs at the bounds
+        x2 = y + P.dw.x.array[self._contact_w]
+        if self.platens is None:       # VI: the reactions on the dofs at the bounds
+            r = P.residual_at_solution()[self._contact_w]
             tol = 1e-7 * self.H0
-            top = np.abs(y + du2 - (self.H0 - lam)) < tol
-            bot = np.abs(y + du2) < tol
-            rc = r[self._contact_w]
-            curved_top = -global_sum(self.comm, rc[top].sum())
-            curved_bot = global_sum(self.comm, rc[bot].sum())
-        else:                          # penalty: k <g> on every dof it reaches (the
-            top = y + du2 - (self.H0 - lam) > 0.0     # flats' reactions exclude it)
-            bot = y + du2 < 0.0
-            curved_top, curved_bot = self.platens.forces()
-        F_top = curved_top - global_sum(self.comm, r[flat_top].sum())
-        F_bot = curved_bot + global_sum(self.comm, r[flat_bot].sum())
-        xt = np.concatenate([x[top], self._dof_x(flat_top)])
-        xb = np.concatenate([x[bot], self._dof_x(flat_bot)])
+            top = np.abs(x2 - (self.H0 - lam)) < tol
+            bot = np.abs(x2) < tol
+            # the platen pushes down on the top (r < 0) and up on the bottom (r > 0)
+            F_top = -global_sum(self.comm, r[top].sum())
+            F_bot = global_sum(self.comm, r[bot].sum())
+            pulls = np.concatenate([r[top], -r[bot]])
+            tension = global_max(self.comm, pulls.max() if pulls.size else 0.0)
+        else:                          # penalty: k <g> >= 0 wherever it acts
+            top = x2 - (self.H0 - lam) > 0.0
+            bot = x2 < 0.0
+            F_top, F_bot = self.platens.forces()
+            tension = 0.0
 
         def width(xs):
             big = 1e30
@@ -267,7 +277,7 @@ class Soilbag:
             lo_ = global_min(self.comm, xs.min() if xs.size else big)
             return max(hi_ - lo_, 0.0)
 
-        return F_top, F_bot, width(xt), width(xb)
+        return F_top, F_bot, width(x[top]), width(x[bot]), max(tension, 0.0)
 
     def _predictor(self, lam0, dlam):
         """Homogeneous compression du2 = -dlam x2 / H, du1 = 0 as the first Newton guess:
@@ -287,13 +297,13 @@ class Soilbag:
         self._contact = self._contact_forces(lam)
 
     def _record(self, lam, rec):
-        F_top, F_bot, w_top, w_bot = self._contact
+        F_top, F_bot, w_top, w_bot, tension = self._contact
         b = self.bag.state()
         st = SoilbagState(
             u2=lam, F_v=F_top, F_v_bottom=F_bot,
             p_v=F_top / w_top if w_top > 0 else math.nan,
             p_v_bottom=F_bot / w_bot if w_bot > 0 else math.nan,
-            contact_top=w_top, contact_bottom=w_bot, L=b["L"], dL_over_L0=b["dL_over_L0"],
+            contact_top=w_top, contact_bottom=w_bot, contact_tension=tension, L=b["L"], dL_over_L0=b["dL_over_L0"],
             T=b["T"], T_over_T_limit=b["T_over_T_limit"], sigma_bag=b["sigma_bag"],
             sigma_bag_min=b["sigma_bag_min"], sigma_bag_max=b["sigma_bag_max"],
             dV_over_V0=self.sm.area() / self.V0 - 1.0, iterations=rec.iterations,

@@ -26,7 +26,7 @@ def run(comm=MPI.COMM_WORLD):
     """Initial cell means of e in the soilbag, by input cell index, and the column's
     quadrature-point void ratios sorted by x2 (gathered on every rank)."""
     sm = build_mesh("rounded", h=0.02, comm=comm)
-    scene = Soilbag(sm, HypoplasticLaw(), e0=FIELD, p_init=1e4)
+    scene = Soilbag(sm, HypoplasticLaw(), e0=FIELD, p_init=1e4, confinement_release=None)
     P = scene.problem
     n_local = P.rule.cells.size
     original = np.asarray(sm.mesh.topology.original_cell_index)[:n_local]

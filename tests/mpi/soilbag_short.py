@@ -20,7 +20,7 @@ from mpi_run import print_result  # noqa: E402
 def run(**scene):
     sm = build_mesh("rounded", h=0.02)
     fe = Soilbag(sm, HypoplasticLaw(settings=IntegratorSettings(polar=True)), p_init=1e4,
-                 **scene)
+                 confinement_release=None, **scene)
     hist, log = fe.run(0.001, StepControl(2.5e-4, 1e-6, 2.5e-4))
     return {k: v for k, v in hist[-1].__dict__.items() if k not in ("seconds",)} | {
         "ranks": MPI.COMM_WORLD.size, "iterations": [r["iterations"] for r in log.rows],
