@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hypoplastic_reference import integrate_path, to_kernel_layout
+from tangent_blocks import KERNEL_BLOCKS, KERNEL_SPIN_BLOCKS, assert_blocks_close
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticParameters, IntegratorSettings,
                                       update, update_plane_strain)
 from soilbag_fenicsx.material.hypoplastic import (E_ABOVE_EI, E_BELOW_ED, NOT_FINITE, OK,
@@ -15,6 +16,10 @@ P0 = 100e3
 S_ISO = np.array([-P0, -P0, -P0, 0, 0, 0, 0.0])
 S_SHEARED = np.array([-150e3, -90e3, -110e3, 25e3, 18e3, 3.0, -2.0])   # m in N/m
 D_POLAR = np.array([-1.0e-4, 0.6e-4, 0.0, 0.4e-4, -0.2e-4, 0.05, -0.08])  # k in 1/m
+#: The non-polar law has no couple stress and ignores the curvature: these blocks of its
+#: tangent are exactly zero, in the kernel and in the differences of the update alike.
+NON_POLAR_ZERO = {"dsigma/dkappa (Pa m)": 0.0, "dmu/deps (N/m)": 0.0, "dmu/dkappa (N)": 0.0}
+NON_POLAR_SPIN_ZERO = {"dmu/dW (N/m)": 0.0}
 
 
 @pytest.mark.parametrize("name,value", [
@@ -61,16 +66,24 @@ def _central_difference_tangent(S, e, D, dW, settings, h=1e-9, params=QUARTZ_SAN
 @pytest.mark.parametrize("scheme", ["rk23", "theta"])
 @pytest.mark.parametrize("polar", [True, False])
 def test_consistent_tangent_matches_finite_differences(scheme, polar):
+    """Every block of dS/dD and dS/d(dW) against central differences of the same update.
+
+    The reference uses the settings of the update itself: the consistent tangent is the
+    derivative of the discrete algorithm, not of the exact solution (against an update
+    with tol = 1e-12 the rk23 blocks dsigma/dkappa and dmu/deps differ by 2e-4 and 9e-4
+    of their size: the integration error at the default tol = 1e-4). Measured block
+    errors <= 6e-9 for dS/dD and <= 7e-7 for dS/d(dW) (the kernel differences the
+    rotation with a step of 1e-6 rad)."""
     settings = IntegratorSettings(scheme=scheme, polar=polar)
     S = S_SHEARED if polar else np.r_[S_SHEARED[:3], 21.5e3, 21.5e3, 0, 0]
     D, dW = D_POLAR, 2e-5
     res = update(S, 0.62, D, dW, settings=settings)
-    assert res.ok
-    tight = dataclasses.replace(settings, tol=1e-12, eps_tol=1e-13)
-    C_fd, cw_fd = _central_difference_tangent(S, 0.62, D, dW, tight)
-    scale = np.abs(C_fd).max()
-    assert np.abs(res.C[0] - C_fd).max() / scale < 1e-4
-    assert np.abs(res.C_spin[0] - cw_fd).max() / np.abs(cw_fd).max() < 1e-4
+    assert res.ok and res.substeps[0] == 1
+    C_fd, cw_fd = _central_difference_tangent(S, 0.62, D, dW, settings)
+    assert_blocks_close(res.C[0], C_fd, KERNEL_BLOCKS, 1e-7,
+                        zero=None if polar else NON_POLAR_ZERO)
+    assert_blocks_close(res.C_spin[0], cw_fd, KERNEL_SPIN_BLOCKS, 1e-5,
+                        zero=None if polar else NON_POLAR_SPIN_ZERO)
 
 
 def test_plane_strain_tangent_is_the_weak_form_block():
@@ -86,15 +99,16 @@ def test_tangent_at_zero_increment_is_finite_linear_part():
     res = update(S_SHEARED, 0.62, np.zeros(7), 0.0)
     assert res.ok and np.all(np.isfinite(res.C))
     np.testing.assert_array_equal(res.S[0], S_SHEARED)
-    # the linear part is the mean of the one-sided derivatives +/- of the update
-    h = 1e-8
-    for j in (0, 3):
+    # the linear part is the mean of the one-sided derivatives +/- of the update; the
+    # mean keeps an O(h) error of the |D| D terms (measured <= 6e-7 of each block at h = 1e-9)
+    M = np.zeros((7, 7))
+    for j in range(7):
         d = np.zeros(7)
-        d[j] = h
+        d[j] = h = 1e-9 if j < 5 else 1e-9 / QUARTZ_SAND.d50
         plus = (update(S_SHEARED, 0.62, d, tangent=False).S[0] - S_SHEARED) / h
         minus = (S_SHEARED - update(S_SHEARED, 0.62, -d, tangent=False).S[0]) / h
-        np.testing.assert_allclose(res.C[0][:, j], 0.5 * (plus + minus), rtol=1e-5,
-                                   atol=1e-6 * np.abs(res.C[0]).max())
+        M[:, j] = 0.5 * (plus + minus)
+    assert_blocks_close(res.C[0], M, KERNEL_BLOCKS, 5e-6)
 
 
 def test_rigid_rotation_keeps_invariants():
@@ -222,7 +236,7 @@ def test_stiffness_floor_is_off_by_default_and_exact_in_its_jacobian():
     # tiny perturbations do not switch it (a tight tolerance would, at these low stresses)
     C_fd, _ = _central_difference_tangent(low, 0.62, D, 0.0, IntegratorSettings(), h=1e-10,
                                           params=floored_params)
-    assert np.abs(floored.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
+    assert_blocks_close(floored.C[0], C_fd, KERNEL_BLOCKS, 1e-7)    # measured <= 1.2e-9
 
 
 @pytest.mark.parametrize("scale", [1.0, 30.0, 300.0])
@@ -242,7 +256,7 @@ def test_tangent_exact_when_the_update_takes_several_substeps(scale):
         dm[j] -= h * sc
         C[:, j] = (update(S_SHEARED, 0.62, dp, tangent=False).S[0]
                    - update(S_SHEARED, 0.62, dm, tangent=False).S[0]) / (2 * h * sc)
-    assert np.abs(res.C[0] - C).max() / np.abs(C).max() < 1e-6, res.substeps
+    assert_blocks_close(res.C[0], C, KERNEL_BLOCKS, 1e-6)    # measured <= 1e-7
 
 
 # ---- tension cut-off (HypoplasticParameters.p_cut) ----
@@ -284,7 +298,7 @@ def test_compression_from_the_apex_follows_the_law_with_a_consistent_tangent():
     assert np.array_equal(cut.S, plain.S)
     C_fd, _ = _central_difference_tangent(apex, 0.6, D, 0.0, IntegratorSettings(), h=1e-10,
                                           params=CUT)
-    assert np.abs(cut.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
+    assert_blocks_close(cut.C[0], C_fd, KERNEL_BLOCKS, 1e-7)    # measured <= 1.2e-8
 
 
 def test_dense_point_opened_to_the_apex_stays_admissible():
@@ -305,7 +319,10 @@ def test_dense_point_opened_to_the_apex_stays_admissible():
     assert dense.ok
     C_fd, _ = _central_difference_tangent(S_dense, 0.503, D_small, 0.0, IntegratorSettings(),
                                           h=1e-10, params=CUT)
-    assert np.abs(dense.C[0] - C_fd).max() / np.abs(C_fd).max() < 1e-4
+    # mu = 0 and no curvature increment: mu stays 0 and sigma is even in kappa, so these
+    # blocks are zero; the floor is the round-off of the differences, eps |S| / (2 h d50)
+    zero = {"dsigma/dkappa (Pa m)": 1e-9, "dmu/deps (N/m)": 1e-9}
+    assert_blocks_close(dense.C[0], C_fd, KERNEL_BLOCKS, 1e-7, zero=zero)   # measured 2e-10
 
 
 def test_cutoff_needs_the_rk23_scheme():
