@@ -133,13 +133,14 @@ def profile_law_parts(problem, law, repeat: int = 5) -> dict:
     D[:, PLANE_STRAIN_INDEX] = dE
     p, st = law.params.packed(), law.settings.packed()
     bufs = dict(S_out=np.empty_like(S), e_out=np.empty(n), C=np.empty((n, 7, 7)),
-                cw=np.empty((n, 7)), status=np.empty(n, np.int64), nsub=np.empty(n, np.int64))
+                cw=np.empty((n, 7)), status=np.empty(n, np.int64), nsub=np.empty(n, np.int64),
+                below_e_d=np.empty(n, np.bool_))
     f = problem.C_q
     bs = f.function_space.dofmap.bs
 
     def raw_kernel():
         update_points(S, e, D, dW, p, st, True, bufs["S_out"], bufs["e_out"], bufs["C"],
-                      bufs["cw"], bufs["status"], bufs["nsub"])
+                      bufs["cw"], bufs["status"], bufs["nsub"], bufs["below_e_d"])
 
     def set_only():   # the fancy-indexed assignment of rule.write, without the scatter
         f.x.array.reshape(-1, bs)[rule._dofs(f)] = C36

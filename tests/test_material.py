@@ -9,8 +9,8 @@ from hypoplastic_reference import integrate_path, to_kernel_layout
 from tangent_blocks import KERNEL_BLOCKS, KERNEL_SPIN_BLOCKS, assert_blocks_close
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticParameters, IntegratorSettings,
                                       update, update_plane_strain)
-from soilbag_fenicsx.material.hypoplastic import (E_ABOVE_EI, E_BELOW_ED, NOT_FINITE, OK,
-                                                  TENSION)
+from soilbag_fenicsx.material.hypoplastic import (DENSE_CUTOFF_FACTOR, E_ABOVE_EI, E_BELOW_ED,
+                                                  NOT_FINITE, OK, TENSION)
 
 P0 = 100e3
 S_ISO = np.array([-P0, -P0, -P0, 0, 0, 0, 0.0])
@@ -301,28 +301,65 @@ def test_compression_from_the_apex_follows_the_law_with_a_consistent_tangent():
     assert_blocks_close(cut.C[0], C_fd, KERNEL_BLOCKS, 1e-7)    # measured <= 1.2e-8
 
 
-def test_dense_point_opened_to_the_apex_stays_admissible():
-    """Regression (issue 8): a point just denser than e_d(p_cut) but admissible at 2 kPa
-    (e_d = 0.502), pulled apart. The rates failed with E_BELOW_ED on the way
-    (e_d(100 Pa) = 0.5075 > e), which stopped the soilbag studies of docs/stability.md at
-    small load steps. With the cut-off on, f_d = 0 below e_d and the update goes on; the
-    law as written still reports E_BELOW_ED."""
+def test_dense_point_opened_to_the_apex_is_accepted_only_near_it():
+    """A point admissible at 2 kPa (e_d = 0.502) pulled apart: e_d(p) rises faster than e
+    as p drops. With the cut-off on, f_d = 0 below e_d only up to DENSE_CUTOFF_FACTOR
+    p_cut = 1 kPa: e = 0.505 crosses e_d(p) at 610 Pa and is accepted (and flagged);
+    e = 0.503 crosses it at 1.42 kPa and is reported, as by the law as written."""
     S = np.array([-2e3, -2e3, -2e3, 0, 0, 0, 0])
     D = np.array([0.0, 3e-3, 0, 0, 0, 0, 0])
-    res = update(S, 0.503, D, 0.0, params=CUT)
+    res = update(S, 0.505, D, 0.0, params=CUT)
     assert res.ok and -res.S[0, :3].sum() / 3 < 300.0       # unloaded from 2 kPa
+    assert res.below_e_d[0] and res.n_below_e_d == 1
+    assert update(S, 0.503, D, 0.0, params=CUT).status[0] == E_BELOW_ED
     assert update(S, 0.503, D, 0.0).status[0] == E_BELOW_ED
     # below e_d the tangent is still the derivative of the update (f_d = 0 there)
     S_dense = np.array([-3e2, -4e2, -3.5e2, 20.0, 20.0, 0.0, 0.0])
     D_small = np.array([-1e-5, 2e-5, 0.0, 1e-5, 1e-5, 0.0, 0.0])
     dense = update(S_dense, 0.503, D_small, 0.0, params=CUT)
-    assert dense.ok
+    assert dense.ok and dense.below_e_d[0]
     C_fd, _ = _central_difference_tangent(S_dense, 0.503, D_small, 0.0, IntegratorSettings(),
                                           h=1e-10, params=CUT)
     # mu = 0 and no curvature increment: mu stays 0 and sigma is even in kappa, so these
     # blocks are zero; the floor is the round-off of the differences, eps |S| / (2 h d50)
     zero = {"dsigma/dkappa (Pa m)": 1e-9, "dmu/deps (N/m)": 1e-9}
     assert_blocks_close(dense.C[0], C_fd, KERNEL_BLOCKS, 1e-7, zero=zero)   # measured 2e-10
+
+
+def _iso(p):
+    return np.array([-p, -p, -p, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_dense_state_far_from_the_apex_is_reported_with_the_cutoff_on():
+    """e < e_d(p) at 500 kPa (e_d = 0.441) and just above DENSE_CUTOFF_FACTOR p_cut: the
+    cut-off does not make these admissible; a state given and a state reached both fail."""
+    p_edge = 1.2 * DENSE_CUTOFF_FACTOR * CUT.p_cut
+    assert 0.43 < CUT.limit_void_ratios(-3 * 500e3)[2] and 0.45 < CUT.limit_void_ratios(-3 * p_edge)[2]
+    S = np.vstack([_iso(500e3), _iso(p_edge), _iso(500e3)])
+    D = np.vstack([np.zeros(7), np.zeros(7), 1e-4 * np.r_[-1, 0.5, 0, 0.3, 0.3, 0, 0]])
+    res = update(S, [0.43, 0.45, 0.43], D, 0.0, params=CUT)
+    assert np.all(res.status == E_BELOW_ED) and not res.ok
+    assert [i for i, _ in res.failures()] == [0, 1, 2]
+    assert res.n_below_e_d == 0
+    # a point admissible at 500 kPa (e = 0.445) that an extension takes below e_d
+    reached = update(_iso(500e3), 0.445, 1e-3 * np.r_[1, 1, 1, 0, 0, 0, 0], 0.0, params=CUT)
+    assert reached.status[0] == E_BELOW_ED
+
+
+def test_dense_state_near_the_apex_is_accepted_and_counted():
+    """e < e_d(p) at p = 2 p_cut and 0.9 DENSE_CUTOFF_FACTOR p_cut: admissible with f_d = 0
+    and flagged in PointUpdate.below_e_d; the admissible point next to them is not."""
+    p_near = 0.9 * DENSE_CUTOFF_FACTOR * CUT.p_cut
+    S = np.vstack([_iso(2 * CUT.p_cut), _iso(p_near), _iso(100e3), _iso(500e3)])
+    e = [0.45, 0.45, 0.6, 0.43]
+    D = np.zeros((4, 7))
+    D[0] = 1e-6 * np.r_[-1, 0.5, 0, 0.3, 0.3, 100.0, 0]        # stays below 10 p_cut
+    res = update(S, e, D, 0.0, params=CUT)
+    assert list(res.status) == [OK, OK, OK, E_BELOW_ED]
+    assert list(res.below_e_d) == [True, True, False, False] and res.n_below_e_d == 2
+    assert -res.S[0, :3].sum() / 3 < DENSE_CUTOFF_FACTOR * CUT.p_cut
+    # the law as written (p_cut = 0) reports every state below e_d
+    assert list(update(S, e, D, 0.0).status) == [E_BELOW_ED, E_BELOW_ED, OK, E_BELOW_ED]
 
 
 def test_cutoff_needs_the_rk23_scheme():

@@ -42,15 +42,33 @@ STATUS_MESSAGES = {
 #: Relative slack on e_i and e_d that absorbs round-off of a state lying on a bound.
 BOUND_SLACK = 1.0e-9
 
-@numba.njit(cache=True, inline="always")
-def _void_ratio_status(e, g, p):
-    """E_BELOW_ED / E_ABOVE_EI / OK for e against e_d0 g and e_i0 g (Eq. 2.41).
+#: With the tension cut-off on, a state denser than e_d(p) (Eq. 2.41) is accepted with
+#: f_d = 0 only at a mean pressure p <= DENSE_CUTOFF_FACTOR * p_cut. Such states are made
+#: by the cut-off itself: near the apex sigma = -p_cut 1 the void ratio changes with
+#: little or no stress (Eq. 2.70), while e_d(p) rises towards e_d0 as p drops. Ten times
+#: p_cut keeps the neighbourhood of the apex and nothing else: a state below e_d at a
+#: larger pressure is not a cut-off artefact and is reported as E_BELOW_ED.
+DENSE_CUTOFF_FACTOR = 10.0
 
-    With the tension cut-off on (p_cut > 0) a state denser than e_d is admissible: a
-    point compacted below e_d0 and then unloaded towards zero stress crosses e_d(p),
-    which rises as p drops; there f_d of Eq. 2.40 is taken as 0 (e clipped at e_d)."""
+#: Internal code of `_void_ratio_status`: denser than e_d, accepted near the apex.
+_BELOW_ED_ACCEPTED = -1
+
+#: Row of the rate work array ``w`` of `objective_rate`: w[W_BELOW_ED, 0] is set to 1.0
+#: when the rate was evaluated at an accepted state below e_d (never cleared there).
+W_BELOW_ED = 15
+
+
+@numba.njit(cache=True, inline="always")
+def _void_ratio_status(e, g, tr, p):
+    """E_BELOW_ED / E_ABOVE_EI / OK for e against e_d0 g and e_i0 g (Eq. 2.41), tr (Pa).
+
+    With the tension cut-off on (p_cut > 0) a state denser than e_d at a mean pressure
+    -tr/3 <= DENSE_CUTOFF_FACTOR p_cut returns _BELOW_ED_ACCEPTED: it is admissible with
+    f_d of Eq. 2.40 taken as 0 (e clipped at e_d). With p_cut = 0 it is E_BELOW_ED."""
     if e < p[P_ED0] * g * (1.0 - BOUND_SLACK):
-        return OK if p[P_PCUT] > 0.0 else E_BELOW_ED
+        if -tr <= 3.0 * DENSE_CUTOFF_FACTOR * p[P_PCUT]:
+            return _BELOW_ED_ACCEPTED
+        return E_BELOW_ED
     if e > p[P_EI0] * g * (1.0 + BOUND_SLACK):
         return E_ABOVE_EI
     return OK
@@ -78,12 +96,14 @@ def _stress_status(S, e):
 def admissibility(S, e, p):
     """Status of the state (S, e): OK, TENSION, E_BELOW_ED, E_ABOVE_EI or NOT_FINITE.
 
-    Admissible: tr(sigma) < 0 and e_d <= e <= e_i with Eq. 2.41 at the current pressure.
+    Admissible: tr(sigma) < 0 and e_d <= e <= e_i with Eq. 2.41 at the current pressure;
+    with the tension cut-off also e < e_d near the apex (see DENSE_CUTOFF_FACTOR).
     """
     status, tr = _stress_status(S, e)
     if status != OK:
         return status
-    return _void_ratio_status(e, math.exp(-((-tr / p[P_HS]) ** p[P_N])), p)
+    status = _void_ratio_status(e, math.exp(-((-tr / p[P_HS]) ** p[P_N])), tr, p)
+    return OK if status == _BELOW_ED_ACCEPTED else status
 
 
 _DIAG = np.array([1.0, 1.0, 1.0, 0.0, 0.0])
@@ -104,7 +124,8 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
 
     If ``want_jac``, ``jac`` (7, 15) receives the exact partial derivatives of ``out``
     with respect to S (columns 0-6), e (7) and D (8-14), for D != 0 (the rate is not
-    differentiable in D at D = 0). ``w`` is a (16, 8) work array.
+    differentiable in D at D = 0). ``w`` is a (16, 8) work array; at a state below e_d
+    accepted near the cut-off apex (f_d = 0) w[W_BELOW_ED, 0] is set to 1.0.
     """
     d50 = p[P_D50]
     am = p[P_AM]
@@ -117,8 +138,10 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     pr = -tr / p[P_HS]
     prn = pr ** nn
     g = math.exp(-prn)
-    status = _void_ratio_status(e, g, p)
-    if status != OK:
+    status = _void_ratio_status(e, g, tr, p)
+    if status == _BELOW_ED_ACCEPTED:
+        w[W_BELOW_ED, 0] = 1.0
+    elif status != OK:
         return status
     ei, ec, ed = p[P_EI0] * g, p[P_EC0] * g, p[P_ED0] * g
 
@@ -157,7 +180,7 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     floored = pr < p[P_PRMIN]        # optional stiffness floor (p_min), off by default
     barotropy = p[P_PRMIN] ** (1.0 - nn) if floored else pr / prn
     fs = (ei / e) ** beta * p[P_HS] * (1.0 + ei) / (nn * p[P_HI] * hh * ei) * barotropy
-    fd = (max(e - ed, 0.0) / (ec - ed)) ** alpha    # 0 below e_d (cut-off on only)
+    fd = (max(e - ed, 0.0) / (ec - ed)) ** alpha    # 0 below e_d (near the apex only)
 
     norm2 = ks1 * ks1 + ks2 * ks2
     inner = mh1 * ks1 + mh2 * ks2

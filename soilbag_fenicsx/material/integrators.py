@@ -32,7 +32,9 @@ apex does not depend on the increment). If the rate at the apex still opens the 
 integration continues from the apex. A stress-free point looser than e_i (Eq. 2.41 at
 p_cut) has no grain contact: it stays at the apex until compaction brings e back to e_i,
 and the law resumes from there (the tangent ignores the dependence of that re-contact
-time on the increment).
+time on the increment). A state denser than e_d(p) is accepted with f_d = 0 only near the
+apex, at a mean pressure up to `hypoplastic.DENSE_CUTOFF_FACTOR` p_cut; the update flags
+the points where that happened. Farther from the apex it is the failure E_BELOW_ED.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ import numba
 import numpy as np
 
 from .hypoplastic import (BOUND_SLACK, E_ABOVE_EI, JAC_COLS, JAC_D, JAC_E, NOT_FINITE, OK,
-                          SUBSTEP_CAP, SUBSTEP_FAILURE, TENSION, admissibility,
+                          SUBSTEP_CAP, SUBSTEP_FAILURE, TENSION, W_BELOW_ED, admissibility,
                           objective_rate, rotate_state)
 from .parameters import (I_ATOL, I_EPS_TIME, I_EPS_TOL, I_MAX_SUB, I_NITER, I_POLAR,
                          I_SCHEME, I_THETA, I_TOL, P_D50, P_EI0, P_HS, P_N, P_PCUT)
@@ -363,14 +365,18 @@ def _half_spin_derivative(S, dW, out, rp, rm):
 
 @numba.njit(cache=True)
 def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj, wt):
-    """Update one material point; returns (status, e_end, n_substeps).
+    """Update one material point; returns (status, e_end, n_substeps, below_e_d).
 
     S (7,), D (7,), dW: see module docstring. On success S_out holds the end state and, if
     ``want_tangent``, C_out (7, 7) = dS_end/dD and cw_out (7,) = dS_end/d(dW).
     The spin is applied symmetrically, half before and half after the integration of the
     rates (second order in the spin increment, exactly objective).
+    ``below_e_d`` is True if a rate was evaluated at a state denser than e_d(p) that the
+    tension cut-off accepts with f_d = 0 (mean pressure <= DENSE_CUTOFF_FACTOR p_cut).
     ws (10, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays.
     """
+    rw = wt[4]               # the rate work array of every objective_rate call below
+    rw[W_BELOW_ED, 0] = 0.0
     zero = True
     status = OK
     for k in range(ND):
@@ -389,7 +395,7 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
             status = OK
             loose = True
     if status != OK:
-        return status, e, 0
+        return status, e, 0, False
     e_end = _void_ratio(e, D[0] + D[1] + D[2], 1.0)
     Sb = ws[8]               # state after the integration, before the second half spin
     rotate_state(S, 0.5 * dW, Sb)
@@ -418,10 +424,11 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
         else:
             status, n = _theta(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)
         if status != OK:
-            return status, e_end, n
+            return status, e_end, n, rw[W_BELOW_ED, 0] != 0.0
     rotate_state(Sb, 0.5 * dW, S_out)
+    below_e_d = rw[W_BELOW_ED, 0] != 0.0
     if not want_tangent:
-        return OK, e_end, n
+        return OK, e_end, n, below_e_d
     # second half spin: a linear map of every tangent column, plus its own dW term
     for m in range(NDIR):
         for k in range(NS):
@@ -435,19 +442,21 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     _half_spin_derivative(Sb, dW, col, rp, rm)
     for k in range(NS):
         cw_out[k] += col[k]
-    return OK, e_end, n
+    return OK, e_end, n, below_e_d
 
 
 @numba.njit(cache=True)
 def update_points(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
-                  nsub):
-    """Vectorized `update_point` over n points (arrays with leading dimension n)."""
+                  nsub, below_e_d):
+    """Vectorized `update_point` over n points (arrays with leading dimension n);
+    ``below_e_d`` (n,) bool receives the flag of the same name of `update_point`."""
     ws = np.empty((10, NS))
     wj = np.zeros((4, NS, JAC_COLS))
     wt = np.zeros((6, 16, NDIR))
     for i in range(S.shape[0]):
-        st_i, e_i, n_i = update_point(S[i], e[i], D[i], dW[i], p, st, want_tangent,
-                                      S_out[i], C_out[i], cw_out[i], ws, wj, wt)
+        st_i, e_i, n_i, b_i = update_point(S[i], e[i], D[i], dW[i], p, st, want_tangent,
+                                           S_out[i], C_out[i], cw_out[i], ws, wj, wt)
         status[i] = st_i
         e_out[i] = e_i
         nsub[i] = n_i
+        below_e_d[i] = b_i

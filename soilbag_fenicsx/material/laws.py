@@ -108,4 +108,5 @@ class LinearCosseratElastic:
             h = 1.0e-6
             Cw = ((_rotate(S, dW + h) - _rotate(S, dW - h)) / (2 * h))[:, PLANE_STRAIN_INDEX]
         ok = np.zeros(n, dtype=np.int64)
-        return PointUpdate(S_new, e_new, C_out, Cw, ok, np.ones(n, dtype=np.int64))
+        return PointUpdate(S_new, e_new, C_out, Cw, ok, np.ones(n, dtype=np.int64),
+                           np.zeros(n, dtype=bool))

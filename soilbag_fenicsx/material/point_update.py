@@ -32,7 +32,10 @@ class PointUpdate:
 
     S (n, 7) stress state at the end of the increment, e (n,) void ratio,
     C (n, k, k) consistent tangent dS/dD (None if not requested), C_spin (n, k) dS/d(dW),
-    status (n,) int codes of `hypoplastic.STATUS_MESSAGES`, substeps (n,) sub-steps used.
+    status (n,) int codes of `hypoplastic.STATUS_MESSAGES`, substeps (n,) sub-steps used,
+    below_e_d (n,) bool: the increment evaluated the law at a state denser than e_d(p)
+    (Eq. 2.41), accepted with f_d = 0 (Eq. 2.40) because the tension cut-off is on and the
+    mean pressure was at most `hypoplastic.DENSE_CUTOFF_FACTOR` p_cut.
     """
 
     S: np.ndarray
@@ -41,10 +44,16 @@ class PointUpdate:
     C_spin: np.ndarray | None
     status: np.ndarray
     substeps: np.ndarray
+    below_e_d: np.ndarray
 
     @property
     def ok(self) -> bool:
         return bool(np.all(self.status == 0))
+
+    @property
+    def n_below_e_d(self) -> int:
+        """Number of points flagged in ``below_e_d`` (accepted below e_d near the apex)."""
+        return int(np.count_nonzero(self.below_e_d))
 
     def failures(self) -> list[tuple[int, str]]:
         """(point index, message) of every failed point."""
@@ -80,10 +89,11 @@ def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
     cw = np.empty((n, 7)) if tangent else np.empty((n, 0))
     status = np.empty(n, dtype=np.int64)
     nsub = np.empty(n, dtype=np.int64)
+    below_e_d = np.empty(n, dtype=np.bool_)
     update_points(S, e, D, dW, params.packed(), settings.packed(), tangent,
-                  S_out, e_out, C, cw, status, nsub)
+                  S_out, e_out, C, cw, status, nsub, below_e_d)
     return PointUpdate(S_out, e_out, C if tangent else None, cw if tangent else None,
-                       status, nsub)
+                       status, nsub, below_e_d)
 
 
 def update_plane_strain(S, e, dE, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
