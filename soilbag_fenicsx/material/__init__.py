@@ -8,10 +8,10 @@ configure_cache()   # before the jitted modules are imported
 
 from .hypoplastic import STATUS_MESSAGES, density_factor
 from .laws import HypoplasticLaw, LinearCosseratElastic
-from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
+from .parameters import PRESETS, QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
 from .point_update import PointUpdate, update, update_plane_strain
 
 __all__ = [
-    "STATUS_MESSAGES", "HypoplasticLaw", "LinearCosseratElastic", "density_factor", "QUARTZ_SAND", "HypoplasticParameters",
+    "STATUS_MESSAGES", "HypoplasticLaw", "LinearCosseratElastic", "density_factor", "PRESETS", "QUARTZ_SAND", "HypoplasticParameters",
     "IntegratorSettings", "PointUpdate", "update", "update_plane_strain",
 ]

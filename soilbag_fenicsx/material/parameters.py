@@ -7,6 +7,7 @@ kernels, which know nothing of Python objects.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass
 
@@ -117,9 +118,32 @@ class HypoplasticParameters:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, values: dict, preset: str = "quartz_sand") -> HypoplasticParameters:
+        """The constants of the named ``preset`` (a key of `PRESETS`) with those given in
+        ``values`` (field names of this class, units as in the class docstring) put in
+        their place; validated as on construction. A ValueError names an unknown preset
+        or key, or the first invalid constant."""
+        if preset not in PRESETS:
+            raise ValueError(f"preset must be one of {list(PRESETS)}, got {preset!r}")
+        known = [f.name for f in dataclasses.fields(cls)]
+        unknown = [k for k in values if k not in known]
+        if unknown:
+            raise ValueError(f"{unknown[0]} is not a constant of the law; allowed: {known}")
+        return dataclasses.replace(PRESETS[preset], **values)
+
 
 #: Quartz sand of Huang & Bauer (2003), thesis section 2.3.3.
 QUARTZ_SAND = HypoplasticParameters()
+
+#: Karlsruhe sand, the eight constants of the von Wolffersdorff (1996) law as listed for
+#: it in the hypoplasticity example of the Tochnog manual (docs/material.md); d50 and
+#: a_m are not part of that set and keep the values of the quartz sand.
+KARLSRUHE_SAND = HypoplasticParameters(phi_c=30.0, h_s=5800.0e6, n=0.28, e_i0=1.00,
+                                       e_d0=0.53, e_c0=0.84, alpha=0.13, beta=1.05)
+
+#: Named parameter sets (``material.preset`` of a scene file).
+PRESETS = {"quartz_sand": QUARTZ_SAND, "karlsruhe_sand": KARLSRUHE_SAND}
 
 SCHEMES = ("rk23", "theta")
 SCHEME_CODE = {"rk23": 0, "theta": 1}
