@@ -1,22 +1,31 @@
-"""Scene files: a TOML description of one soilbag FE run (issue 9).
+"""Scene files: a TOML description of one soilbag FE run.
 
 Sections and keys (SI units: m, Pa); every key has a default, so an empty file (or no
 file) is the frictionless soilbag of thesis section 4.2.1 on the demo mesh (h = 5 mm,
 u2_end = 2.5 cm)::
 
-    [geometry]  kind = "rounded"|"stadium", B0, H0, r, h
-    [material]  e0, e0_std, e0_seed, p_init, p_min, p_cut, polar, d50
-    [bag]       E, t, sigma_limit, update_section, interface = "frictionless"|"interlocked",
+    [geometry]  kind = "rounded"|"stadium", B0, H0, r, h, degree
+    [material]  e0, e0_std, e0_seed, p_init, p_min, p_cut, polar,
+                preset, phi_c, h_s, n, e_d0, e_c0, e_i0, alpha, beta, d50, a_m, hi
+    [bag]       E, t, sigma_limit, rupture_strain, update_section,
+                interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty"
     [loading]   u2_end, du_first, du_max, residual_tolerance
     [output]    fields_every, checkpoint_every
+
+The material card: ``material.preset`` names a parameter set of
+`soilbag_fenicsx.material.PRESETS` (default the thesis quartz sand); each constant of
+the law left out takes the preset's value, each one given replaces it. The resolved
+scene lists every constant.
 
 For ``kind = "stadium"`` ``B0`` is the total width (flat part ``B0* = B0 - H0`` plus two
 semicircles of diameter ``H0``) and ``r`` is ``H0/2`` (leave it out or give exactly that).
 
 :func:`load_scene` reads and validates a file, :func:`resolve_scene` validates a dict,
-:func:`write_scene` / :func:`dumps_scene` write the resolved scene back as TOML. Every
-problem raises :class:`SceneError` (a ValueError) naming the key, e.g.
+:func:`write_scene` / :func:`dumps_scene` write the resolved scene back as TOML,
+:func:`material_parameters` gives the law's constants of a resolved scene and
+:func:`warnings` the plausibility warnings of a resolved scene. Every problem raises
+:class:`SceneError` (a ValueError) naming the key, e.g.
 ``bag.interface must be one of ['frictionless', 'interlocked'], got 'glued'``.
 """
 
@@ -29,13 +38,27 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from .material.parameters import HI_OPTIONS, PRESETS, QUARTZ_SAND, HypoplasticParameters
+
 
 class SceneError(ValueError):
     """An invalid scene file or value; the message names the offending key."""
 
 
+#: Constants of the law on the material card: taken from ``material.preset`` unless given
+#: (the ranges are those of `HypoplasticParameters`).
+CARD = ("phi_c", "h_s", "n", "e_d0", "e_c0", "e_i0", "alpha", "beta", "d50", "a_m", "hi")
+
+#: Plausibility limits of `warnings` (not thesis values): the platen travel u2_end as a
+#: fraction of H0, and the band resolution: a shear band of the thesis thickness
+#: (at most BAND_D50 d50) must span at least BAND_CELLS elements.
+MAX_TRAVEL = 0.4
+BAND_D50 = 16.0
+BAND_CELLS = 3
+
 # (default, kind, constraint): kind is "float", "int", "bool" or "str";
-# constraint: "positive" (> 0), "nonneg" (>= 0), or a tuple of allowed strings.
+# constraint: "positive" (> 0), "nonneg" (>= 0), None (checked elsewhere), or a tuple
+# of allowed values.
 SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
     "geometry": {
         "kind": ("rounded", "str", ("rounded", "stadium")),
@@ -49,16 +72,19 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "e0": (0.60, "float", "positive"),
         "e0_std": (0.0, "float", "nonneg"),
         "e0_seed": (0, "int", "nonneg"),
-        "p_init": (1.0e4, "float", "nonneg"),
+        "p_init": (1.0e4, "float", "positive"),
         "p_min": (0.0, "float", "nonneg"),
         "p_cut": (100.0, "float", "nonneg"),
         "polar": (True, "bool", None),
-        "d50": (0.5e-3, "float", "positive"),
+        "preset": ("quartz_sand", "str", tuple(PRESETS)),
+        **{k: (getattr(QUARTZ_SAND, k), "str" if k == "hi" else "float",
+               HI_OPTIONS if k == "hi" else None) for k in CARD},
     },
     "bag": {
         "E": (533.0e6, "float", "positive"),
         "t": (0.3e-3, "float", "positive"),
         "sigma_limit": (70.0e6, "float", "positive"),
+        "rupture_strain": (0.2, "float", "positive"),
         "update_section": (True, "bool", None),
         "interface": ("frictionless", "str", ("frictionless", "interlocked")),
         "coupling": ("lagrange", "str", ("lagrange", "penalty")),
@@ -89,14 +115,27 @@ DESCRIPTIONS = {
                        "(beta distribution on [e_d0, e_i0], Eq. 4.42; thesis 0.0078); "
                        "0 = homogeneous",
     "material.e0_seed": "seed of the random initial void ratio",
-    "material.p_init": "initial isotropic pressure (Pa)",
+    "material.p_init": "initial isotropic pressure (Pa), > p_cut",
     "material.p_min": "stiffness floor of f_s (Pa); 0 = the thesis law",
     "material.p_cut": "tension cut-off: apex stress -p_cut 1 (Pa); 0 = the law as written",
     "material.polar": "micro-polar law (false: non-polar, Eq. 2.44)",
-    "material.d50": "mean grain diameter (m)",
+    "material.preset": "named parameter set of the law; the constants below default to it",
+    "material.phi_c": "critical friction angle (degrees)",
+    "material.h_s": "granular hardness (Pa)",
+    "material.n": "exponent of the compression law (dimensionless)",
+    "material.e_d0": "densest void ratio at zero pressure",
+    "material.e_c0": "critical void ratio at zero pressure",
+    "material.e_i0": "loosest void ratio at zero pressure",
+    "material.alpha": "exponent of the density factor f_d",
+    "material.beta": "exponent of the stiffness factor f_e",
+    "material.d50": "mean grain diameter (m), the micro-polar length",
+    "material.a_m": "micro-polar constant of the couple-stress rate (dimensionless)",
+    "material.hi": "factor h_i of Eq. 2.39: 'thesis' as printed or 'consistent'",
     "bag.E": "plane-strain modulus of the bag (Pa)",
     "bag.t": "bag thickness (m)",
     "bag.sigma_limit": "bag tensile strength (Pa)",
+    "bag.rupture_strain": "bag strain dL/L0 at rupture: a larger strain at the strength "
+                          "(sigma_limit/E) or in the run is a warning",
     "bag.update_section": "incompressible thickness update t = t0 / stretch (the thesis FE "
                           "model); false keeps t0",
     "bag.interface": "bag-soil interface",
@@ -162,16 +201,33 @@ def resolve_scene(data: dict | None = None) -> dict[str, dict[str, Any]]:
                                  f"{list(SCHEMA[sec])}")
             _, kind, constraint = SCHEMA[sec][key]
             scene[sec][key] = _check_value(f"{sec}.{key}", value, kind, constraint)
+    given = data.get("material", {})
+    preset = PRESETS[scene["material"]["preset"]]
+    for key in CARD:
+        if key not in given:
+            scene["material"][key] = getattr(preset, key)
     _cross_checks(scene, data)
     return scene
 
 
+def material_parameters(scene: dict) -> HypoplasticParameters:
+    """The constants of the law of a resolved scene: its material card, p_min and p_cut
+    (SceneError naming the first invalid constant, e.g. material.e_c0)."""
+    m = scene["material"]
+    values = {k: m[k] for k in CARD + ("p_min", "p_cut")}
+    try:
+        return HypoplasticParameters.from_dict(values, m["preset"])
+    except ValueError as err:
+        raise SceneError(f"material.{err}") from None
+
+
 def _cross_checks(scene, data):
     g = scene["geometry"]
+    if not g["B0"] > g["H0"]:
+        # the flats on the platens and the analytical models need a bag wider than high
+        raise SceneError(f"geometry.B0 must be > geometry.H0 = {g['H0']!r} (a bag wider "
+                         f"than high, with flat top and bottom), got {g['B0']!r}")
     if g["kind"] == "stadium":
-        if g["B0"] < g["H0"]:
-            raise SceneError(f"geometry.B0 must be >= geometry.H0 = {g['H0']!r} for a "
-                             f"stadium, got {g['B0']!r}")
         given = data.get("geometry", {}).get("r")
         if given is not None and not math.isclose(float(given), 0.5 * g["H0"]):
             raise SceneError(f"geometry.r must be H0/2 = {0.5 * g['H0']!r} for a stadium "
@@ -184,11 +240,20 @@ def _cross_checks(scene, data):
         raise SceneError(f"geometry.h must be <= min(B0, H0) = {min(g['B0'], g['H0'])!r}, "
                          f"got {g['h']!r}")
     m = scene["material"]
+    params = material_parameters(scene)
+    if m["p_init"] <= m["p_cut"]:
+        # every point would start at the cut-off apex, where the soil has no stiffness
+        raise SceneError(f"material.p_init must be > material.p_cut = {m['p_cut']!r} Pa, "
+                         f"got {m['p_init']!r}")
+    ei, _, ed = params.limit_void_ratios(-3.0 * m["p_init"])
+    if not ed <= m["e0"] <= ei:
+        raise SceneError(f"material.e0 = {m['e0']!r} is outside [e_d, e_i] = [{ed:.4f}, "
+                         f"{ei:.4f}] at p_init = {m['p_init']!r} Pa (Eq. 2.41)")
     if m["e0_std"] > 0:
         from .material.random_void_ratio import BetaVoidRatio
 
         try:
-            BetaVoidRatio(m["e0"], m["e0_std"])
+            BetaVoidRatio.from_parameters(m["e0"], m["e0_std"], params)
         except ValueError as err:
             raise SceneError(f"material.e0_std / material.e0: {err}") from None
     ld = scene["loading"]
@@ -198,6 +263,33 @@ def _cross_checks(scene, data):
     if ld["u2_end"] >= g["H0"]:
         raise SceneError(f"loading.u2_end must be < geometry.H0 = {g['H0']!r}, "
                          f"got {ld['u2_end']!r}")
+
+
+def warnings(scene: dict) -> list[str]:
+    """Plausibility warnings of a resolved scene (one line each; empty if none): a bag
+    that ruptures before its strength (sigma_limit/E > rupture_strain), a platen travel
+    beyond MAX_TRAVEL H0, and a mesh too coarse for a shear band (h > BAND_D50 d50 /
+    BAND_CELLS: the band estimate is then not resolved)."""
+    g, m, b, ld = scene["geometry"], scene["material"], scene["bag"], scene["loading"]
+    out = []
+    strain = b["sigma_limit"] / b["E"]
+    if strain > b["rupture_strain"]:
+        out.append(f"bag: the strain at the strength, sigma_limit/E = {strain:.3g}, exceeds "
+                   f"bag.rupture_strain = {b['rupture_strain']:.3g}")
+    if ld["u2_end"] > MAX_TRAVEL * g["H0"]:
+        out.append(f"loading: u2_end = {ld['u2_end']!r} m is {ld['u2_end'] / g['H0']:.0%} "
+                   f"of H0, beyond {MAX_TRAVEL:.0%}")
+    h_max = BAND_D50 * m["d50"] / BAND_CELLS
+    if g["h"] > h_max:
+        out.append(f"mesh: h = {g['h'] / m['d50']:.1f} d50 > {h_max / m['d50']:.1f} d50: a "
+                   f"shear band of at most {BAND_D50:g} d50 spans fewer than {BAND_CELLS} "
+                   "elements, so the band estimate is not resolved")
+    return out
+
+
+def band_resolved(scene: dict) -> bool:
+    """Whether the mesh of a resolved scene resolves a shear band (see `warnings`)."""
+    return scene["geometry"]["h"] <= BAND_D50 * scene["material"]["d50"] / BAND_CELLS
 
 
 def loads_scene(text: str) -> dict[str, dict[str, Any]]:
@@ -217,7 +309,11 @@ def load_scene(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
     if not path.is_file():
         raise SceneError(f"scene file not found: {path}")
     try:
-        return loads_scene(path.read_text())
+        return loads_scene(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: not a text file (TOML must be UTF-8)") from None
+    except OSError as err:
+        raise SceneError(f"{path}: cannot read the scene file ({err.strerror})") from None
     except SceneError as err:
         raise SceneError(f"{path}: {err}") from None
 
