@@ -1,4 +1,4 @@
-"""Checkpoint and restart of a soilbag run (issue 9).
+"""Checkpoint and restart of a soilbag run.
 
 After every ``every``-th committed increment `Checkpointer` writes ``DIR/checkpoint.npz``
 atomically (rank 0 writes ``checkpoint.npz.tmp``, fsyncs it and renames it over the old
@@ -33,6 +33,7 @@ import json
 import os
 import signal
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,8 @@ from .fem.stepping import StepperState
 
 FILE = "checkpoint.npz"
 FORMAT = 1
+META_KEYS = ("format", "scene", "ranks", "stepper", "scalars", "history", "log")
+ARRAY_KEYS = ("reference_x", "reference_cells", "geometry_x")
 
 
 class CheckpointError(ValueError):
@@ -240,14 +243,32 @@ def _reference(msh):
 # reading
 # ---------------------------------------------------------------------------------------
 
+def _read(path: Path, arrays: bool):
+    """(metadata, {name: array} if ``arrays`` else None) of a checkpoint file;
+    CheckpointError if it cannot be read whole (corrupt or truncated)."""
+    try:
+        with np.load(path) as data:
+            meta = json.loads(str(data["meta"]))
+            values = {k: data[k] for k in data.files if k != "meta"} if arrays else None
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+        raise CheckpointError(f"{path} is corrupt or truncated ({type(err).__name__}: "
+                              f"{err})") from None
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{path} is corrupt: its metadata is not a table")
+    missing = [k for k in META_KEYS if k not in meta]
+    missing += [k for k in ARRAY_KEYS if values is not None and k not in values]
+    if missing and meta.get("format") == FORMAT:
+        raise CheckpointError(f"{path} is corrupt: it lacks {missing}")
+    return meta, values
+
+
 def read_meta(directory) -> dict:
     """The metadata of DIR/checkpoint.npz (scene, ranks, stepper, history, log)."""
     path = Path(directory) / FILE
     if not path.is_file():
         raise CheckpointError(f"no checkpoint in {directory} ({FILE} missing: the run "
                               "wrote none, or output.checkpoint_every = 0)")
-    with np.load(path) as data:
-        meta = json.loads(str(data["meta"]))
+    meta, _ = _read(path, arrays=False)
     if meta.get("format") != FORMAT:
         raise CheckpointError(f"{path}: checkpoint format {meta.get('format')!r}, this "
                               f"version reads format {FORMAT}")
@@ -285,8 +306,7 @@ def load(directory, scene, scene_dict, stop: StopRequest | None = None, every=1)
     msh = scene.problem.mesh
     orig, n_cells = _owned_cells(msh)
     gi, x, n_nodes = _geometry(msh)
-    with np.load(directory / FILE) as data:
-        arrays = {k: data[k] for k in data.files if k != "meta"}
+    _, arrays = _read(directory / FILE, arrays=True)
     X, C = arrays["reference_x"], arrays["reference_cells"]
     cells = gi[msh.geometry.dofmaps[0][: orig.size]]
     same = (X.shape[0] == n_nodes and C.shape[0] == n_cells
