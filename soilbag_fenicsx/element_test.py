@@ -174,13 +174,16 @@ def run(test: str, e0: float, p0: float, strain: float, steps: int = 200,
     targets = S[0, ctl.rows] if m else np.zeros(0)
     if test == "simple_shear" and polar:
         targets = np.array([-p0, 0.0])   # s22 = -p0 and s12 - s21 = 0
+    def failed(k, message):
+        rec = _record(test, polar, d, S[: k + 1], e[: k + 1], eps_v[: k + 1], iters[: k + 1])
+        return ElementTestError(f"step {k + 1}: {message}", rec)
+
     for k in range(steps):
         for it in range(newton_maxit + 1):
             D = d * ctl.load + ctl.A @ x
             res = update(S[k], e[k], D, d * ctl.spin_load, params, settings, tangent=m > 0)
             if not res.ok:
-                rec = _record(test, polar, d, S[: k + 1], e[: k + 1], eps_v[: k + 1], iters[: k + 1])
-                raise ElementTestError(f"step {k + 1}: {STATUS_MESSAGES[int(res.status[0])]}", rec)
+                raise failed(k, STATUS_MESSAGES[int(res.status[0])])
             if m == 0:
                 break
             Send = res.S[0]
@@ -188,10 +191,12 @@ def run(test: str, e0: float, p0: float, strain: float, steps: int = 200,
             if np.max(np.abs(r)) <= newton_tol * p0:
                 break
             J = _conditions_jacobian(res.C[0], ctl, test, polar)
-            x = x - np.linalg.solve(J, r)
+            try:
+                x = x - np.linalg.solve(J, r)
+            except np.linalg.LinAlgError:
+                raise failed(k, "singular tangent of the mixed control") from None
         else:
-            rec = _record(test, polar, d, S[: k + 1], e[: k + 1], eps_v[: k + 1], iters[: k + 1])
-            raise ElementTestError(f"step {k + 1}: mixed-control Newton did not converge", rec)
+            raise failed(k, "mixed-control Newton did not converge")
         S[k + 1] = res.S[0]
         e[k + 1] = res.e[0]
         eps_v[k + 1] = eps_v[k] + D[0] + D[1] + D[2]
