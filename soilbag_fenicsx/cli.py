@@ -1,38 +1,103 @@
-"""The ``soilbag`` command line (issue 9); see docs/cli.md.
+"""The soilbag command line: FE soilbag runs from scene files, their data check,
+element tests of the material card, meshes and reports; see docs/cli.md.
 
-    soilbag run [SCENE.toml] [--out DIR] [--np N]   FE soilbag from a scene file
-    soilbag run --restart DIR [--np N]              continue DIR from its last checkpoint
-    soilbag analytic [--out DIR]                    chapter-4 analytical models
-    soilbag element-test TEST --e0 --p0 --strain [--steps] [--polar] [--out FILE.csv]
-    soilbag mesh [--kind] [--h] --out FILE.msh      write a gmsh mesh, print statistics
-    soilbag report DIR [--against DIR2]             DIR/report.md from a run's files
+    soilbag run [SCENE.toml] [--out DIR] [--np N] [--replace]   FE soilbag of a scene file
+    soilbag run --restart DIR [--np N]          continue DIR from its last checkpoint
+    soilbag check SCENE.toml                    the data check of a scene, without a run
+    soilbag analytic [--out DIR]                chapter-4 analytical models
+    soilbag element-test TEST --e0 --p0 --strain [--material SCENE.toml] [--out FILE.csv]
+    soilbag mesh [--kind] [--h] --out FILE.msh  write a gmsh mesh, print statistics
+    soilbag report DIR [--against DIR2]         DIR/report.md from a run's files
 
-Errors in the input (scene file, missing files, bad values, a checkpoint that does not
-fit) print one line to stderr and exit with code 2. A run stopped by SIGINT/SIGTERM exits
-with 128 + the signal number after saying how to restart it.
+Exit codes (EXIT_CODES): 0 the command reached its end; 1 an internal error; 2 bad input
+(one line naming the problem); 3 a run or element test that stopped short (its results
+so far are kept); 128 + the signal number for a run stopped by SIGINT/SIGTERM.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
-import dataclasses
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx.checkpoint import CheckpointError
-from soilbag_fenicsx.scene_file import SceneError, load_scene, write_scene
+from soilbag_fenicsx.run_folder import FolderError
+from soilbag_fenicsx.scene_file import (SceneError, band_resolved, load_scene,
+                                        material_parameters, warnings, write_scene)
 
 VERSIONS_FILE = "versions.txt"
+OK, INTERNAL_ERROR, BAD_INPUT, STOPPED_SHORT = 0, 1, 2, 3
+EXIT_CODES = {OK: "reached its end", INTERNAL_ERROR: "internal error",
+              BAD_INPUT: "bad input", STOPPED_SHORT: "stopped short (results kept)"}
+
+HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionless
+    "u2": ("m", "platen displacement"),
+    "F_v": ("N/m", "top platen force per metre depth"),
+    "F_v_bottom": ("N/m", "bottom platen force per metre depth"),
+    "p_v": ("Pa", "mean top contact pressure, F_v over the contact width"),
+    "p_v_bottom": ("Pa", "mean bottom contact pressure"),
+    "contact_top": ("m", "contact width on the top platen"),
+    "contact_bottom": ("m", "contact width on the bottom platen"),
+    "L": ("m", "bag length"),
+    "dL_over_L0": ("1", "bag strain (L - L0)/L0"),
+    "T": ("N/m", "bag tension (interlocked: its mean along the bag)"),
+    "T_over_T_limit": ("1", "largest bag tension over its limit"),
+    "sigma_bag": ("Pa", "bag stress, mean over the bag length"),
+    "sigma_bag_min": ("Pa", "smallest bag stress"),
+    "sigma_bag_max": ("Pa", "largest bag stress"),
+    "dV_over_V0": ("1", "relative change of the sand area"),
+    "iterations": ("1", "Newton iterations of the increment"),
+    "seconds": ("s", "wall time of the increment"),
+}
+LOG_UNITS = {   # log.csv: one row per attempted increment
+    "lambda0": ("m", "u2 at the start of the attempt"),
+    "d_lambda": ("m", "attempted increment of u2"),
+    "converged": ("bool", "whether Newton converged"),
+    "iterations": ("1", "Newton iterations"),
+    "residual_first": ("N/m", "first residual norm"),
+    "residual_last": ("N/m", "last residual norm"),
+    "seconds": ("s", "wall time of the attempt"),
+    "law_seconds": ("s", "of which in the material law"),
+    "residual_seconds": ("s", "of which in residual assembly"),
+    "jacobian_seconds": ("s", "of which in Jacobian assembly"),
+    "message": ("text", "solver outcome"),
+}
+ELEMENT_TEST_UNITS = {
+    "strain": ("1", "loading strain (axial shortening, or shear strain gamma)"),
+    **{c: ("Pa", f"stress component {c}") for c in ("s11", "s22", "s33", "s12", "s21")},
+    "m31": ("N/m", "couple stress m31"),
+    "m32": ("N/m", "couple stress m32"),
+    "e": ("1", "void ratio"),
+    "eps_v": ("1", "volumetric strain (negative = compaction)"),
+    "phi_m": ("deg", "mobilized friction angle"),
+}
 
 
 class CliError(Exception):
     """A user error outside the scene file (missing file, bad value)."""
+
+
+class RunStopped(Exception):
+    """The FE solution failed before the end of the run (e.g. no initial equilibrium);
+    ``history`` holds the increments done."""
+
+    def __init__(self, message: str, history: list):
+        super().__init__(message)
+        self.history = history
+
+
+def one_line(text: str, limit: int = 300) -> str:
+    """``text`` on one line (whitespace collapsed), cut to ``limit`` characters."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 # ---------------------------------------------------------------------------------------
@@ -71,12 +136,6 @@ def versions() -> dict[str, str]:
     return info
 
 
-def _mpi_size() -> int:
-    from mpi4py import MPI
-
-    return MPI.COMM_WORLD.size
-
-
 def _run_target(args):
     """(resolved scene, output directory) of ``soilbag run``: from the scene file, or
     from DIR/scene.toml for ``--restart DIR`` (checked against its checkpoint)."""
@@ -98,9 +157,23 @@ def _run_target(args):
     return scene, out
 
 
+def _die_with_parent(launcher: int):
+    """``preexec_fn`` of mpirun: SIGTERM when the launcher ``launcher`` dies (Linux
+    PR_SET_PDEATHSIG); mpirun passes it on to the ranks."""
+    import ctypes
+    import signal
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != launcher:   # the launcher died before the prctl
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
 def _relaunch(args, out: Path) -> int:
-    """Run this command again under ``mpirun -n args.np``; SIGINT and SIGTERM are passed
-    on to mpirun, which passes them to the ranks."""
+    """Run this command again under ``mpirun -n args.np``, in its own process group so
+    that only the forwarded SIGINT/SIGTERM reach it; on Linux mpirun (and so the ranks)
+    get SIGTERM if this launcher dies."""
+    import functools
     import signal
 
     mpirun = Path(sys.executable).parent / "mpirun"
@@ -114,7 +187,10 @@ def _relaunch(args, out: Path) -> int:
     env = dict(os.environ)
     env.setdefault("NUMBA_NUM_THREADS", "1")
     print(" ".join(cmd), flush=True)
-    child = subprocess.Popen(cmd, env=env)
+    linux = sys.platform.startswith("linux")
+    child = subprocess.Popen(cmd, env=env, start_new_session=True,
+                             preexec_fn=functools.partial(_die_with_parent, os.getpid())
+                             if linux else None)
     forward = {s: signal.signal(s, lambda signum, _f: child.send_signal(signum))
                for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -124,56 +200,168 @@ def _relaunch(args, out: Path) -> int:
             signal.signal(s, handler)
 
 
+def _comm():
+    from mpi4py import MPI
+
+    return MPI.COMM_WORLD
+
+
+def _mpi_size() -> int:
+    return _comm().size
+
+
+def _mpi_rank() -> int:
+    return _comm().rank
+
+
+def _say(message: str, code: int) -> int:
+    """Print the one-line ``message`` on rank 0's stderr; return ``code``."""
+    if _mpi_rank() == 0:
+        print(f"soilbag run: {one_line(message)}", file=sys.stderr, flush=True)
+    return code
+
+
+def _prepare_folder(out: Path, replace: bool, restart: bool):
+    """`run_folder.prepare` on rank 0 (the lock, or None on the other ranks); its error
+    is raised as CliError on every rank."""
+    from soilbag_fenicsx import run_folder
+
+    comm = _comm()
+    lock = error = None
+    if comm.rank == 0:
+        try:
+            lock = run_folder.prepare(out, replace=replace, restart=restart)
+        except FolderError as err:
+            error = str(err)
+    error = comm.bcast(error, root=0)
+    if error:
+        raise CliError(error)
+    return lock
+
+
 def cmd_run(args) -> int:
+    from soilbag_fenicsx import run_folder
     from soilbag_fenicsx.checkpoint import RunInterrupted
 
     if args.np < 1:
         raise CliError(f"--np must be >= 1, got {args.np}")
     scene, out = _run_target(args)
+    restart = args.restart is not None
     if args.np > 1 and _mpi_size() == 1:
+        run_folder.prepare(out, replace=args.replace, restart=restart).release()
         return _relaunch(args, out)
+    lock = _prepare_folder(out, args.replace, restart)
+    rank0 = _mpi_rank() == 0
+    console = run_folder.ConsoleLog(out / run_folder.CONSOLE_LOG, append=restart) if rank0 \
+        else contextlib.nullcontext()
     try:
-        run_scene(scene, out, source=args.scene, restart=args.restart is not None)
-    except RunInterrupted as err:
-        if _mpi_rank() == 0:
-            print(f"soilbag run: {err}", file=sys.stderr, flush=True)
-        return 128 + err.signum
-    return 0
+        with console as log:
+            if rank0:
+                for w in warnings(scene):
+                    print(f"warning: {w}", flush=True)
+            try:
+                hist = run_scene(scene, out, source=args.scene, restart=restart)
+            except RunInterrupted as err:
+                return _say(str(err), 128 + err.signum)
+            except RunStopped as err:
+                if rank0:
+                    _stopped_summary(out, scene, err)
+                return _say(f"stopped at u2 = {_u2_cm(err.history)} of "
+                            f"{scene['loading']['u2_end'] * 100:.3f} cm: {err}; the "
+                            f"results so far are in {out}", STOPPED_SHORT)
+            except (SceneError, CliError, CheckpointError) as err:
+                return _say(f"error: {err}", BAD_INPUT)
+            except Exception as err:  # noqa: BLE001
+                if rank0:
+                    log.traceback()
+                code = _say(f"internal error ({type(err).__name__}: {err}); traceback in "
+                            f"{out / run_folder.CONSOLE_LOG}, history.csv and the last "
+                            "checkpoint are kept", INTERNAL_ERROR)
+                if _mpi_size() > 1:   # the other ranks would wait forever
+                    _comm().Abort(code)
+                return code
+            if rank0:
+                _finish(out, scene, hist)
+            u2_end = scene["loading"]["u2_end"]
+            if hist[-1].u2 < u2_end - 1e-12 * max(1.0, u2_end):
+                reason = (out / "summary.txt").read_text().splitlines()[0] if rank0 else ""
+                return _say(f"stopped short at u2 = {_u2_cm(hist)} of {u2_end * 100:.3f} "
+                            f"cm ({reason}); history, checkpoint and summary are in {out}",
+                            STOPPED_SHORT)
+            return OK
+    finally:
+        if lock is not None:
+            lock.release()
 
 
-def _mpi_rank() -> int:
-    from mpi4py import MPI
+def _u2_cm(history) -> str:
+    return f"{history[-1].u2 * 100:.3f}" if history else "0"
 
-    return MPI.COMM_WORLD.rank
+
+def _result_warnings(scene: dict, hist: list) -> list[str]:
+    """`warnings` of the scene and those of the run's history: a bag strain beyond
+    bag.rupture_strain."""
+    out = warnings(scene)
+    limit = scene["bag"]["rupture_strain"]
+    over = [st for st in hist if st.dL_over_L0 > limit]
+    if over:
+        out.append(f"bag: the bag strain dL/L0 exceeds bag.rupture_strain = {limit:.3g} "
+                   f"from u2 = {over[0].u2 * 100:.3f} cm (largest "
+                   f"{max(st.dL_over_L0 for st in hist):.3g})")
+    return out
+
+
+def _finish(out: Path, scene: dict, hist: list) -> None:
+    """Add the plausibility warnings to summary.txt and key_results.json (rank 0)."""
+    from soilbag_fenicsx.soilbag_report import KEY_RESULTS
+
+    found = _result_warnings(scene, hist)
+    if found:
+        with (out / "summary.txt").open("a") as f:
+            f.writelines(f"warning: {w}\n" for w in found)
+        for w in found[len(warnings(scene)):]:
+            print(f"warning: {w}", flush=True)
+    key_path = out / KEY_RESULTS
+    if key_path.is_file():
+        key = json.loads(key_path.read_text())
+        key.update(warnings=found, band_resolved=band_resolved(scene))
+        key_path.write_text(json.dumps(key, indent=1) + "\n")
+
+
+def _stopped_summary(out: Path, scene: dict, err: RunStopped) -> None:
+    """summary.txt of a run whose FE solution failed (rank 0)."""
+    lines = [f"run: stopped at u2 = {_u2_cm(err.history)} cm after "
+             f"{max(len(err.history) - 1, 0)} increments: {one_line(err)}"]
+    lines += [f"warning: {w}" for w in _result_warnings(scene, err.history)]
+    (out / "summary.txt").write_text("\n".join(lines) + "\n")
 
 
 def run_scene(scene: dict, out: Path, source=None, restart=False):
     """Run the FE soilbag of a resolved scene into ``out`` (collective under MPI).
 
     Writes scene.toml and versions.txt (a restart keeps scene.toml and appends to
-    versions.txt), then the results of `soilbag_fenicsx.soilbag_report.run_and_report`,
+    versions.txt) and the units of history.csv and log.csv (history.units.csv,
+    log.units.csv), then the results of `soilbag_fenicsx.soilbag_report.run_and_report`,
     with a checkpoint every ``output.checkpoint_every`` increments. ``restart``:
     continue from out/checkpoint.npz. SIGINT/SIGTERM stop the run after the current
-    increment with `RunInterrupted`; an exception keeps the history and the last
-    checkpoint and says how to restart. Returns the history."""
-    from mpi4py import MPI
-
+    increment with `RunInterrupted`; a failed FE solution (a RuntimeError, e.g. no initial
+    equilibrium) raises `RunStopped`. Returns the history."""
     from soilbag_fenicsx import checkpoint
-    from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
+    from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
     from soilbag_fenicsx.material.truss import BagParameters
     from soilbag_fenicsx.mesh_soilbag import build_mesh
+    from soilbag_fenicsx.run_folder import write_units
     from soilbag_fenicsx.scenes.soilbag import Soilbag, step_control
     from soilbag_fenicsx.soilbag_report import run_and_report
 
-    comm = MPI.COMM_WORLD
+    comm = _comm()
     rank0 = comm.rank == 0
     g, m, b, ld = scene["geometry"], scene["material"], scene["bag"], scene["loading"]
     # the bag and sand parameters are built (and validated) before anything is written
+    params = material_parameters(scene)
     try:
         bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"],
                             update_section=b["update_section"])
-        params = dataclasses.replace(QUARTZ_SAND, p_min=m["p_min"], p_cut=m["p_cut"],
-                                     d50=m["d50"])
         control = step_control(ld["du_first"], ld["du_max"])
     except ValueError as err:
         raise SceneError(str(err)) from None
@@ -189,6 +377,8 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
         if restart:
             text = (path.read_text() if path.is_file() else "") + "\n# restart\n" + text
         path.write_text(text)
+        write_units(out / "history.csv", HISTORY_UNITS)
+        write_units(out / "log.csv", LOG_UNITS)
     comm.barrier()
     if g["kind"] == "stadium":
         sm = build_mesh("stadium", B0_star=g["B0"] - g["H0"], H0=g["H0"], h=g["h"],
@@ -228,13 +418,13 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
             return run_and_report(fe, ld["u2_end"], control, out,
                                   fields_every=scene["output"]["fields_every"], echo=echo,
                                   checkpoint=ckpt, resume=resume, log=log)
-        except checkpoint.RunInterrupted:
-            raise
-        except Exception:
-            if rank0 and (out / checkpoint.FILE).is_file():
-                print(f"soilbag run: the run failed; history.csv and the last checkpoint "
-                      f"are kept: soilbag run --restart {out}", file=sys.stderr, flush=True)
-            raise
+        except (RuntimeError, KeyboardInterrupt) as err:
+            u2 = fe.history[-1].u2 if fe.history else 0.0
+            if stop.signum:   # a signal ended the solve (e.g. a second one, at once)
+                raise checkpoint.RunInterrupted(stop.signum, u2, out) from err
+            if isinstance(err, KeyboardInterrupt):
+                raise
+            raise RunStopped(str(err), fe.history) from err   # the FE solution failed
 
 
 # ---------------------------------------------------------------------------------------
@@ -248,25 +438,51 @@ def cmd_analytic(args) -> int:
     return int(analytic_report.main(argv) or 0)
 
 
+def cmd_check(args) -> int:
+    scene = load_scene(args.scene)
+    m = scene["material"]
+    ei, _, ed = material_parameters(scene).limit_void_ratios(-3.0 * m["p_init"])
+    print(f"{args.scene}: valid; material {m['preset']}, e0 = {m['e0']!r} in [e_d, e_i] = "
+          f"[{ed:.4f}, {ei:.4f}] at p_init = {m['p_init']!r} Pa")
+    for w in warnings(scene):
+        print(f"warning: {w}")
+    return OK
+
+
+def _write_table(path: Path, cols, data) -> None:
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        w.writerows([[repr(float(v)) for v in row] for row in data])
+
+
 def cmd_element_test(args) -> int:
     from soilbag_fenicsx import element_test
+    from soilbag_fenicsx.run_folder import write_units
 
-    try:
-        rec = element_test.run(args.test, args.e0, args.p0, args.strain, steps=args.steps,
-                               polar=args.polar)
-    except ValueError as err:
-        raise CliError(str(err)) from None
-    cols, data = rec.as_table()
+    params = material_parameters(load_scene(args.material))
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        with args.out.open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(cols)
-            w.writerows([[repr(float(v)) for v in row] for row in data])
+    try:
+        rec = element_test.run(args.test, args.e0, args.p0, args.strain, steps=args.steps,
+                               params=params, polar=args.polar)
+        stopped = None
+    except ValueError as err:
+        raise CliError(str(err)) from None
+    except element_test.ElementTestError as err:
+        rec, stopped = err.record, err
+    cols, data = rec.as_table()
+    if args.out is not None:
+        _write_table(args.out, cols, data)
+        write_units(args.out, ELEMENT_TEST_UNITS)
         print(f"wrote {args.out} ({len(data)} rows)")
     last = dict(zip(cols, data[-1]))
     print(" ".join(f"{k} = {v:.6g}" for k, v in last.items()))
-    return 0
+    if stopped is not None:
+        print(f"soilbag element-test: stopped at strain {last['strain']:.6g} of "
+              f"{args.strain!r}: {one_line(stopped)}", file=sys.stderr)
+        return STOPPED_SHORT
+    return OK
 
 
 def cmd_mesh(args) -> int:
@@ -329,6 +545,9 @@ def build_report(directory: Path, against: Path | None = None) -> Path:
               ""]
     lines += thesis_table(hist, key, scene["bag"]["sigma_limit"], interface, other)
     lines.append("")
+    if key and key.get("warnings"):
+        lines += ["## Plausibility warnings", ""] + [f"* {w}" for w in key["warnings"]]
+        lines.append("")
     if (directory / "scene.toml").is_file():
         lines += ["## Scene", "", "```toml", (directory / "scene.toml").read_text().rstrip(),
                   "```", ""]
@@ -361,76 +580,111 @@ def cmd_report(args) -> int:
 # ---------------------------------------------------------------------------------------
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="soilbag", description=__doc__.splitlines()[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="See docs/cli.md for the scene file keys.")
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    from soilbag_fenicsx.element_test import TESTS
+    from soilbag_fenicsx.mesh_soilbag import KINDS
+
+    ap = argparse.ArgumentParser(
+        prog="soilbag", description=__doc__.split("\n\n")[0].replace("\n", " "),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Exit codes: " + "; ".join(f"{c} {m}" for c, m in EXIT_CODES.items())
+        + "; 128 + N stopped by signal N. See docs/cli.md for the scene file keys.")
+    ap.add_argument("--version", action="version",
+                    version=f"soilbag {soilbag_fenicsx.__version__}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND",
+                            help="soilbag COMMAND --help shows the options of a command")
 
     p = sub.add_parser("run", help="run the FE soilbag described by a scene file")
     p.add_argument("scene", nargs="?", type=Path, default=None,
                    help="scene file (TOML); default: the frictionless thesis soilbag")
     p.add_argument("--out", type=Path, default=None,
-                   help="output directory (default results/<scene name>)")
-    p.add_argument("--np", type=int, default=1, help="MPI ranks (re-launches under mpirun)")
+                   help="results folder, new or empty (default results/<scene name>)")
+    p.add_argument("--replace", "--force", action="store_true",
+                   help="clear a results folder that holds an earlier run, then run")
+    p.add_argument("--np", type=int, default=1,
+                   help="number of MPI ranks (re-launches itself under mpirun)")
     p.add_argument("--restart", type=Path, default=None, metavar="DIR",
                    help="continue the run in DIR from its last checkpoint (DIR/scene.toml)")
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("check", help="validate a scene file and print its plausibility "
+                                     "warnings, without running it")
+    p.add_argument("scene", type=Path, help="scene file (TOML)")
+    p.set_defaults(func=cmd_check)
+
     p = sub.add_parser("analytic", help="chapter-4 analytical soilbag models")
-    p.add_argument("--out", type=Path, default=None)
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default results/ch4_analytical)")
     p.set_defaults(func=cmd_analytic)
 
-    from soilbag_fenicsx.element_test import TESTS
-
-    p = sub.add_parser("element-test", help="homogeneous element test on the kernel")
-    p.add_argument("test", choices=TESTS)
+    p = sub.add_parser("element-test", help="homogeneous element test of a material card")
+    p.add_argument("test", choices=TESTS, help="the test: " + ", ".join(TESTS))
     p.add_argument("--e0", type=float, required=True, help="initial void ratio")
-    p.add_argument("--p0", type=float, required=True, help="initial pressure (Pa)")
-    p.add_argument("--strain", type=float, required=True, help="total loading strain")
-    p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--p0", type=float, required=True,
+                   help="initial isotropic pressure and confining stress (Pa, > 0)")
+    p.add_argument("--strain", type=float, required=True,
+                   help="total loading strain (compression positive; gamma for simple "
+                        "shear)")
+    p.add_argument("--steps", type=int, default=200, help="number of equal strain steps")
     p.add_argument("--polar", action="store_true", help="micro-polar law")
-    p.add_argument("--out", type=Path, default=None, help="CSV file")
+    p.add_argument("--material", type=Path, default=None, metavar="SCENE.toml",
+                   help="take the [material] card (preset and constants) of this scene "
+                        "file; default: the thesis quartz sand")
+    p.add_argument("--out", type=Path, default=None,
+                   help="CSV file of every step (units in FILE.units.csv)")
     p.set_defaults(func=cmd_element_test)
 
-    from soilbag_fenicsx.mesh_soilbag import KINDS
-
     p = sub.add_parser("mesh", help="write the soilbag section as a gmsh .msh file")
-    p.add_argument("--kind", choices=KINDS, default="rounded")
+    p.add_argument("--kind", choices=KINDS, default="rounded", help="cross-section shape")
     p.add_argument("--h", type=float, default=0.005, help="element size (m)")
-    p.add_argument("--out", type=Path, required=True, help=".msh file")
+    p.add_argument("--out", type=Path, required=True, help=".msh file to write")
     p.set_defaults(func=cmd_mesh)
 
     p = sub.add_parser("report", help="write DIR/report.md from a run directory")
-    p.add_argument("dir", type=Path)
+    p.add_argument("dir", type=Path, help="results folder of a run")
     p.add_argument("--against", type=Path, default=None, metavar="DIR2",
                    help="frictionless run directory: compare p_v with it (interlocked run)")
     p.set_defaults(func=cmd_report)
     return ap
 
 
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+
+def _attach_negative_values(argv: list[str]) -> list[str]:
+    """``--opt -1e5`` as ``--opt=-1e5``: argparse takes "-1e5" for an option."""
+    out: list[str] = []
+    for arg in argv:
+        if out and _NEGATIVE_NUMBER.match(arg) and out[-1].startswith("--") \
+                and "=" not in out[-1]:
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
 def main(argv=None) -> int:
     ap = parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = ap.parse_args(argv)
-    except SystemExit as exc:   # --help (0) or a usage error (2, message printed)
+        args = ap.parse_args(_attach_negative_values(argv))
+    except SystemExit as exc:   # --help, --version (0) or a usage error (2, printed)
         return int(exc.code or 0)
     if args.command is None:
-        ap.print_help()
-        return 0
+        ap.print_help(sys.stderr)
+        return BAD_INPUT
     try:
         return args.func(args)
-    except (SceneError, CliError, CheckpointError, FileNotFoundError) as err:
-        print(f"soilbag {args.command}: error: {err}", file=sys.stderr)
-        return 2
+    except (SceneError, CliError, CheckpointError, FolderError, OSError) as err:
+        if _mpi_rank() == 0:
+            print(f"soilbag {args.command}: error: {one_line(err)}", file=sys.stderr)
+        return BAD_INPUT
     except Exception:
         if _mpi_size() > 1:   # one rank failing would leave the others waiting forever
             import traceback
 
-            from mpi4py import MPI
-
             traceback.print_exc()
             sys.stderr.flush()
-            MPI.COMM_WORLD.Abort(1)
+            _comm().Abort(INTERNAL_ERROR)
         raise
 
 

@@ -228,7 +228,8 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
     """Markdown lines: the key results of a run next to the thesis values.
 
     hist      columns of history.csv (`read_history`)
-    key       KEY_RESULTS of the run (None: the field-based rows say so)
+    key       KEY_RESULTS of the run (None: the field-based rows say so; with
+              ``band_resolved`` false the band rows say it is not resolved)
     against   history columns of a frictionless run, for the interlocked p_v comparison
     """
     u2, last = hist["u2"], hist["u2"][-1]
@@ -251,9 +252,11 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
         rows.append((f"p_v at u2 = {_cm(last)} against Matsuoka & Liu (K = 3)",
                      f"{hist['p_v'][-1] / 1e3:.0f} kPa (M&L {pv_ml / 1e3:.0f} kPa)",
                      "close to the analytical model"))
-        if bands is None:
-            rows += [("shear-band inclination", "not available", "51-59 deg"),
-                     ("shear-band thickness", "not available", "12.5-16 d50")]
+        unresolved = key is not None and key.get("band_resolved") is False
+        if bands is None or unresolved:
+            why = "not resolved (mesh too coarse)" if unresolved else "not available"
+            rows += [("shear-band inclination", why, "51-59 deg"),
+                     ("shear-band thickness", why, "12.5-16 d50")]
         else:
             rows += [("shear-band inclination (estimate)",
                       f"{bands['inclination_deg']:.1f} deg (e from {bands['e_background']:.3f}"
