@@ -240,7 +240,7 @@ def _prepare_folder(out: Path, replace: bool, restart: bool):
 
 
 def cmd_run(args) -> int:
-    from soilbag_fenicsx import run_folder
+    from soilbag_fenicsx import checkpoint, run_folder
     from soilbag_fenicsx.checkpoint import RunInterrupted
 
     if args.np < 1:
@@ -266,9 +266,11 @@ def cmd_run(args) -> int:
             except RunStopped as err:
                 if rank0:
                     _stopped_summary(out, scene, err)
+                more = f"; continue with: soilbag run --restart {out}" \
+                    if (out / checkpoint.FILE).is_file() else ""
                 return _say(f"stopped at u2 = {_u2_cm(err.history)} of "
-                            f"{scene['loading']['u2_end'] * 100:.3f} cm: {err}; the "
-                            f"results so far are in {out}", STOPPED_SHORT)
+                            f"{scene['loading']['u2_end'] * 100:.3f} cm: {one_line(err)}; "
+                            f"the results so far are in {out}{more}", STOPPED_SHORT)
             except (SceneError, CliError, CheckpointError) as err:
                 return _say(f"error: {err}", BAD_INPUT)
             except Exception as err:  # noqa: BLE001

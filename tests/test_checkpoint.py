@@ -1,4 +1,4 @@
-"""Checkpoint and restart of `soilbag run` (issue 9): an interrupted and restarted coarse
+"""Checkpoint and restart of `soilbag run`: an interrupted and restarted coarse
 run equals the uninterrupted one; a restart that does not fit fails with a named error;
 the report has the table against the thesis."""
 
@@ -166,11 +166,12 @@ def test_crash_keeps_history_and_restart_drops_rows_after_the_checkpoint(runs, t
     mp = pytest.MonkeyPatch()
     mp.setattr(checkpoint.Checkpointer, "__call__", crash_at_third)
     try:
-        with pytest.raises(RuntimeError, match="simulated crash"):
-            cli.main(["run", str(scene), "--out", str(d)])
+        assert cli.main(["run", str(scene), "--out", str(d)]) == cli.STOPPED_SHORT
     finally:
         mp.undo()
-    assert f"soilbag run --restart {d}" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip()
+    assert "simulated crash" in err and err.endswith(f"soilbag run --restart {d}")
+    assert (d / "summary.txt").read_text().startswith("run: stopped at u2 = 0.113 cm")
     assert len(_rows(d)) == 1 + 3
     assert len(checkpoint.read_meta(d)["history"]) == 1 + 2
     assert (d / "log.csv").is_file()
