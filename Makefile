@@ -15,10 +15,12 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-## Main job: the FE soilbag, frictionless interface, h = 1 cm, to u2 = 2.5 cm (a few minutes;
-## history, figures and summary in results/ch4_soilbag_frictionless/)
+## Main job: the FE soilbag, frictionless interface, h = 1 cm, to u2 = 2.5 cm, through
+## `soilbag run` (replacing an earlier demo run): the whole results folder, with report.md,
+## in results/ch4_soilbag_frictionless/
 demo: $(STAMP)
-	NUMBA_NUM_THREADS=1 $(PY) demos/ch4_soilbag_frictionless.py --h 0.01 --out results/ch4_soilbag_frictionless
+	NUMBA_NUM_THREADS=1 $(VENV)/bin/soilbag run scenes/ch4_soilbag_frictionless.toml --out results/ch4_soilbag_frictionless --replace
+	$(VENV)/bin/soilbag report results/ch4_soilbag_frictionless
 
 ## The chapter-4 analytical soilbag models (figures + CSV in results/ch4_analytical/)
 analytic: $(STAMP)
