@@ -134,7 +134,7 @@ def profile_law_parts(problem, law, repeat: int = 5) -> dict:
     p, st = law.params.packed(), law.settings.packed()
     bufs = dict(S_out=np.empty_like(S), e_out=np.empty(n), C=np.empty((n, 7, 7)),
                 cw=np.empty((n, 7)), status=np.empty(n, np.int64), nsub=np.empty(n, np.int64),
-                below_e_d=np.empty(n, np.bool_))
+                below_e_d=np.empty(n, np.int8))
     f = problem.C_q
     bs = f.function_space.dofmap.bs
 

@@ -177,6 +177,13 @@ class Checkpointer:
                 self.write(state, log)
             raise RunInterrupted(signum, state.lam, self.directory)
 
+    def finish(self, state: StepperState, log) -> None:
+        """At the end of a run that reached its final load: write its end state unless
+        the last increment was written already (a restart of a finished run then starts
+        from its end, and the end state is on disk whatever ``every`` is)."""
+        if self.every and (len(self.scene.history) - 1) % self.every != 0:
+            self.write(state, log)
+
     def write(self, state: StepperState, log) -> Path:
         """Write the checkpoint of the committed state (collective)."""
         t0 = time.perf_counter()

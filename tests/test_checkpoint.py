@@ -17,9 +17,9 @@ from soilbag_fenicsx import checkpoint, cli
 from soilbag_fenicsx.soilbag_report import thesis_table
 
 ROOT = Path(__file__).resolve().parents[1]
-# coarse scene with four increments (0.25, 0.375, 0.5 and 0.375 mm). The counts of
-# checkpoints and increments below are those of straight cells (degree 1); with curved
-# cells the same scene takes 5 increments.
+# coarse scene with five increments (0.25, 0.25, 0.375, 0.375 and 0.25 mm; the
+# confinement is released over the first 1 mm). The counts of checkpoints and increments
+# below are those of straight cells (degree 1).
 # The interlocked restart runs on curved cells.
 SCENE = "[geometry]\nh = 0.02\ndegree = 1\n[loading]\nu2_end = 0.0015\ndu_first = 2.5e-4\n"
 STOP_AFTER = 2   # checkpoints before the simulated SIGTERM
@@ -171,7 +171,7 @@ def test_crash_keeps_history_and_restart_drops_rows_after_the_checkpoint(runs, t
         mp.undo()
     err = capsys.readouterr().err.strip()
     assert "simulated crash" in err and err.endswith(f"soilbag run --restart {d}")
-    assert (d / "summary.txt").read_text().startswith("run: stopped at u2 = 0.113 cm")
+    assert (d / "summary.txt").read_text().startswith("run: stopped at u2 = 0.088 cm")
     assert len(_rows(d)) == 1 + 3
     assert len(checkpoint.read_meta(d)["history"]) == 1 + 2
     assert (d / "log.csv").is_file()
@@ -202,7 +202,7 @@ def test_report_has_the_thesis_table(runs, capsys):
     assert "| u2 at which sigma_bag (max) reaches sigma_limit | not reached (run ended at " \
            "u2 = 0.15 cm) | 1.90 cm |" in report
     for text in ("51-59 deg", "12.5-16 d50", "< 1 %", "close to the analytical model",
-                 "checkpoints: 4 written"):
+                 "checkpoints: 5 written"):
         assert text in report, text
 
 

@@ -9,7 +9,8 @@ from hypoplastic_reference import integrate_path, to_kernel_layout
 from tangent_blocks import KERNEL_BLOCKS, KERNEL_SPIN_BLOCKS, assert_blocks_close
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticParameters, IntegratorSettings,
                                       update, update_plane_strain)
-from soilbag_fenicsx.material.hypoplastic import (DENSE_CUTOFF_FACTOR, E_ABOVE_EI, E_BELOW_ED,
+from soilbag_fenicsx.material.hypoplastic import (BELOW_ED_FAR, BELOW_ED_NEAR_APEX,
+                                                  DENSE_CUTOFF_FACTOR, E_ABOVE_EI, E_BELOW_ED,
                                                   NOT_FINITE, OK, TENSION)
 
 P0 = 100e3
@@ -301,23 +302,25 @@ def test_compression_from_the_apex_follows_the_law_with_a_consistent_tangent():
     assert_blocks_close(cut.C[0], C_fd, KERNEL_BLOCKS, 1e-7)    # measured <= 1.2e-8
 
 
-def test_dense_point_opened_to_the_apex_is_accepted_only_near_it():
+def test_dense_point_opened_to_the_apex_is_flagged_by_where_it_crosses_e_d():
     """A point admissible at 2 kPa (e_d = 0.502) pulled apart: e_d(p) rises faster than e
-    as p drops. With the cut-off on, f_d = 0 below e_d only up to DENSE_CUTOFF_FACTOR
-    p_cut = 1 kPa: e = 0.505 crosses e_d(p) at 610 Pa and is accepted (and flagged);
-    e = 0.503 crosses it at 1.42 kPa and is reported, as by the law as written."""
+    as p drops. With the cut-off on, f_d = 0 below e_d: e = 0.505 crosses e_d(p) at 610 Pa,
+    within DENSE_CUTOFF_FACTOR p_cut = 1 kPa (flag near the apex); e = 0.503 crosses it at
+    1.42 kPa (flag beyond, counted as such). The law as written reports it."""
     S = np.array([-2e3, -2e3, -2e3, 0, 0, 0, 0])
     D = np.array([0.0, 3e-3, 0, 0, 0, 0, 0])
     res = update(S, 0.505, D, 0.0, params=CUT)
     assert res.ok and -res.S[0, :3].sum() / 3 < 300.0       # unloaded from 2 kPa
-    assert res.below_e_d[0] and res.n_below_e_d == 1
-    assert update(S, 0.503, D, 0.0, params=CUT).status[0] == E_BELOW_ED
+    assert res.below_e_d[0] == BELOW_ED_NEAR_APEX and res.n_below_e_d == 1
+    assert res.n_below_e_d_far == 0
+    far = update(S, 0.503, D, 0.0, params=CUT)
+    assert far.ok and far.below_e_d[0] == BELOW_ED_FAR and far.n_below_e_d_far == 1
     assert update(S, 0.503, D, 0.0).status[0] == E_BELOW_ED
     # below e_d the tangent is still the derivative of the update (f_d = 0 there)
     S_dense = np.array([-3e2, -4e2, -3.5e2, 20.0, 20.0, 0.0, 0.0])
     D_small = np.array([-1e-5, 2e-5, 0.0, 1e-5, 1e-5, 0.0, 0.0])
     dense = update(S_dense, 0.503, D_small, 0.0, params=CUT)
-    assert dense.ok and dense.below_e_d[0]
+    assert dense.ok and dense.below_e_d[0] == BELOW_ED_NEAR_APEX
     C_fd, _ = _central_difference_tangent(S_dense, 0.503, D_small, 0.0, IntegratorSettings(),
                                           h=1e-10, params=CUT)
     # mu = 0 and no curvature increment: mu stays 0 and sigma is even in kappa, so these
@@ -330,33 +333,35 @@ def _iso(p):
     return np.array([-p, -p, -p, 0.0, 0.0, 0.0, 0.0])
 
 
-def test_dense_state_far_from_the_apex_is_reported_with_the_cutoff_on():
+def test_dense_state_far_from_the_apex_is_flagged_with_the_cutoff_on():
     """e < e_d(p) at 500 kPa (e_d = 0.441) and just above DENSE_CUTOFF_FACTOR p_cut: the
-    cut-off does not make these admissible; a state given and a state reached both fail."""
+    cut-off evaluates them with f_d = 0 but flags them BELOW_ED_FAR (a run reports the
+    count); a state given and a state reached alike. Without the cut-off they fail."""
     p_edge = 1.2 * DENSE_CUTOFF_FACTOR * CUT.p_cut
     assert 0.43 < CUT.limit_void_ratios(-3 * 500e3)[2] and 0.45 < CUT.limit_void_ratios(-3 * p_edge)[2]
     S = np.vstack([_iso(500e3), _iso(p_edge), _iso(500e3)])
     D = np.vstack([np.zeros(7), np.zeros(7), 1e-4 * np.r_[-1, 0.5, 0, 0.3, 0.3, 0, 0]])
     res = update(S, [0.43, 0.45, 0.43], D, 0.0, params=CUT)
-    assert np.all(res.status == E_BELOW_ED) and not res.ok
-    assert [i for i, _ in res.failures()] == [0, 1, 2]
-    assert res.n_below_e_d == 0
+    assert res.ok and list(res.below_e_d) == [BELOW_ED_FAR] * 3 and res.n_below_e_d_far == 3
+    assert np.all(update(S, [0.43, 0.45, 0.43], D, 0.0).status == E_BELOW_ED)
     # a point admissible at 500 kPa (e = 0.445) that an extension takes below e_d
     reached = update(_iso(500e3), 0.445, 1e-3 * np.r_[1, 1, 1, 0, 0, 0, 0], 0.0, params=CUT)
-    assert reached.status[0] == E_BELOW_ED
+    assert reached.ok and reached.below_e_d[0] == BELOW_ED_FAR
 
 
 def test_dense_state_near_the_apex_is_accepted_and_counted():
     """e < e_d(p) at p = 2 p_cut and 0.9 DENSE_CUTOFF_FACTOR p_cut: admissible with f_d = 0
-    and flagged in PointUpdate.below_e_d; the admissible point next to them is not."""
+    and flagged near the apex in PointUpdate.below_e_d; the admissible point next to them
+    is not flagged, the dense one at 500 kPa is flagged beyond."""
     p_near = 0.9 * DENSE_CUTOFF_FACTOR * CUT.p_cut
     S = np.vstack([_iso(2 * CUT.p_cut), _iso(p_near), _iso(100e3), _iso(500e3)])
     e = [0.45, 0.45, 0.6, 0.43]
     D = np.zeros((4, 7))
     D[0] = 1e-6 * np.r_[-1, 0.5, 0, 0.3, 0.3, 100.0, 0]        # stays below 10 p_cut
     res = update(S, e, D, 0.0, params=CUT)
-    assert list(res.status) == [OK, OK, OK, E_BELOW_ED]
-    assert list(res.below_e_d) == [True, True, False, False] and res.n_below_e_d == 2
+    assert list(res.status) == [OK, OK, OK, OK]
+    assert list(res.below_e_d) == [BELOW_ED_NEAR_APEX] * 2 + [0, BELOW_ED_FAR]
+    assert res.n_below_e_d == 3 and res.n_below_e_d_far == 1
     assert -res.S[0, :3].sum() / 3 < DENSE_CUTOFF_FACTOR * CUT.p_cut
     # the law as written (p_cut = 0) reports every state below e_d
     assert list(update(S, e, D, 0.0).status) == [E_BELOW_ED, E_BELOW_ED, OK, E_BELOW_ED]

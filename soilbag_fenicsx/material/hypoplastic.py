@@ -42,19 +42,28 @@ STATUS_MESSAGES = {
 #: Relative slack on e_i and e_d that absorbs round-off of a state lying on a bound.
 BOUND_SLACK = 1.0e-9
 
-#: With the tension cut-off on, a state denser than e_d(p) (Eq. 2.41) is accepted with
-#: f_d = 0 only at a mean pressure p <= DENSE_CUTOFF_FACTOR * p_cut. Such states are made
-#: by the cut-off itself: near the apex sigma = -p_cut 1 the void ratio changes with
-#: little or no stress (Eq. 2.70), while e_d(p) rises towards e_d0 as p drops. Ten times
-#: p_cut keeps the neighbourhood of the apex and nothing else: a state below e_d at a
-#: larger pressure is not a cut-off artefact and is reported as E_BELOW_ED.
+#: With the tension cut-off on, a state denser than e_d(p) (Eq. 2.41) is evaluated with
+#: f_d = 0 (Eq. 2.40). Such states are made by the cut-off: near the apex sigma = -p_cut 1
+#: the void ratio changes with little or no stress (Eq. 2.70), while e_d(p) rises towards
+#: e_d0 as p drops. At a mean pressure up to DENSE_CUTOFF_FACTOR p_cut this is the
+#: expected neighbourhood of the apex (flag BELOW_ED_NEAR_APEX). Beyond it the state is
+#: still evaluated with f_d = 0, because a dense point recompressed from the apex stays
+#: below e_d(p) up to large pressures (measured at one point: e = 0.50 up to 8 kPa, 0.45
+#: up to 1 MPa) and a failure there could not be cured by cutting the step; but it is
+#: flagged BELOW_ED_FAR so that a run counts and reports it instead of hiding it.
 DENSE_CUTOFF_FACTOR = 10.0
 
-#: Internal code of `_void_ratio_status`: denser than e_d, accepted near the apex.
-_BELOW_ED_ACCEPTED = -1
+#: Flags of a point update (`integrators.update_point`): the law was evaluated below e_d
+#: near the apex, or farther from it (the larger flag wins within one update).
+BELOW_ED_NEAR_APEX = 1
+BELOW_ED_FAR = 2
 
-#: Row of the rate work array ``w`` of `objective_rate`: w[W_BELOW_ED, 0] is set to 1.0
-#: when the rate was evaluated at an accepted state below e_d (never cleared there).
+#: Internal codes of `_void_ratio_status` for the two cases (accepted, flagged).
+_BELOW_ED_NEAR = -1
+_BELOW_ED_BEYOND = -2
+
+#: Row of the rate work array ``w`` of `objective_rate`: w[W_BELOW_ED, 0] holds the
+#: largest below-e_d flag of the rates evaluated since it was last cleared.
 W_BELOW_ED = 15
 
 
@@ -62,13 +71,16 @@ W_BELOW_ED = 15
 def _void_ratio_status(e, g, tr, p):
     """E_BELOW_ED / E_ABOVE_EI / OK for e against e_d0 g and e_i0 g (Eq. 2.41), tr (Pa).
 
-    With the tension cut-off on (p_cut > 0) a state denser than e_d at a mean pressure
-    -tr/3 <= DENSE_CUTOFF_FACTOR p_cut returns _BELOW_ED_ACCEPTED: it is admissible with
-    f_d of Eq. 2.40 taken as 0 (e clipped at e_d). With p_cut = 0 it is E_BELOW_ED."""
+    With the tension cut-off on (p_cut > 0) a state denser than e_d is admissible with f_d
+    of Eq. 2.40 taken as 0 (e clipped at e_d): _BELOW_ED_NEAR at a mean pressure
+    -tr/3 <= DENSE_CUTOFF_FACTOR p_cut, else _BELOW_ED_BEYOND. With p_cut = 0 it is
+    E_BELOW_ED."""
     if e < p[P_ED0] * g * (1.0 - BOUND_SLACK):
+        if not p[P_PCUT] > 0.0:
+            return E_BELOW_ED
         if -tr <= 3.0 * DENSE_CUTOFF_FACTOR * p[P_PCUT]:
-            return _BELOW_ED_ACCEPTED
-        return E_BELOW_ED
+            return _BELOW_ED_NEAR
+        return _BELOW_ED_BEYOND
     if e > p[P_EI0] * g * (1.0 + BOUND_SLACK):
         return E_ABOVE_EI
     return OK
@@ -103,7 +115,7 @@ def admissibility(S, e, p):
     if status != OK:
         return status
     status = _void_ratio_status(e, math.exp(-((-tr / p[P_HS]) ** p[P_N])), tr, p)
-    return OK if status == _BELOW_ED_ACCEPTED else status
+    return OK if status < 0 else status
 
 
 _DIAG = np.array([1.0, 1.0, 1.0, 0.0, 0.0])
@@ -125,7 +137,7 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     If ``want_jac``, ``jac`` (7, 15) receives the exact partial derivatives of ``out``
     with respect to S (columns 0-6), e (7) and D (8-14), for D != 0 (the rate is not
     differentiable in D at D = 0). ``w`` is a (16, 8) work array; at a state below e_d
-    accepted near the cut-off apex (f_d = 0) w[W_BELOW_ED, 0] is set to 1.0.
+    evaluated with f_d = 0 w[W_BELOW_ED, 0] is raised to its flag (see DENSE_CUTOFF_FACTOR).
     """
     d50 = p[P_D50]
     am = p[P_AM]
@@ -139,8 +151,9 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     prn = pr ** nn
     g = math.exp(-prn)
     status = _void_ratio_status(e, g, tr, p)
-    if status == _BELOW_ED_ACCEPTED:
-        w[W_BELOW_ED, 0] = 1.0
+    if status < 0:
+        flag = BELOW_ED_NEAR_APEX if status == _BELOW_ED_NEAR else BELOW_ED_FAR
+        w[W_BELOW_ED, 0] = max(w[W_BELOW_ED, 0], flag)
     elif status != OK:
         return status
     ei, ec, ed = p[P_EI0] * g, p[P_EC0] * g, p[P_ED0] * g

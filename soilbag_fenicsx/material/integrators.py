@@ -32,9 +32,9 @@ apex does not depend on the increment). If the rate at the apex still opens the 
 integration continues from the apex. A stress-free point looser than e_i (Eq. 2.41 at
 p_cut) has no grain contact: it stays at the apex until compaction brings e back to e_i,
 and the law resumes from there (the tangent ignores the dependence of that re-contact
-time on the increment). A state denser than e_d(p) is accepted with f_d = 0 only near the
-apex, at a mean pressure up to `hypoplastic.DENSE_CUTOFF_FACTOR` p_cut; the update flags
-the points where that happened. Farther from the apex it is the failure E_BELOW_ED.
+time on the increment). A state denser than e_d(p) is evaluated with f_d = 0; the update
+flags the points where that happened, near the apex (mean pressure up to
+`hypoplastic.DENSE_CUTOFF_FACTOR` p_cut) or beyond it.
 """
 
 from __future__ import annotations
@@ -371,8 +371,9 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     ``want_tangent``, C_out (7, 7) = dS_end/dD and cw_out (7,) = dS_end/d(dW).
     The spin is applied symmetrically, half before and half after the integration of the
     rates (second order in the spin increment, exactly objective).
-    ``below_e_d`` is True if a rate was evaluated at a state denser than e_d(p) that the
-    tension cut-off accepts with f_d = 0 (mean pressure <= DENSE_CUTOFF_FACTOR p_cut).
+    ``below_e_d`` is 0, or the largest flag (`hypoplastic.BELOW_ED_NEAR_APEX`,
+    `hypoplastic.BELOW_ED_FAR`) of a rate evaluated at a state denser than e_d(p) with
+    f_d = 0 (tension cut-off on).
     ws (10, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays.
     """
     rw = wt[4]               # the rate work array of every objective_rate call below
@@ -395,7 +396,7 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
             status = OK
             loose = True
     if status != OK:
-        return status, e, 0, False
+        return status, e, 0, 0
     e_end = _void_ratio(e, D[0] + D[1] + D[2], 1.0)
     Sb = ws[8]               # state after the integration, before the second half spin
     rotate_state(S, 0.5 * dW, Sb)
@@ -424,9 +425,9 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
         else:
             status, n = _theta(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)
         if status != OK:
-            return status, e_end, n, rw[W_BELOW_ED, 0] != 0.0
+            return status, e_end, n, int(rw[W_BELOW_ED, 0])
     rotate_state(Sb, 0.5 * dW, S_out)
-    below_e_d = rw[W_BELOW_ED, 0] != 0.0
+    below_e_d = int(rw[W_BELOW_ED, 0])
     if not want_tangent:
         return OK, e_end, n, below_e_d
     # second half spin: a linear map of every tangent column, plus its own dW term
@@ -449,7 +450,7 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
 def update_points(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
                   nsub, below_e_d):
     """Vectorized `update_point` over n points (arrays with leading dimension n);
-    ``below_e_d`` (n,) bool receives the flag of the same name of `update_point`."""
+    ``below_e_d`` (n,) int8 receives the flag of the same name of `update_point`."""
     ws = np.empty((10, NS))
     wj = np.zeros((4, NS, JAC_COLS))
     wt = np.zeros((6, 16, NDIR))

@@ -109,4 +109,4 @@ class LinearCosseratElastic:
             Cw = ((_rotate(S, dW + h) - _rotate(S, dW - h)) / (2 * h))[:, PLANE_STRAIN_INDEX]
         ok = np.zeros(n, dtype=np.int64)
         return PointUpdate(S_new, e_new, C_out, Cw, ok, np.ones(n, dtype=np.int64),
-                           np.zeros(n, dtype=bool))
+                           np.zeros(n, dtype=np.int8))

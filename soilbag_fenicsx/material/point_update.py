@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .hypoplastic import STATUS_MESSAGES
+from .hypoplastic import BELOW_ED_FAR, STATUS_MESSAGES
 from .integrators import update_points
 from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
 
@@ -33,9 +33,10 @@ class PointUpdate:
     S (n, 7) stress state at the end of the increment, e (n,) void ratio,
     C (n, k, k) consistent tangent dS/dD (None if not requested), C_spin (n, k) dS/d(dW),
     status (n,) int codes of `hypoplastic.STATUS_MESSAGES`, substeps (n,) sub-steps used,
-    below_e_d (n,) bool: the increment evaluated the law at a state denser than e_d(p)
-    (Eq. 2.41), accepted with f_d = 0 (Eq. 2.40) because the tension cut-off is on and the
-    mean pressure was at most `hypoplastic.DENSE_CUTOFF_FACTOR` p_cut.
+    below_e_d (n,) int8: 0, or the flag of a state denser than e_d(p) (Eq. 2.41) at which
+    the increment evaluated the law with f_d = 0 (Eq. 2.40, tension cut-off on):
+    `hypoplastic.BELOW_ED_NEAR_APEX` (mean pressure up to DENSE_CUTOFF_FACTOR p_cut) or
+    `hypoplastic.BELOW_ED_FAR` (beyond: counted and reported by a run).
     """
 
     S: np.ndarray
@@ -52,8 +53,13 @@ class PointUpdate:
 
     @property
     def n_below_e_d(self) -> int:
-        """Number of points flagged in ``below_e_d`` (accepted below e_d near the apex)."""
+        """Number of points flagged in ``below_e_d`` (either flag)."""
         return int(np.count_nonzero(self.below_e_d))
+
+    @property
+    def n_below_e_d_far(self) -> int:
+        """Number of points evaluated below e_d beyond DENSE_CUTOFF_FACTOR p_cut."""
+        return int(np.count_nonzero(self.below_e_d == BELOW_ED_FAR))
 
     def failures(self) -> list[tuple[int, str]]:
         """(point index, message) of every failed point."""
@@ -89,7 +95,7 @@ def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
     cw = np.empty((n, 7)) if tangent else np.empty((n, 0))
     status = np.empty(n, dtype=np.int64)
     nsub = np.empty(n, dtype=np.int64)
-    below_e_d = np.empty(n, dtype=np.bool_)
+    below_e_d = np.empty(n, dtype=np.int8)
     update_points(S, e, D, dW, params.packed(), settings.packed(), tangent,
                   S_out, e_out, C, cw, status, nsub, below_e_d)
     return PointUpdate(S_out, e_out, C if tangent else None, cw if tangent else None,

@@ -369,6 +369,8 @@ class Soilbag:
             run_steps(self.problem, u2_end, control, on_commit=on_commit, log=log,
                       before_commit=self._before_commit, predictor=self._predictor,
                       state=stepper)
+            if finish := getattr(checkpoint, "finish", None):
+                finish(stepper, log)      # the end state is always checkpointed
         finally:
             if fields:
                 fields.close()
