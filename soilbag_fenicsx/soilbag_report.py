@@ -1,7 +1,10 @@
 """Run a soilbag scene to its end and write its results folder (shared by the demos
 and the command line): history.csv and log.csv, the figures (cf. thesis Figs. 4.13-4.16,
-4.28) with the analytical models, the deformed void-ratio plot, the shear-band estimate
-and summary.txt (u2 at sigma_limit against the thesis FE value of the run's interface).
+4.28) with the analytical models, the deformed void-ratio plot, the shear bands measured
+(`soilbag_fenicsx.shear_bands`) on the deviatoric strain rate of the last increment at the
+thesis states u2 = 0.2, 0.5 and 1.9 cm, where sigma_bag first reaches sigma_limit and at
+the end of the run, and summary.txt (u2 at sigma_limit against the thesis FE value of the
+run's interface).
 """
 
 from __future__ import annotations
@@ -19,10 +22,13 @@ from .fem.stepping import StepSizeError
 
 KEY_RESULTS = "key_results.json"
 THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u2 in m
-    "frictionless": dict(u2_limit=0.019, dV="< 1 %", inclination="51-59 deg",
-                         thickness="12.5-16 d50"),
+    "frictionless": dict(u2_limit=0.019, dV="< 1 %", thickness="12.5-16 d50",
+                         inclination={0.002: "51-52 deg", 0.005: "57-59 deg",
+                                      0.019: "52-53 deg"}),
     "interlocked": dict(u2_limit=0.014),
 }
+#: u2 (m) of the thesis band measurements (frictionless bag, strain-rate fields)
+BAND_STATES = (0.002, 0.005, 0.019)
 
 
 def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
@@ -43,9 +49,10 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     log = log or StepLog()
     t0 = time.perf_counter()
     stop = "reached the final displacement"
+    probe = BandProbe(scene, checkpoint)
     try:
         hist, _ = scene.run(u2_end, control, out_dir=out, fields_every=fields_every,
-                            echo=echo, log=log, checkpoint=checkpoint, resume=resume)
+                            echo=echo, log=log, checkpoint=probe, resume=resume)
     except StepSizeError as err:
         hist = scene.history
         stop = f"stopped: {err}"
@@ -54,7 +61,9 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
             _write_log(out / "log.csv", log.rows)
         raise
     wall = time.perf_counter() - t0
-    bands = _bands(scene)
+    if log.rows and (not probe.states or probe.states[-1][1] != hist[-1].u2):
+        probe.measure("end of run", log.rows[-1]["d_lambda"])
+    bands = probe.states
     dist = _gather_distribution(scene)
     sigma_limit = scene.bag.bag.sigma_limit
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
@@ -106,19 +115,45 @@ def limit_u2(hist, sigma_limit):
     return min(max(u_prev + (sigma_limit - sig[i - 1]) / slope, u_prev), u_end)
 
 
-def _bands(scene):
-    """Shear-band estimate from the void ratio field (collective; result on rank 0)."""
-    from . import shear_bands
-    from .fem.output import projected_cell_gradient
+class BandProbe:
+    """Called after each committed increment (as ``checkpoint`` of `Soilbag.run`): the
+    shear bands (`shear_bands.measure` on the deviatoric strain rate of that increment)
+    at the first increment at or beyond each u2 of BAND_STATES and at the first increment
+    whose largest bag stress reaches sigma_limit, then the wrapped ``checkpoint`` (if
+    any). ``states``: (label, u2 in m, `ShearBands` on rank 0, None elsewhere) in the
+    order measured (collective)."""
 
-    e, g = projected_cell_gradient(scene.problem, scene.problem.e_n)
-    comm = scene.comm
-    parts = comm.gather((e, g), root=0)
-    if comm.rank != 0:
-        return None
-    e = np.concatenate([p[0] for p in parts])
-    g = np.concatenate([p[1] for p in parts])
-    return shear_bands.estimate(e, g)
+    def __init__(self, scene, checkpoint=None):
+        self.scene = scene
+        self.checkpoint = checkpoint
+        self.states = []
+        done = scene.history[-1] if scene.history else None     # a restarted run
+        self._pending = [u for u in BAND_STATES if done is None or u > done.u2]
+        self._limit = done is not None and any(
+            st.sigma_bag_max >= 0.999 * scene.bag.bag.sigma_limit for st in scene.history)
+
+    def __call__(self, stepper, log):
+        st = self.scene.history[-1]
+        d_lambda = log.rows[-1]["d_lambda"]
+        while self._pending and st.u2 >= self._pending[0] * (1 - 1e-9):
+            self.measure(f"u2 = {self._pending.pop(0) * 100:.1f} cm", d_lambda)
+        if not self._limit and st.sigma_bag_max >= 0.999 * self.scene.bag.bag.sigma_limit:
+            self._limit = True
+            self.measure("sigma_limit", d_lambda)
+        if self.checkpoint is not None:
+            self.checkpoint(stepper, log)
+
+    def measure(self, label, d_lambda):
+        """Measure the current state under ``label`` (``d_lambda``: its load step, m)."""
+        from . import shear_bands
+        from .fem.output import band_cells
+
+        parts = self.scene.comm.gather(band_cells(self.scene.problem, d_lambda), root=0)
+        result = None
+        if self.scene.comm.rank == 0:
+            result = shear_bands.measure(*(np.concatenate([p[k] for p in parts])
+                                           for k in range(4)))
+        self.states.append((label, self.scene.history[-1].u2, result))
 
 
 def _gather_distribution(scene):
@@ -177,21 +212,31 @@ def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
         if u2_lim is not None else
         f"sigma_limit not reached up to u2 = {last.u2 * 100:.2f} cm ({thesis})",
     ]
-    if bands is not None:
-        lines.append(
-            f"shear bands (void ratio, see soilbag_fenicsx.shear_bands): inclination "
-            f"{bands.inclination_deg:.1f} deg (thesis 51-59), thickness "
-            f"{bands.thickness * 1e3:.1f} mm = {bands.thickness / d50:.1f} d50 (thesis "
-            f"12.5-16 d50), e background {bands.e_background:.3f}, peak {bands.e_peak:.3f}")
+    lines += [f"shear bands at {label} (measured at u2 = {u2 * 100:.2f} cm on the deviatoric "
+              f"strain rate of that increment, soilbag_fenicsx.shear_bands): {b.describe(d50)}"
+              for label, u2, b in bands]
+    if not bands:
+        lines.append("shear bands: no committed increment measured")
     if checkpoint is not None:
         lines.append(checkpoint.summary())
     path.write_text("\n".join(lines) + "\n")
 
 
+def _band_record(label, u2, b):
+    def num(v):
+        return float(v) if np.isfinite(v) else None
+
+    return dict(label=label, u2=u2, resolved=b.resolved, reason=b.reason,
+                inclination_deg=num(b.inclination_deg), thickness=num(b.thickness),
+                element_size=num(b.element_size),
+                segments=sum(s.resolved for s in b.segments))
+
+
 def _key_results(path, scene, stats, bands, dist, sigma_limit, d50):
     """KEY_RESULTS (JSON) with what the thesis table needs beyond history.csv:
-    sigma_limit, d50, B0, H0, h, the shear-band estimate and where sigma_bag is largest
-    at the end of the run (SI units; None where not available)."""
+    sigma_limit, d50, B0, H0, h, the shear bands of each measured state (`BandProbe`)
+    and where sigma_bag is largest at the end of the run (SI units; None where not
+    available)."""
     where = None
     if dist is not None:
         x, s = dist
@@ -200,9 +245,7 @@ def _key_results(path, scene, stats, bands, dist, sigma_limit, d50):
     data = dict(sigma_limit=sigma_limit, d50=d50,
                 B0=scene.sm.B0, H0=scene.sm.H0, h=stats["h"],
                 sigma_bag_max_at=where,
-                bands=None if bands is None else dict(
-                    inclination_deg=bands.inclination_deg, thickness=bands.thickness,
-                    e_background=bands.e_background, e_peak=bands.e_peak))
+                bands=[_band_record(label, u2, b) for label, u2, b in bands])
     path.write_text(json.dumps(data, indent=1) + "\n")
 
 
@@ -251,16 +294,11 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
         rows.append((f"p_v at u2 = {_cm(last)} against Matsuoka & Liu (K = 3)",
                      f"{hist['p_v'][-1] / 1e3:.0f} kPa (M&L {pv_ml / 1e3:.0f} kPa)",
                      "close to the analytical model"))
-        if bands is None:
-            rows += [("shear-band inclination", "not available", "51-59 deg"),
-                     ("shear-band thickness", "not available", "12.5-16 d50")]
-        else:
-            rows += [("shear-band inclination (estimate)",
-                      f"{bands['inclination_deg']:.1f} deg (e from {bands['e_background']:.3f}"
-                      f" to {bands['e_peak']:.3f}: no band if they are close)", "51-59 deg"),
-                     ("shear-band thickness (estimate; mesh-bound unless h << band)",
-                      f"{bands['thickness'] / key['d50']:.1f} d50 (h = "
-                      f"{key['h'] / key['d50']:.0f} d50)", "12.5-16 d50")]
+        if not bands:
+            rows.append(("shear bands", "not available", _thesis_band(None)))
+        for b in bands or ():
+            rows.append((f"shear band at {b['label']} (u2 = {_cm(b['u2'])})",
+                         _band_text(b, key), _thesis_band(b["label"])))
     else:
         at = key.get("sigma_bag_max_at") if key else None
         rows.append(("where sigma_bag is largest (end of run)",
@@ -268,10 +306,8 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
                      f"x1 = {_cm(at['x1'])}, x2 = {_cm(at['x2'])} "
                      f"({at['sigma_bag'] / 1e6:.1f} MPa; mid-length is x1 = 0)",
                      "at mid-length"))
-        rows.append(("void-ratio contrast e_peak - e_background (end of run)",
-                     "not available" if bands is None else
-                     f"{bands['e_peak'] - bands['e_background']:.3f} "
-                     f"({bands['e_background']:.3f} to {bands['e_peak']:.3f})",
+        rows.append(("shear bands (end of run)",
+                     _band_text(bands[-1], key) if bands else "not available",
                      "no discrete shear band"))
         if against is None:
             pv = (f"{hist['p_v'][-1] / 1e3:.0f} kPa at {_cm(last)} (M&L {pv_ml / 1e3:.0f} "
@@ -286,6 +322,25 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
     lines = [f"| quantity | this run | thesis ({interface} FE) |", "|---|---|---|"]
     lines += [f"| {q} | {v} | {t} |" for q, v, t in rows]
     return lines
+
+
+def _thesis_band(label):
+    """Thesis band of the frictionless bag at a `BandProbe` state label (sigma_limit is
+    reached at u2 = 1.9 cm there); all states for None or the end of the run."""
+    thesis = THESIS["frictionless"]
+    by_label = {f"u2 = {u * 100:.1f} cm": v for u, v in thesis["inclination"].items()}
+    by_label["sigma_limit"] = thesis["inclination"][thesis["u2_limit"]]
+    incl = by_label.get(label) or ", ".join(f"{v} at u2 = {_cm(u)}"
+                                            for u, v in thesis["inclination"].items())
+    return f"inclination {incl}; thickness {thesis['thickness']}"
+
+
+def _band_text(b, key):
+    """Table cell of a KEY_RESULTS band record."""
+    if not b["resolved"]:
+        return f"not resolved: {b['reason']}"
+    return (f"{b['inclination_deg']:.1f} deg, {b['thickness'] / key['d50']:.1f} d50 "
+            f"({b['thickness'] * 1e3:.1f} mm; elements {b['element_size'] * 1e3:.1f} mm)")
 
 
 def _figures(out, hist, sm):

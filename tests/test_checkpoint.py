@@ -199,7 +199,8 @@ def test_report_has_the_thesis_table(runs, capsys):
     assert "## Key results against the thesis" in report
     assert "| u2 at which sigma_bag (max) reaches sigma_limit | not reached (run ended at " \
            "u2 = 0.15 cm) | 1.90 cm |" in report
-    for text in ("51-59 deg", "12.5-16 d50", "< 1 %", "close to the analytical model",
+    for text in ("| shear band at end of run (u2 = 0.15 cm) |", "12.5-16 d50", "< 1 %",
+                 "close to the analytical model",
                  "checkpoints: 4 written"):
         assert text in report, text
 

@@ -122,23 +122,45 @@ class FieldWriter:
         self._cells.close()
 
 
-def projected_cell_gradient(problem, values) -> tuple[np.ndarray, np.ndarray]:
-    """L2 projection of point values (n,) onto P1 and its gradient per owned cell.
+def band_cells(problem, d_lambda: float, quantity: str = "ddev_rate"):
+    """Per-cell inputs of `soilbag_fenicsx.shear_bands.measure` for the owned cells of
+    ``problem`` (a `CosseratProblem`) in the current configuration (the mesh moves with
+    the body): centroids (n, 2) and areas (n,) in m and m^2 (exact for curved cells),
+    the localization field (n,) and the distance (m) of each centroid to the nearest
+    boundary facet midpoint (of all ranks; collective).
 
-    Returns (cell means of the values (n_cells,), gradients (n_cells, 2) in 1/m).
+    quantity  "ddev_rate": the norm of the deviatoric strain rate of the last increment
+              per unit load (1/m when the load is a displacement; ``d_lambda`` is that
+              increment's load step); "e": the void ratio. Cell means are quadrature-
+              weighted (area means on affine cells).
     """
     import ufl
-    from dolfinx.fem.petsc import LinearProblem
+    from dolfinx import mesh as dmesh
+    from scipy.spatial import cKDTree
 
-    rule = problem.rule
-    q = rule.function((), "projected")
-    rule.write(q, np.asarray(values).reshape(-1, 1))
-    V = fem.functionspace(problem.mesh, ("Lagrange", 1))
-    u, v = ufl.TrialFunction(V), ufl.TestFunction(V)
-    lp = LinearProblem(u * v * rule.dx, q * v * rule.dx, petsc_options_prefix="proj_",
-                       petsc_options={"ksp_type": "preonly", "pc_type": "lu",
-                                      "pc_factor_mat_solver_type": "mumps"})
-    p1 = lp.solve()
-    centre = np.array([[1.0 / 3.0, 1.0 / 3.0]])
-    grad = fem.Expression(ufl.grad(p1), centre).eval(problem.mesh, rule.cells)
-    return cell_averages(rule, values)[:, 0], grad.reshape(-1, 2)
+    P = problem
+    msh = P.mesh
+    rule = P.rule
+    if quantity == "ddev_rate":
+        if P.last_increment is None:
+            raise ValueError("no committed increment: the strain rate is not defined")
+        values = cell_averages(rule, strain_rate_measures(P.last_increment, d_lambda)[1])
+    elif quantity == "e":
+        values = cell_averages(rule, P.e_n)
+    else:
+        raise ValueError(f"quantity must be 'ddev_rate' or 'e', got {quantity!r}")
+    V0 = fem.functionspace(msh, ("DG", 0))
+    v = ufl.TestFunction(V0)
+    x = ufl.SpatialCoordinate(msh)
+    dofs = V0.dofmap.list[rule.cells, 0]
+    moments = [fem.assemble_vector(fem.form(c * v * ufl.dx)).array[dofs]
+               for c in (1.0, x[0], x[1])]
+    areas = moments[0]
+    centroids = np.column_stack([moments[1] / areas, moments[2] / areas])
+    tdim = msh.topology.dim
+    msh.topology.create_connectivity(tdim - 1, tdim)
+    facets = dmesh.exterior_facet_indices(msh.topology)
+    mids = dmesh.compute_midpoints(msh, tdim - 1, facets)[:, :2]
+    mids = np.concatenate(msh.comm.allgather(mids))
+    distance = cKDTree(mids).query(centroids)[0]
+    return centroids, areas, values[:, 0], distance
