@@ -244,8 +244,9 @@ def _summary(out, results, end, steps, args):
         "2D: profiles and band measures on x1-averaged fields, phi_m from the area-mean "
         "stresses (scenes/shear_strip.py).",
         "",
-        "Band thickness in d50: *rate* = zone where the shear strain rate of the last "
-        "increment is at least half its peak (primary); *gamma* = same for the accumulated "
+        "Band thickness in d50: *rate* = full width at half the excess of the shear strain "
+        "rate of the last increment over a straight background fitted to the flanks of its "
+        "profile (primary; one-sided on the base); *gamma* = same for the accumulated "
         "shear strain |du1/dx2|; *e* = zone where e has moved at least half-way from the "
         "far-field value to e_c. e_center: void ratio at the peak of the rate (the band "
         "centre), e_max: the largest void ratio (at the band edge for dense sand).",
@@ -347,7 +348,7 @@ def _figures(out, results):
                   title="(a) void ratio (cf. Fig. 3.4: e ~ e_c = 0.76 in the band)")
         ax[1].plot(pr.rate / pr.rate.max(), pr.x2_q * 1e3, "b.-", ms=3,
                    label="shear strain rate / peak")
-        ax[1].axhline(b.thickness * 1e3, color="b", ls=":", label="half-peak zone (rate)")
+        ax[1].axhline(b.thickness * 1e3, color="b", ls=":", label="half-excess zone (rate)")
         ax[1].axhline(b.thickness_e * 1e3, color="k", ls=":", label="half-way zone (e)")
         ax[1].set(xlabel="normalized", title="(b) band measures")
         for a in ax:

@@ -26,10 +26,12 @@ Shear-band measure (`ShearColumn.band`), on the current column, x2 from the base
 * location: x2 of the largest shear strain rate |d12 + d21| = |du1/dx2| (the Cosserat
   rotation cancels) in the last increment: the currently active zone (Huang & Bauer 2003,
   as cited in section 3: the strain-rate distribution reflects the current band);
-* thickness (the primary measure): the length of the zone where that rate is at least
-  half its peak, piecewise-linear between the quadrature points and constant from the
+* thickness (the primary measure): the full width at half the excess of that rate over
+  a straight background fitted to the flanks of its profile
+  (`soilbag_fenicsx.shear_bands.half_excess_width`, the definition of the 2D band
+  measure), piecewise-linear between the quadrature points and constant from the
   outermost points to the ends. A band on the base is one-sided (the zone starts at
-  x2 = 0) and its length is not doubled;
+  x2 = 0, ``on_base``) and its length is not doubled; nan without a ridge;
 * thickness_gamma: the same for the accumulated shear strain |du1/dx2| (nodal u1);
 * thickness_e: the zone where the void ratio has moved at least half-way from the far
   field (the top) towards e_c at the band centre, (e - e_far)/(e_c - e_far) >= 1/2: the
@@ -53,6 +55,7 @@ from ..fem.column import CosseratColumn, interval_column
 from ..fem.parallel import global_mean_rows
 from ..fem.stepping import StepControl, StepLog, run_steps
 from ..material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
+from ..shear_bands import half_excess_width
 
 
 @dataclass
@@ -111,9 +114,9 @@ class BandMeasure:
 
     d50: float
     location: float           # x2 of the peak shear strain rate (last increment)
-    on_base: bool             # the half-peak zone of the rate reaches the base
-    thickness: float          # rate >= half its peak (the primary measure)
-    thickness_gamma: float    # accumulated shear strain |du1/dx2| >= half its peak
+    on_base: bool             # the half-excess zone of the rate reaches the base
+    thickness: float          # half-excess width of the rate (the primary measure)
+    thickness_gamma: float    # half-excess width of the accumulated shear |du1/dx2|
     thickness_e: float        # e moved at least half-way from e_far towards e_c_center
     e_center: float           # void ratio at the peak of the rate
     e_c_center: float         # e_c (Eq. 2.41) at the stress trace there
@@ -140,6 +143,14 @@ class ShearResult:
     profiles: list            # Profile at the requested u1B (and at the end)
     log: StepLog
     band: BandMeasure         # of the final state
+
+
+def _half_excess(x, f, length):
+    """`half_excess_width` (m) of samples f at sorted x in (0, length), constant from the
+    end samples to the ends, and whether its zone reaches x2 = 0."""
+    pw = half_excess_width(np.concatenate([[0.0], x, [length]]),
+                           np.concatenate([[f[0]], f, [f[-1]]]))
+    return pw.width, bool(math.isfinite(pw.width) and not pw.closed[0])
 
 
 def _zone_length(x, f, level, length):
@@ -269,15 +280,15 @@ class ShearLayer:
         nan = math.nan
         if pr.rate.max() > 0:
             ic = int(np.argmax(pr.rate))
-            loc, t = float(x[ic]), _zone_length(x, pr.rate, 0.5 * pr.rate.max(), hgt)
-            on_base = bool(pr.rate[0] >= 0.5 * pr.rate.max())
+            loc = float(x[ic])
+            t, on_base = _half_excess(x, pr.rate, hgt)
             e_c_center = float(pr.e_c[ic])
         else:
             ic, loc, t, on_base, e_c_center = 0, nan, nan, False, nan
         xu = pr.x2_u - x0
         gam = np.abs(np.diff(pr.u1) / np.diff(xu))
         xm = 0.5 * (xu[1:] + xu[:-1])
-        tg = _zone_length(xm, gam, 0.5 * gam.max(), hgt) if gam.max() > 0 else nan
+        tg = _half_excess(xm, gam, hgt)[0] if gam.max() > 0 else nan
         e_far = float(pr.e[-1])
         if math.isfinite(e_c_center) and e_c_center != e_far:
             te = _zone_length(x, (pr.e - e_far) / (e_c_center - e_far), 0.5, hgt)
