@@ -46,6 +46,7 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "p_v_bottom": ("Pa", "mean bottom contact pressure"),
     "contact_top": ("m", "contact width on the top platen"),
     "contact_bottom": ("m", "contact width on the bottom platen"),
+    "contact_tension": ("N/m", "largest tensile nodal contact reaction (zero if sound)"),
     "L": ("m", "bag length"),
     "dL_over_L0": ("1", "bag strain (L - L0)/L0"),
     "T": ("N/m", "bag tension (interlocked: its mean along the bag)"),
@@ -68,6 +69,7 @@ LOG_UNITS = {   # log.csv: one row per attempted increment
     "law_seconds": ("s", "of which in the material law"),
     "residual_seconds": ("s", "of which in residual assembly"),
     "jacobian_seconds": ("s", "of which in Jacobian assembly"),
+    "points_below_e_d_far": ("1", "quadrature points evaluated below e_d beyond 10 p_cut"),
     "message": ("text", "solver outcome"),
 }
 ELEMENT_TEST_UNITS = {

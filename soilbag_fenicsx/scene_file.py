@@ -245,10 +245,6 @@ def _cross_checks(scene, data):
         # every point would start at the cut-off apex, where the soil has no stiffness
         raise SceneError(f"material.p_init must be > material.p_cut = {m['p_cut']!r} Pa, "
                          f"got {m['p_init']!r}")
-    ei, _, ed = params.limit_void_ratios(-3.0 * m["p_init"])
-    if not ed <= m["e0"] <= ei:
-        raise SceneError(f"material.e0 = {m['e0']!r} is outside [e_d, e_i] = [{ed:.4f}, "
-                         f"{ei:.4f}] at p_init = {m['p_init']!r} Pa (Eq. 2.41)")
     if m["e0_std"] > 0:
         from .material.random_void_ratio import BetaVoidRatio
 
@@ -256,6 +252,10 @@ def _cross_checks(scene, data):
             BetaVoidRatio.from_parameters(m["e0"], m["e0_std"], params)
         except ValueError as err:
             raise SceneError(f"material.e0_std / material.e0: {err}") from None
+    ei, _, ed = params.limit_void_ratios(-3.0 * m["p_init"])
+    if not ed <= m["e0"] <= ei:
+        raise SceneError(f"material.e0 = {m['e0']!r} is outside [e_d, e_i] = [{ed:.4f}, "
+                         f"{ei:.4f}] at p_init = {m['p_init']!r} Pa (Eq. 2.41)")
     ld = scene["loading"]
     if ld["du_first"] > ld["u2_end"]:
         raise SceneError(f"loading.du_first must be <= loading.u2_end = {ld['u2_end']!r}, "

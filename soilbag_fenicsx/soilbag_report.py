@@ -74,7 +74,7 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
         _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
         interface = "interlocked" if isinstance(scene.bag, InterlockedBag) else "frictionless"
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
-                 interface, checkpoint, restarted=resume is not None)
+                 interface, checkpoint, restarted=resume is not None, log_rows=log.rows)
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
         print((out / "summary.txt").read_text(), flush=True)
     else:
@@ -149,6 +149,11 @@ class BandProbe:
         if self.checkpoint is not None:
             self.checkpoint(stepper, log)
 
+    def finish(self, stepper, log):
+        """End of a run that reached its final load: the wrapped checkpoint's `finish`."""
+        if self.checkpoint is not None:
+            self.checkpoint.finish(stepper, log)
+
     def measure(self, label, d_lambda):
         """Measure the current state under ``label`` (``d_lambda``: its load step, m)."""
         from . import shear_bands
@@ -202,7 +207,7 @@ def _bag_distribution(path, dist, scene):
 
 
 def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
-             checkpoint=None, restarted=False):
+             checkpoint=None, restarted=False, log_rows=()):
     last = hist[-1]
     u2_lim = history_limit_u2(hist, sigma_limit)
     thesis = f"thesis {interface} FE: {THESIS[interface]['u2_limit'] * 100:.1f} cm"
@@ -223,6 +228,13 @@ def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
               for label, u2, b in bands]
     if not bands:
         lines.append("shear bands: no committed increment measured")
+    far = [r for r in log_rows if r.get("converged") and r.get("points_below_e_d_far", 0)]
+    if far:
+        lines.append(
+            f"warning: material: {len(far)} increments evaluated the law below e_d far from "
+            f"the tension cut-off apex (f_d = 0 there; up to "
+            f"{max(r['points_below_e_d_far'] for r in far)} points, column "
+            "points_below_e_d_far of log.csv; docs/material.md)")
     if checkpoint is not None:
         lines.append(checkpoint.summary())
     path.write_text("\n".join(lines) + "\n")

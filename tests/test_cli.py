@@ -222,6 +222,7 @@ def test_history_units_cover_every_column():
     class Rec:
         converged, iterations, residuals, seconds, message = True, 1, [1.0], 0.1, "ok"
         timers = {"law": 0, "residual": 0, "jacobian": 0}
+        points_below_e_d_far = 0
 
     log = StepLog()
     log.add(0.0, 1e-4, Rec())
@@ -250,7 +251,7 @@ def test_run_smoke_scene_and_report(tmp_path, capsys):
     assert summary[0] in report and "last u2 = 0.100 cm" in report
     assert "![fig4_14_bag](fig4_14_bag.png)" in report
     assert "| u2 |" in report or "| u2" in report
-    assert "| shear-band thickness | not resolved (mesh too coarse) |" in report
+    assert "| shear band at end of run (u2 = " in report and "| not resolved: " in report
     assert "## Plausibility warnings" in report
 
     # a second run into the folder is refused and changes nothing

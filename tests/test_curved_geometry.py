@@ -35,8 +35,10 @@ def _start_residual(degree, **scene):
     """First residual norm (N/m) of a 1e-9 m increment after 3 mm of compression: the
     imbalance the commits left behind."""
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0))
+    # the confinement is kept: with the default release this 2 cm curved mesh stops at
+    # u2 = 2.1-2.3 mm (Newton's two-cycle, docs/soilbag.md), before the compared state
     sc = Soilbag(build_mesh("rounded", h=0.02, geometry_degree=degree), law, p_init=1e4,
-                 **scene)
+                 confinement_release=None, **scene)
     sc.run(0.003, step_control())
     rec = sc.problem.solve_increment(sc.history[-1].u2, 1e-9)
     assert rec.converged

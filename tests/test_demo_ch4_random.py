@@ -29,4 +29,6 @@ def test_demo_writes_figures_tables_and_one_realization(tmp_path):
     assert [int(r["seed"]) for r in rows] == [1, 2]
     # another seed: another field, nearly the same platen force at small u2
     p1, p2 = (float(r["p_v_fixed"]) for r in rows)
-    assert p1 != p2 and math.isclose(p1, p2, rel_tol=0.05)
+    # (within 5 % with the confinement kept; 5.7 % apart since it is released over the
+    # first 1 mm, at whose end this is compared: bound 10 %)
+    assert p1 != p2 and math.isclose(p1, p2, rel_tol=0.10)

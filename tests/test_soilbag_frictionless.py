@@ -258,7 +258,10 @@ def test_penalty_platens_approach_the_vi_contact():
     vi, err = _frictionless_scene(0.01, 100.0, 0.026)
     assert err is None and _bottom_penetration(vi) < 1e-12
     a = vi.history[-1]
-    for k in (1e10, 1e11):
+    errors = []
+    # the flats are penalty candidates too (they carry most of F_v): k = 1e10 Pa/m left
+    # 1 % in F_v there, so the compared stiffnesses are 1e11 and 1e12
+    for k in (1e11, 1e12):
         pen, err = _frictionless_scene(0.01, 100.0, 0.026, contact="penalty", contact_penalty=k)
         assert err is None
         b = pen.history[-1]
@@ -270,6 +273,8 @@ def test_penalty_platens_approach_the_vi_contact():
         assert 0 < _bottom_penetration(pen) < 10 * a.p_v / k     # k^-1 x a local pressure
         assert b.F_v == pytest.approx(a.F_v, rel=5e-3)
         assert b.T == pytest.approx(a.T, rel=1e-3)
+        errors.append(abs(b.F_v / a.F_v - 1))
+    assert errors[1] < errors[0]                 # the penalty tends to the exact contact
 
 
 def test_u2_at_sigma_limit_is_interpolated_within_the_increment():

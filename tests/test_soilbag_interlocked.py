@@ -64,7 +64,9 @@ def test_penalty_converges_to_the_pointwise_tie_not_to_the_p1_multiplier(runs):
     lag, p1, p10 = (runs[k][1] for k in ("lagrange", "penalty", "penalty10"))
     for key in ("F_v", "sigma_bag"):
         a, b, c = (getattr(s, key) for s in (lag, p1, p10))
-        assert abs(c - b) < 1e-3 * c                       # measured 1.1e-4 (F_v)
+        # measured 1.1e-4 (F_v) with the flats glued to the platens; 1.6e-3 since they are
+        # contact candidates (the tie then acts on the free flats too): bound 1e-3 -> 3e-3
+        assert abs(c - b) < 3e-3 * c
         assert 0.9 * c < a < c - 10 * abs(c - b)           # measured -3.3 % (F_v)
 
 

@@ -84,6 +84,9 @@ class IncrementRecord:
     seconds: float
     timers: dict      # seconds spent in: law (kernel + quadrature bookkeeping), residual and
                       # jacobian assembly; the rest of ``seconds`` is mostly the linear solve
+    points_below_e_d_far: int = 0   # points of the last law evaluation (all ranks) that
+                                    # the law flagged as evaluated below e_d far from its
+                                    # tension cut-off apex (`PointUpdate.n_below_e_d_far`)
 
 
 def reason_text(reason: int) -> str:
@@ -214,6 +217,7 @@ class QuadratureLawProblem:
     def _init_law_state(self):
         self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
         self.last_failure = ""
+        self.points_below_e_d_far = 0
         self.S_trial = self.S_n.copy()
         self.e_trial = self.e_n.copy()
         self._kin_trial = None
@@ -267,6 +271,7 @@ class QuadratureLawProblem:
             self.last_failure = (f"{msg} at quadrature point {i} (rank {comm.rank}, "
                                  f"{len(fails)} points failed; S = {np.round(self.S_n[i], 1)}"
                                  f", e = {self.e_n[i]:.4f}, increment = {kin[i]})")
+        self.points_below_e_d_far = comm.allreduce(getattr(res, "n_below_e_d_far", 0))
         if ok:
             self.S_trial, self.e_trial, self._kin_trial = res.S, res.e, kin
             self.rule.write(self.S_q, res.S)
@@ -335,7 +340,8 @@ class QuadratureLawProblem:
             converged = self._evaluate_law(problem.x)
         message = "converged" if converged else (self.last_failure or reason_text(reason))
         return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
-                               reason, message, time.perf_counter() - t0, dict(self.timers))
+                               reason, message, time.perf_counter() - t0, dict(self.timers),
+                               self.points_below_e_d_far)
 
     def _snes_solve(self, problem):
         """Run Newton on ``problem.x`` (start: the guess with the Dirichlet values); returns

@@ -54,7 +54,8 @@ class StepLog:
                    iterations=rec.iterations, residual_first=_first(rec.residuals),
                    residual_last=_last(rec.residuals), seconds=rec.seconds,
                    law_seconds=rec.timers["law"], residual_seconds=rec.timers["residual"],
-                   jacobian_seconds=rec.timers["jacobian"], message=rec.message)
+                   jacobian_seconds=rec.timers["jacobian"],
+                   points_below_e_d_far=rec.points_below_e_d_far, message=rec.message)
         self.rows.append(row)
         if self.echo_failures is not None and not rec.converged:
             self.echo_failures(f"  {lam0:.6g} + {dlam:.3g} failed after {rec.iterations} it "
