@@ -277,6 +277,20 @@ def test_penalty_platens_approach_the_vi_contact():
     assert errors[1] < errors[0]                 # the penalty tends to the exact contact
 
 
+def test_report_table_and_summary_share_one_u2_at_sigma_limit():
+    """The thesis table of `soilbag report` took the first increment at the limit (1.89 cm
+    for a run whose summary said 1.87 cm); both now use `limit_u2`."""
+    from soilbag_fenicsx.soilbag_report import _cm, limit_u2, thesis_table
+
+    u2 = np.array([0.0, 0.017, 0.018, 0.020])
+    sig = np.array([0.0, 60e6, 65e6, 70e6])
+    hist = {"u2": u2, "sigma_bag_max": sig, "dV_over_V0": np.zeros(4),
+            "p_v": np.ones(4)}
+    row = next(line for line in thesis_table(hist, None, 70e6, "frictionless")
+               if "reaches sigma_limit" in line)
+    assert f"| {_cm(limit_u2(u2, sig, 70e6))} |" in row and _cm(0.019) in row
+
+
 def test_u2_at_sigma_limit_is_interpolated_within_the_increment():
     """The stress is capped at the limit: the crossing is extrapolated with the slope of
     the increment before, clipped to the increment."""
