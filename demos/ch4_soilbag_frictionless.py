@@ -8,7 +8,8 @@ hypoplasticity, bag E = 533 MPa, t = 0.3 mm, sigma_limit = 70 MPa) between rigid
 frictionless platens and writes into ``--out``:
 
 * history.csv (every increment, flushed: a killed run keeps what it had), log.csv,
-* fields_*.bp (ParaView: u, omega, e, stresses, strain-rate measures) if --fields > 0,
+* fields.pvd with fields/ (ParaView, pyvista) and fields.bp (ParaView): u, omega, e,
+  stresses, strain-rate measures, if --fields > 0,
 * fig4_14_bag.png (dL/L0 and sigma_bag vs u2, Fig. 4.14), fig4_15_pv_volume.png
   (p_v and dV/V0 vs u2, Fig. 4.15) with the Matsuoka-Liu and semicircle (A) models,
   deformed_e.png (deformed mesh coloured by the void ratio, cf. Fig. 4.16c/4.20),

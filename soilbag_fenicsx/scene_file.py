@@ -97,7 +97,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "residual_tolerance": (1.0e-6, "float", "nonneg"),
     },
     "output": {
-        "fields_every": (0, "int", "nonneg"),
+        "fields_every": (5, "int", "nonneg"),
         "checkpoint_every": (1, "int", "nonneg"),
     },
 }
@@ -148,7 +148,9 @@ DESCRIPTIONS = {
     "loading.du_max": "largest increment (m); the load-step error grows with it",
     "loading.residual_tolerance": "Newton's absolute residual tolerance relative to the "
                                   "platen force F_v",
-    "output.fields_every": "write ParaView fields every N increments (0 = never)",
+    "output.fields_every": "write the fields (fields.pvd, VTX) every N increments, with "
+                           "the initial state, the thesis u2 states, sigma_limit and "
+                           "the last increment (0 = never)",
     "output.checkpoint_every": "write checkpoint.npz every N increments (0 = only when "
                                "stopped by a signal)",
 }

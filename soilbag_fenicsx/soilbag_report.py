@@ -19,6 +19,7 @@ import numpy as np
 from . import analytical
 from .fem.bag import InterlockedBag
 from .fem.stepping import StepSizeError
+from .scenes.soilbag import FIELD_STATES, LIMIT_FRACTION
 
 KEY_RESULTS = "key_results.json"
 THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u2 in m
@@ -52,7 +53,8 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     probe = BandProbe(scene, checkpoint)
     try:
         hist, _ = scene.run(u2_end, control, out_dir=out, fields_every=fields_every,
-                            echo=echo, log=log, checkpoint=probe, resume=resume)
+                            echo=echo, log=log, checkpoint=probe, resume=resume,
+                            fields_at=FIELD_STATES)
     except StepSizeError as err:
         hist = scene.history
         stop = f"stopped: {err}"
@@ -94,7 +96,7 @@ def _write_log(path, rows):
 def first_limit_index(sigma_bag_max, sigma_limit):
     """Index of the first increment whose largest bag stress reaches sigma_limit (Pa),
     to 0.1 %; None if none does."""
-    reached = np.flatnonzero(np.asarray(sigma_bag_max) >= 0.999 * sigma_limit)
+    reached = np.flatnonzero(np.asarray(sigma_bag_max) >= LIMIT_FRACTION * sigma_limit)
     return int(reached[0]) if reached.size else None
 
 
@@ -136,14 +138,16 @@ class BandProbe:
         done = scene.history[-1] if scene.history else None     # a restarted run
         self._pending = [u for u in BAND_STATES if done is None or u > done.u2]
         self._limit = done is not None and any(
-            st.sigma_bag_max >= 0.999 * scene.bag.bag.sigma_limit for st in scene.history)
+            st.sigma_bag_max >= LIMIT_FRACTION * scene.bag.bag.sigma_limit
+            for st in scene.history)
 
     def __call__(self, stepper, log):
         st = self.scene.history[-1]
         d_lambda = log.rows[-1]["d_lambda"]
         while self._pending and st.u2 >= self._pending[0] * (1 - 1e-9):
             self.measure(f"u2 = {self._pending.pop(0) * 100:.1f} cm", d_lambda)
-        if not self._limit and st.sigma_bag_max >= 0.999 * self.scene.bag.bag.sigma_limit:
+        limit = LIMIT_FRACTION * self.scene.bag.bag.sigma_limit
+        if not self._limit and st.sigma_bag_max >= limit:
             self._limit = True
             self.measure("sigma_limit", d_lambda)
         if self.checkpoint is not None:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from soilbag_fenicsx import checkpoint, cli
+from soilbag_fenicsx.results import FieldSeries
 from soilbag_fenicsx.soilbag_report import thesis_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -89,10 +90,16 @@ def test_interrupted_run_keeps_history_and_checkpoint(runs):
     assert not (runs["interrupted"] / (checkpoint.FILE + ".tmp")).exists()
 
 
+def _frames(directory):
+    return [(f.u2, f.increment, f.labels) for f in FieldSeries(directory).frames]
+
+
 def test_restart_equals_uninterrupted_bitwise(runs):
     assert runs["rc_restart"] == 0
     full, part = runs["full"], runs["part"]
     _assert_same_run(full, part)
+    assert _frames(runs["interrupted"]) == [(0.0, 0, ("initial",))]
+    assert _frames(part) == _frames(full)                 # one series across the restart
     with (part / "log.csv").open() as f, (full / "log.csv").open() as g:
         assert len(f.readlines()) == len(g.readlines())   # the log of both parts
     assert "# restart" in (part / cli.VERSIONS_FILE).read_text()
@@ -154,7 +161,7 @@ def test_crash_keeps_history_and_restart_drops_rows_after_the_checkpoint(runs, t
     three increments, the checkpoint two; the restart repeats the third and ends equal to
     the uninterrupted run (the [output] keys may differ)."""
     scene = tmp_path / "scene.toml"
-    scene.write_text(SCENE + "[output]\ncheckpoint_every = 2\n")
+    scene.write_text(SCENE + "[output]\ncheckpoint_every = 2\nfields_every = 1\n")
     d = tmp_path / "crash"
     call = checkpoint.Checkpointer.__call__
 
@@ -175,10 +182,19 @@ def test_crash_keeps_history_and_restart_drops_rows_after_the_checkpoint(runs, t
     assert len(_rows(d)) == 1 + 3
     assert len(checkpoint.read_meta(d)["history"]) == 1 + 2
     assert (d / "log.csv").is_file()
+    assert [f.increment for f in FieldSeries(d).frames] == [0, 1, 2, 3]
     assert cli.main(["run", "--restart", str(d)]) == 0
     assert _rows(d) == _rows(runs["full"])
     for key, value in _arrays(runs["full"]).items():
         assert np.array_equal(_arrays(d)[key], value), key
+    # one field series: the frame after the checkpoint is written once more, not twice
+    series = FieldSeries(d)
+    assert [f.increment for f in series.frames] == list(range(6))
+    assert [float(r["u2"]) for r in _rows(d)] == list(series.u2)
+    assert series.frames[0].labels == ("initial",) and series.frames[-1].labels == ("final",)
+    final = FieldSeries(runs["full"])
+    assert final.frames[-1].increment == 5
+    assert np.array_equal(series.mesh(5).cell_data["e"], final.mesh(-1).cell_data["e"])
 
 
 def test_restart_on_another_mesh_is_refused(runs):

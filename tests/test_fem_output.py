@@ -1,4 +1,4 @@
-"""Output writers: history CSV rows survive, field files appear (issue 4)."""
+"""Output writers: history CSV rows survive, field frames hold the named fields."""
 
 import csv
 
@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from soilbag_fenicsx.fem.output import FieldWriter, HistoryWriter, cell_averages
+from soilbag_fenicsx.fem.output import (CELL_FIELDS, FieldWriter, HistoryWriter,
+                                        cell_averages, read_pvd)
 from soilbag_fenicsx.material import HypoplasticLaw
 from soilbag_fenicsx.scenes.homogeneous_block import HomogeneousBlock
 
@@ -21,15 +22,25 @@ def test_history_writer_flushes_every_row(tmp_path):
 
 
 def test_field_writer_and_cell_averages(tmp_path):
+    import pyvista
+
     block = HomogeneousBlock(HypoplasticLaw(), 0.6, 100e3, nx=2, ny=2)
-    fw = FieldWriter(block.problem, tmp_path / "f.bp")
+    fw = FieldWriter(block.problem, tmp_path / "f.pvd", tmp_path / "f.bp")
+    fw.write(0.0, 0, None, "initial")
     block.run(0.004, 2)
-    fw.write(0.004, 0.002)
+    fw.write(0.004, 2, 0.002)
     fw.close()
     assert (tmp_path / "f.bp").is_dir() and (tmp_path / "f_cells.bp").is_dir()
+    frames = read_pvd(tmp_path / "f.pvd")
+    assert [(f["timestep"], f["increment"], f["label"]) for f in frames] == [
+        (0.0, 0, "initial"), (0.004, 2, "")]
+    first, last = (pyvista.read(tmp_path / f["file"]) for f in frames)
+    assert set(CELL_FIELDS) <= set(last.cell_data) and {"u", "omega"} <= set(last.point_data)
+    assert np.all(np.isnan(first.cell_data["dvol_rate"]))     # no increment yet
     P = block.problem
     avg = cell_averages(P.rule, P.S_n)
     np.testing.assert_allclose(avg, np.tile(P.S_n.mean(axis=0), (avg.shape[0], 1)),
                                rtol=1e-9, atol=1e-6)
-    rate = fw.cell_fields["dvol_rate"].x.array
+    np.testing.assert_allclose(last.cell_data["p"], -avg[:, :3].mean(axis=1), rtol=1e-12)
+    rate = last.cell_data["dvol_rate"]
     assert np.all(np.isfinite(rate)) and np.any(rate != 0)

@@ -2,12 +2,13 @@
 
 * `HistoryWriter`: CSV of global quantities, one row per converged increment, written by
   rank 0 and flushed at once, so a killed run keeps every completed increment.
-* `FieldWriter`: VTX (ADIOS2, ``.bp`` folder, opens in ParaView) of the total displacement
-  u, the Cosserat rotation omega and cell averages of the quadrature fields: void ratio e,
-  the seven stress components, and of the last increment the volumetric strain
-  d_kk, the deviatoric norm ||d^d|| and the curvature norm |k|, each divided by the
-  increment's load-parameter step (rates per unit load, i.e. per metre of platen travel
-  when lambda is the displacement).
+* `FieldWriter`: a VTK series (``.pvd`` of ``.pvtu`` frames, read by ParaView and by
+  pyvista) and optionally VTX (ADIOS2, ParaView only) of the total displacement u, the
+  Cosserat rotation omega and cell averages of the quadrature fields: void ratio e, the
+  seven stress components, the mean pressure p, and of the last increment the volumetric
+  strain d_kk, the deviatoric norm ||d^d|| and the curvature norm |k|, each divided by
+  the increment's load-parameter step (rates per unit load, i.e. per metre of platen
+  travel when lambda is the displacement).
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ import numpy as np
 from dolfinx import fem, io
 
 STRESS_NAMES = ("s11", "s22", "s33", "s12", "s21", "m31", "m32")
+RATE_NAMES = ("dvol_rate", "ddev_rate", "curv_rate")
+#: cell fields of `FieldWriter`, in this order
+CELL_FIELDS = ("e", *STRESS_NAMES, "p", *RATE_NAMES)
 
 
 class HistoryWriter:
@@ -71,55 +75,123 @@ def strain_rate_measures(increment, d_lambda: float):
 
 
 class FieldWriter:
-    """VTX output of a `CosseratProblem` at chosen increments (call `write(t)`)."""
+    """Field output of a `CosseratProblem` at chosen increments (call `write`).
 
-    def __init__(self, problem, path):
+    pvd_path  the series index ``NAME.pvd`` (VTK, read by ParaView and by pyvista, see
+              `soilbag_fenicsx.results`); one frame per call in the folder ``NAME/``
+              (``frame_<increment>``: a .pvd of that frame alone, its .pvtu and one .vtu
+              per rank). Each frame holds the current (deformed) geometry with the point
+              fields u (m) and omega (rad) on the Lagrange element of u (degree 2:
+              6-node curved triangles; omega of lower degree interpolated exactly) and
+              the cell means of e, the stress components s11..m31, m32 (Pa, Pa m),
+              p = -(s11 + s22 + s33)/3 (Pa) and the rates of the last increment
+              dvol_rate, ddev_rate, curv_rate (per unit load: 1/m, 1/m, 1/m^2 when
+              lambda is in m; NaN in a frame without an increment).
+              The DataSet entries carry ``timestep`` = lambda, ``increment`` and
+              ``label`` (why the frame was written).
+    vtx_path  also VTX (ADIOS2, ``.bp``, ParaView only): the point fields in
+              ``vtx_path``, the cell fields in ``<vtx_path stem>_cells.bp``; None: none.
+    keep_until
+              continue an existing series: its frames of increments <= keep_until stay
+              (a restart from the checkpoint of that increment; later frames, written
+              after the checkpoint, are dropped and written again). None: a new series.
+    """
+
+    def __init__(self, problem, pvd_path, vtx_path=None, keep_until=None):
         self.problem = problem
         msh = problem.mesh
-        self.cell_fields = {name: self._dg0(name, ()) for name in
-                            ("e", *STRESS_NAMES, "dvol_rate", "ddev_rate", "curv_rate")}
-        V = fem.functionspace(msh, ("Lagrange", 1, (2,)))
-        self.u1 = fem.Function(V, name="u")
-        self.omega1 = None
+        self.comm = msh.comm
+        self.cell_fields = {name: self._dg0(name) for name in CELL_FIELDS}
+        degree = problem.Vu.ufl_element().embedded_superdegree
+        self.u_out = fem.Function(fem.functionspace(msh, ("Lagrange", degree, (2,))),
+                                  name="u")
+        self.point_fields = [self.u_out]
         if problem.micropolar:
-            self.omega1 = fem.Function(fem.functionspace(msh, ("Lagrange", 1)), name="omega")
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        self._point = io.VTXWriter(msh.comm, str(path), [self.u1] + (
-            [self.omega1] if self.omega1 is not None else []))
-        self._cells = io.VTXWriter(msh.comm, str(Path(path).with_suffix("")) + "_cells.bp",
-                                   list(self.cell_fields.values()))
+            self.omega_out = fem.Function(fem.functionspace(msh, ("Lagrange", degree)),
+                                          name="omega")
+            self.point_fields.append(self.omega_out)
+        self.pvd_path = Path(pvd_path)
+        self.frame_dir = self.pvd_path.with_suffix("")
+        self.frames = []
+        if keep_until is not None and self.pvd_path.is_file():
+            self.frames = [f for f in read_pvd(self.pvd_path) if f["increment"] <= keep_until]
+        if self.comm.rank == 0:
+            self.frame_dir.mkdir(parents=True, exist_ok=True)
+        self.comm.barrier()
+        self._vtx = []
+        if vtx_path is not None:
+            self._vtx = [io.VTXWriter(self.comm, str(vtx_path), self.point_fields),
+                         io.VTXWriter(self.comm, str(Path(vtx_path).with_suffix(""))
+                                      + "_cells.bp", list(self.cell_fields.values()))]
 
-    def _dg0(self, name, shape):
-        V = fem.functionspace(self.problem.mesh, ("DG", 0, shape))
-        return fem.Function(V, name=name)
+    def _dg0(self, name):
+        return fem.Function(fem.functionspace(self.problem.mesh, ("DG", 0)), name=name)
 
-    def write(self, t: float, d_lambda: float = 1.0) -> None:
-        """Write the committed state at load ``t`` (the mesh moves with the body: VTX
-        writes the current geometry); rates use the last increment and its d_lambda."""
+    def _update(self, d_lambda):
         P = self.problem
-        increment = P.last_increment
-        self.u1.interpolate(P.u)
-        if self.omega1 is not None:
-            self.omega1.interpolate(P.omega)
-        avg = {"e": cell_averages(P.rule, P.e_n)[:, 0]}
+        self.u_out.interpolate(P.u)
+        if P.micropolar:
+            self.omega_out.interpolate(P.omega)
         S = cell_averages(P.rule, P.S_n)
-        for k, name in enumerate(STRESS_NAMES):
-            avg[name] = S[:, k]
-        if increment is not None:
-            rates = strain_rate_measures(increment, d_lambda)
-            for name, val in zip(("dvol_rate", "ddev_rate", "curv_rate"), rates):
-                avg[name] = cell_averages(P.rule, val)[:, 0]
+        avg = {"e": cell_averages(P.rule, P.e_n)[:, 0], "p": -S[:, :3].mean(axis=1)}
+        avg.update({name: S[:, k] for k, name in enumerate(STRESS_NAMES)})
+        if d_lambda is None or P.last_increment is None:
+            avg.update(dict.fromkeys(RATE_NAMES, np.nan))
+        else:
+            rates = strain_rate_measures(P.last_increment, d_lambda)
+            avg.update({n: cell_averages(P.rule, v)[:, 0] for n, v in zip(RATE_NAMES, rates)})
+        dofs = self.cell_fields["e"].function_space.dofmap.list[P.rule.cells, 0]
         for name, f in self.cell_fields.items():
-            if name in avg:
-                dofs = f.function_space.dofmap.list[P.rule.cells, 0]
-                f.x.array[dofs] = avg[name]
-                f.x.scatter_forward()
-        self._point.write(t)
-        self._cells.write(t)
+            f.x.array[dofs] = avg[name]
+            f.x.scatter_forward()
+
+    def write(self, t: float, increment: int, d_lambda=None, label: str = "") -> None:
+        """Write the committed state at load ``t`` as frame ``increment`` (collective);
+        the rates use the last increment and its load step ``d_lambda`` (None: no rates,
+        e.g. the initial state)."""
+        self._update(d_lambda)
+        stem = self.frame_dir / f"frame_{increment:05d}"
+        with io.VTKFile(self.comm, str(stem.with_suffix(".pvd")), "w") as f:
+            f.write_function(self.point_fields + list(self.cell_fields.values()), t)
+        for w in self._vtx:
+            w.write(t)
+        if self.comm.rank == 0:
+            data = read_pvd(stem.with_suffix(".pvd"))[0]["file"]
+            self.frames = [f for f in self.frames if f["increment"] < increment]
+            self.frames.append(dict(timestep=t, increment=increment, label=label,
+                                    file=f"{self.frame_dir.name}/{data}"))
+            write_pvd(self.pvd_path, self.frames)
+        self.comm.barrier()
 
     def close(self) -> None:
-        self._point.close()
-        self._cells.close()
+        for w in self._vtx:
+            w.close()
+
+
+def write_pvd(path, frames) -> None:
+    """The PVD collection ``path`` of ``frames`` (dicts of `FieldWriter.frames`), written
+    to a temporary file and renamed over the old one."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.Element("VTKFile", type="Collection", version="0.1")
+    coll = ET.SubElement(root, "Collection")
+    for f in frames:
+        ET.SubElement(coll, "DataSet", timestep=repr(float(f["timestep"])), part="0",
+                      increment=str(f["increment"]), label=f["label"], file=f["file"])
+    tmp = Path(path).with_name(Path(path).name + ".tmp")
+    ET.ElementTree(root).write(tmp, xml_declaration=True, encoding="utf-8")
+    tmp.replace(path)
+
+
+def read_pvd(path) -> list[dict]:
+    """DataSet entries of a PVD collection: timestep (float), increment (int, -1 if
+    absent), label ("" if absent) and file (relative to the .pvd)."""
+    import xml.etree.ElementTree as ET
+
+    return [dict(timestep=float(d.get("timestep", "nan")),
+                 increment=int(d.get("increment", -1)), label=d.get("label", ""),
+                 file=d.get("file"))
+            for d in ET.parse(path).getroot().iter("DataSet")]
 
 
 def band_cells(problem, d_lambda: float, quantity: str = "ddev_rate"):

@@ -57,7 +57,7 @@ from ..fem.contact import PenaltyPlatens
 from ..fem.output import FieldWriter, HistoryWriter
 from ..fem.parallel import global_max, global_min, global_sum
 from ..fem.problem import CosseratProblem
-from ..fem.stepping import StepControl, StepLog, StepperState, run_steps
+from ..fem.stepping import StepControl, StepLog, StepperState, StepSizeError, run_steps
 from ..material.truss import BagParameters
 
 DEFAULT_CONFINEMENT_RELEASE = 1.0e-3   # m of platen travel (see the module docstring)
@@ -69,6 +69,13 @@ def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX) -> StepControl:
     """Step control of a soilbag run: first and largest increment of u2 (m); cut-backs
     down to 1 um (or du_first if smaller)."""
     return StepControl(du_first, min(1e-6, du_first), max(du_max, du_first))
+
+
+#: the largest bag stress has reached sigma_limit at this fraction of it (the bag stress is
+#: capped at sigma_limit)
+LIMIT_FRACTION = 0.999
+#: u2 (m) of the thesis's field pictures (thesis section 4.2)
+FIELD_STATES = (0.002, 0.005, 0.010, 0.019)
 
 
 HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top",
@@ -323,25 +330,36 @@ class Soilbag:
         return self._record(0.0, rec)
 
     def run(self, u2_end, control: StepControl, out_dir=None, fields_every=0, echo=None,
-            log=None, checkpoint=None, resume=None):
+            log=None, checkpoint=None, resume=None, fields_at=()):
         """Compress to the platen displacement u2_end (m). With ``out_dir`` a history CSV
-        (every increment, flushed) and, if ``fields_every`` > 0, VTX fields are written.
+        (every increment, flushed) and, if ``fields_every`` > 0, the fields
+        (`FieldWriter`: fields.pvd with its frames in fields/, and VTX fields.bp) are
+        written: the initial state, every ``fields_every``-th increment, the first
+        increment at or beyond each u2 of ``fields_at`` (m), the first one whose largest
+        bag stress reaches sigma_limit, and the last one (the frame labels say which).
         ``checkpoint(stepper_state, log)`` runs after each committed increment and its
         history row; ``resume`` (a `StepperState`) continues a run whose state, history
-        and ``log`` were loaded from a checkpoint (the fields then go to a new
-        fields_from_<increment>.bp). Returns (history, step log); a `StepSizeError`
-        keeps the history so far."""
+        and ``log`` were loaded from a checkpoint (fields.pvd then continues from the
+        checkpoint's increment; VTX goes to a new fields_from_<increment>.bp). Returns
+        (history, step log); a `StepSizeError` keeps the history so far."""
         writer = fields = None
         if out_dir is not None:
             writer = HistoryWriter(f"{out_dir}/history.csv", HISTORY_COLUMNS, self.comm,
                                    rows=[st.__dict__ for st in self.history])
             if fields_every:
-                name = "fields" if resume is None else f"fields_from_{len(self.history) - 1}"
-                fields = FieldWriter(self.problem, f"{out_dir}/{name}.bp")
+                done = len(self.history) - 1
+                name = "fields" if resume is None else f"fields_from_{done}"
+                fields = FieldWriter(self.problem, f"{out_dir}/fields.pvd",
+                                     f"{out_dir}/{name}.bp",
+                                     keep_until=None if resume is None else done)
+        written = {}    # increment -> label of the frames of this call
         if not self.history:
             st = self.equilibrate(echo)
             if writer:
                 writer.write(st.__dict__)
+            if fields:
+                written[0] = "initial"
+                fields.write(0.0, 0, None, "initial")
         log = log or StepLog()
         if echo and log.echo is None and log.echo_failures is None:
             log.echo_failures = echo
@@ -353,8 +371,12 @@ class Soilbag:
             st = self._record(lam, rec)
             if writer:
                 writer.write(st.__dict__)
-            if fields and (len(self.history) - 1) % fields_every == 0:
-                fields.write(lam, log.rows[-1]["d_lambda"])
+            if fields:
+                last[:] = [lam, len(self.history) - 1, log.rows[-1]["d_lambda"]]
+                label = self._frame_label(fields_every, fields_at)
+                if label is not None:
+                    written[last[1]] = label
+                    fields.write(*last, label)
             if echo:
                 elapsed = time.perf_counter() - t_start
                 done = (lam - u2_start) / (u2_end - u2_start)
@@ -365,16 +387,41 @@ class Soilbag:
             if checkpoint:
                 checkpoint(stepper, log)
 
+        def final_frame():
+            if fields and last:
+                fields.write(*last, ", ".join(filter(None, [written.get(last[1]), "final"])))
+
+        last = []     # lambda, increment and d_lambda of the last committed increment
         try:
-            run_steps(self.problem, u2_end, control, on_commit=on_commit, log=log,
-                      before_commit=self._before_commit, predictor=self._predictor,
-                      state=stepper)
+            try:
+                run_steps(self.problem, u2_end, control, on_commit=on_commit, log=log,
+                          before_commit=self._before_commit, predictor=self._predictor,
+                          state=stepper)
+            except StepSizeError:
+                final_frame()
+                raise
+            final_frame()
             if finish := getattr(checkpoint, "finish", None):
                 finish(stepper, log)      # the end state is always checkpointed
         finally:
             if fields:
                 fields.close()
         return self.history, log
+
+    def _frame_label(self, fields_every, fields_at):
+        """Why the last committed increment is a field frame of `run` ("" for a regular
+        one, "u2 = 0.5 cm", "sigma_limit", joined by ", "), None if it is none."""
+        hist = self.history
+        n = len(hist) - 1
+        limit = LIMIT_FRACTION * self.bag.bag.sigma_limit
+        labels = [f"u2 = {u * 100:.1f} cm" for u in fields_at
+                  if hist[-2].u2 < u * (1 - 1e-9) <= hist[-1].u2]
+        if hist[-1].sigma_bag_max >= limit and all(st.sigma_bag_max < limit
+                                                   for st in hist[:-1]):
+            labels.append("sigma_limit")
+        if labels or n % fields_every == 0:
+            return ", ".join(labels)
+        return None
 
 
 PETSC_INF = 1.0e300

@@ -1,0 +1,67 @@
+"""Reading the field output of a run (`soilbag_fenicsx.fem.output.FieldWriter`) with
+pyvista: one `pyvista.UnstructuredGrid` per frame in the deformed configuration (m), with
+the point data u (m) and omega (rad) and the cell data e, s11 ... m32 (Pa, Pa m), p (Pa)
+and the rates dvol_rate, ddev_rate (1/m), curv_rate (1/m^2) per metre of platen travel.
+
+    series = FieldSeries("results/run")
+    grid = series.mesh(series.at(0.019))       # the frame nearest u2 = 1.9 cm
+    grid = series.mesh(series.labelled("sigma_limit"))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .fem.output import read_pvd
+
+PVD = "fields.pvd"
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One frame of the series: u2 (m), the increment it was written at, why (labels
+    such as "initial", "u2 = 0.5 cm", "sigma_limit", "final") and its .pvtu file."""
+
+    u2: float
+    increment: int
+    labels: tuple[str, ...]
+    path: Path
+
+
+class FieldSeries:
+    """The frames of ``directory``/fields.pvd (or of the .pvd file given), in order."""
+
+    def __init__(self, directory):
+        path = Path(directory)
+        self.path = path / PVD if path.is_dir() else path
+        if not self.path.is_file():
+            raise FileNotFoundError(f"no field output {self.path} (output.fields_every = 0?)")
+        self.frames = [Frame(d["timestep"], d["increment"],
+                             tuple(s for s in d["label"].split(", ") if s),
+                             self.path.parent / d["file"])
+                       for d in read_pvd(self.path)]
+
+    def __len__(self):
+        return len(self.frames)
+
+    @property
+    def u2(self) -> np.ndarray:
+        """u2 (m) of the frames."""
+        return np.array([f.u2 for f in self.frames])
+
+    def at(self, u2: float) -> int:
+        """Index of the frame nearest the platen displacement ``u2`` (m)."""
+        return int(np.argmin(np.abs(self.u2 - u2)))
+
+    def labelled(self, label: str) -> int | None:
+        """Index of the first frame with ``label`` (None if there is none)."""
+        return next((i for i, f in enumerate(self.frames) if label in f.labels), None)
+
+    def mesh(self, index: int):
+        """Frame ``index`` as a `pyvista.UnstructuredGrid` (the pieces of all ranks)."""
+        import pyvista
+
+        return pyvista.read(self.frames[index].path)
