@@ -9,10 +9,11 @@ frictionless platens and writes into ``--out``:
 
 * history.csv (every increment, flushed: a killed run keeps what it had), log.csv,
 * fields.pvd with fields/ (ParaView, pyvista) and fields.bp (ParaView): u, omega, e,
-  stresses, strain-rate measures, if --fields > 0,
+  stresses, strain-rate measures, unless --fields 0,
 * fig4_14_bag.png (dL/L0 and sigma_bag vs u2, Fig. 4.14), fig4_15_pv_volume.png
   (p_v and dV/V0 vs u2, Fig. 4.15) with the Matsuoka-Liu and semicircle (A) models,
-  deformed_e.png (deformed mesh coloured by the void ratio, cf. Fig. 4.16c/4.20),
+  deformed_e.png (deformed section coloured by the void ratio, cf. Fig. 4.16c/4.20) and
+  fields_<field>.png (contour plots at the thesis u2 states) from the fields,
 * summary.txt: u2 at which sigma_limit is first reached (or the last u2), against the
   thesis value 1.9 cm.
 
@@ -72,7 +73,8 @@ def parse(argv):
     ap.add_argument("--geometry-degree", type=int, choices=(1, 2), default=2,
                     help="degree of the cells' geometry: 2 (curved, the mesh follows the P2 "
                          "displacement exactly) or 1 (straight; loses volume every increment)")
-    ap.add_argument("--fields", type=int, default=0, help="write fields every N increments")
+    ap.add_argument("--fields", type=int, default=5,
+                    help="write fields every N increments (0 = never)")
     ap.add_argument("--snes-max-it", type=int, default=25,
                     help="Newton iterations before an increment is cut back (BENCHMARKS.md)")
     ap.add_argument("--residual-tol", type=float, default=1e-6,

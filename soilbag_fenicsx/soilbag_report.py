@@ -1,6 +1,7 @@
 """Run a soilbag scene to its end and write its results folder (shared by the demos
 and the command line): history.csv and log.csv, the figures (cf. thesis Figs. 4.13-4.16,
-4.28) with the analytical models, the deformed void-ratio plot, the shear bands measured
+4.28) with the analytical models, the contour plots of the field frames
+(`field_pictures`), the shear bands measured
 (`soilbag_fenicsx.shear_bands`) on the deviatoric strain rate of the last increment at the
 thesis states u2 = 0.2, 0.5 and 1.9 cm, where sigma_bag first reaches sigma_limit and at
 the end of the run, and summary.txt (u2 at sigma_limit against the thesis FE value of the
@@ -72,15 +73,13 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
         _figures(out, hist, scene.sm)
-        _deformed(out / "deformed_e.png", scene)
-        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
         interface = "interlocked" if isinstance(scene.bag, InterlockedBag) else "frictionless"
+        field_pictures(out, f"{interface} soilbag")
+        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
                  interface, checkpoint, restarted=resume is not None, log_rows=log.rows)
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
         print((out / "summary.txt").read_text(), flush=True)
-    else:
-        _deformed(None, scene)   # collective gather
     return hist
 
 
@@ -442,19 +441,28 @@ def plot_cells(ax, cells, label, vmin=None, vmax=None, cmap="viridis"):
     return pc
 
 
-def _deformed(path, scene):
-    """Deformed mesh coloured by the cell-mean void ratio (gathered on rank 0)."""
-    cells = gather_cells(scene, scene.problem.e_n)
-    if path is None or cells is None:
-        return
-    import matplotlib
+def field_pictures(out, title):
+    """Contour plots (`pictures.contour_figure`) from the field frames of the run in
+    ``out`` (none without fields.pvd): fields_<field>.png of every field of
+    `pictures.FIELDS`, one panel per frame at the thesis u2 states (FIELD_STATES) the run
+    reached, or of its last frame if it reached none, and deformed_e.png, the void ratio
+    of the last frame. Returns the paths written."""
+    from . import pictures
+    from .results import PVD, FieldSeries
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    if not (Path(out) / PVD).is_file():
+        return []
+    series = FieldSeries(out)
+    chosen = [i for i in (series.labelled(f"u2 = {u * 100:.1f} cm") for u in FIELD_STATES)
+              if i is not None] or [len(series) - 1]
+    grids = {i: series.mesh(i) for i in {*chosen, len(series) - 1}}
 
-    fig, ax = plt.subplots(figsize=(10, 3.2))
-    plot_cells(ax, cells, "e")
-    ax.set_title(f"void ratio at u2 = {scene.history[-1].u2 * 100:.2f} cm")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    def panel(i):
+        return grids[i], f"u2 = {series.frames[i].u2 * 100:.2f} cm"
+
+    paths = [pictures.contour_figure(out / f"fields_{field}.png", [panel(i) for i in chosen],
+                                     field, title)
+             for field in pictures.FIELDS]
+    paths.append(pictures.contour_figure(out / "deformed_e.png", [panel(len(series) - 1)],
+                                         "e", title))
+    return paths

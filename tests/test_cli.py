@@ -283,9 +283,9 @@ def test_run_smoke_scene_and_report(tmp_path, capsys):
         assert "checkpoint.npz is corrupt or truncated" in err and len(err.splitlines()) == 1
 
     # --replace clears the earlier run (stale files included) and runs again
-    (out / "fields.bp").mkdir()
+    (out / "stale.bp").mkdir()
     assert cli.main(["run", str(SMOKE), "--out", str(out), "--replace"]) == 0
-    assert not (out / "fields.bp").exists() and not (out / "report.md").exists()
+    assert not (out / "stale.bp").exists() and not (out / "report.md").exists()
     rows = (out / "history.csv").read_text().splitlines()
     assert len(rows) == 1 + 3   # header, equilibrium, two increments: not mixed
 

@@ -42,3 +42,52 @@ def test_field_series_has_initial_limit_and_final_frames(run):
     assert np.allclose(reference, first.points[:, :2], atol=1e-12)
     assert last.points[:, 1].max() == pytest.approx(0.10 - hist["u2"][-1], abs=1e-9)
     assert np.all(last.cell_data["p"] > 0) and np.all(np.isfinite(last.cell_data["ddev_rate"]))
+
+
+def test_report_draws_the_contour_plots(run):
+    from soilbag_fenicsx.pictures import FIELDS
+
+    for name in [f"fields_{f}.png" for f in FIELDS] + ["deformed_e.png"]:
+        assert (run / name).stat().st_size > 10_000, name
+
+
+def _background_samples(grid, drawn=None, size=(2400, 700)):
+    """Sample points inside the section of the frame ``grid`` (cell centroids and points a
+    tenth of the way from each edge's mid-node to the centroid, i.e. next to the curved
+    edges) that a rendered contour of e of ``drawn`` (default ``grid``) shows in the
+    background colour: (number of such points, of all)."""
+    import pyvista
+    import vtk
+
+    from soilbag_fenicsx.pictures import BACKGROUND, draw
+
+    plotter = pyvista.Plotter(off_screen=True, window_size=size)
+    plotter.set_background(BACKGROUND)
+    draw(plotter, grid if drawn is None else drawn, "e", "u2")
+    image = plotter.screenshot(return_img=True)
+    cells = grid.points[grid.cells_dict[69]][:, :, :2] * 100       # cm
+    centroid = cells[:, :3].mean(axis=1)
+    samples = np.concatenate([centroid, *(0.9 * cells[:, k] + 0.1 * centroid
+                                          for k in (3, 4, 5))])
+    coord = vtk.vtkCoordinate()
+    coord.SetCoordinateSystemToWorld()
+    holes = 0
+    for x, y in samples:
+        coord.SetValue(x, y, 0.0)
+        col, row = coord.GetComputedDisplayValue(plotter.renderer)
+        holes += bool(np.all(image[size[1] - 1 - row, col] == 255))
+    plotter.close()
+    return holes, len(samples)
+
+
+def test_curved_cell_contour_has_no_background_holes(run):
+    import pyvista
+
+    grid = FieldSeries(run).mesh(-1)
+    holes, n = _background_samples(grid)
+    assert n == 4 * grid.n_cells and holes == 0
+    # the same cells drawn straight (corner nodes only) leave the curved edges uncovered
+    straight = pyvista.UnstructuredGrid({pyvista.CellType.TRIANGLE: grid.cells_dict[69][:, :3]},
+                                        grid.points)
+    straight.cell_data["e"] = grid.cell_data["e"]
+    assert _background_samples(grid, straight)[0] > 0

@@ -1,0 +1,78 @@
+"""Pictures of the field frames (`soilbag_fenicsx.results`) drawn with pyvista offscreen:
+contour plots on the deformed section, one panel per state (cf. thesis Figs. 4.20-4.23,
+4.35-4.36, 4.40-4.43). Curved (6-node) cells are subdivided into flat pieces before
+drawing, so the picture follows the curved edges.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+#: field -> (colour-bar label, factor from the stored SI value to the drawn one)
+FIELDS = {
+    "e": ("e", 1.0),
+    "dvol_rate": ("strain rate trace (1/m)", 1.0),
+    "ddev_rate": ("deviatoric strain rate norm (1/m)", 1.0),
+    "omega": ("omega (rad)", 1.0),
+    "s11": ("sigma11 (kPa)", 1e-3),
+    "s22": ("sigma22 (kPa)", 1e-3),
+    "s12": ("sigma12 (kPa)", 1e-3),
+    "p": ("p (kPa)", 1e-3),
+}
+BACKGROUND = "white"
+SUBDIVISION = 3   # curved edges drawn as 2^3 = 8 straight pieces
+
+
+def surface(grid, field):
+    """The flat-piece surface of ``grid`` (a frame) in cm carrying ``field`` in the units
+    of FIELDS (cell or point data, as stored)."""
+    surf = grid.extract_surface(nonlinear_subdivision=SUBDIVISION, algorithm="dataset_surface")
+    surf.points *= 100.0
+    data = surf.point_data if field in grid.point_data else surf.cell_data
+    values = np.asarray(data[field])
+    data[field] = (values if values.ndim == 1 else values[:, 0]) * FIELDS[field][1]
+    return surf
+
+
+def draw(plotter, grid, field, text):
+    """Draw ``field`` of the frame ``grid`` into the active subplot of ``plotter``: the
+    section seen along -x3, filling the subplot left of a vertical colour bar, ``text``
+    in the upper left corner."""
+    label = FIELDS[field][0]
+    plotter.add_mesh(surface(grid, field), scalars=field, cmap="viridis",
+                     nan_color="lightgrey",
+                     scalar_bar_args=dict(title=f"{label}\n{text}", vertical=True,
+                                          position_x=0.86, position_y=0.1, width=0.04,
+                                          height=0.8, color="black", title_font_size=12,
+                                          label_font_size=11, fmt="%.3g"))
+    plotter.add_text(text, position="upper_left", font_size=9, color="black")
+    x0, x1, y0, y1 = (v * 100 for v in grid.bounds[:4])
+    width, height = plotter.window_size[0], plotter.window_size[1] / plotter.shape[0]
+    room = 0.8    # of the subplot's width, left of the colour bar
+    cx, cy = x0 + (x1 - x0) / (2 * room), (y0 + y1) / 2
+    cam = plotter.camera
+    cam.focal_point, cam.position, cam.up = (cx, cy, 0.0), (cx, cy, 1.0), (0.0, 1.0, 0.0)
+    cam.parallel_projection = True
+    cam.parallel_scale = 0.55 * max(y1 - y0, (x1 - x0) / room * height / width)
+
+
+def contour_figure(path, frames, field, title, width=1100, panel_height=330):
+    """PNG ``path`` of ``field`` on the deformed section, one panel per ``frames`` entry
+    (pairs (frame grid, panel text)), ``title`` above the first panel."""
+    import pyvista
+
+    plotter = pyvista.Plotter(off_screen=True, shape=(len(frames), 1),
+                              window_size=(width, panel_height * len(frames)),
+                              border=False)
+    plotter.set_background(BACKGROUND)
+    for i, (grid, text) in enumerate(frames):
+        plotter.subplot(i, 0)
+        draw(plotter, grid, field, text)
+    plotter.subplot(0, 0)
+    plotter.add_text(title, position="upper_edge", font_size=11, color="black")
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    plotter.screenshot(str(path))
+    plotter.close()
+    return Path(path)
