@@ -72,10 +72,10 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
-        _figures(out, hist, scene.sm)
         interface = "interlocked" if isinstance(scene.bag, InterlockedBag) else "frictionless"
-        field_pictures(out, f"{interface} soilbag")
-        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
+        _figures(out, hist, scene.sm, interface, sigma_limit)
+        field_pictures(out, f"{interface.capitalize()} soilbag")
+        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene, interface)
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
                  interface, checkpoint, restarted=resume is not None, log_rows=log.rows)
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
@@ -181,8 +181,9 @@ def _gather_distribution(scene):
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-def _bag_distribution(path, dist, scene):
-    """sigma_bag against the position along the circumference (cf. Figs. 4.13, 4.28)."""
+def _bag_distribution(path, dist, scene, interface):
+    """sigma_bag against the position along the circumference (cf. Figs. 4.13, 4.28),
+    titled by the ``interface``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -201,7 +202,8 @@ def _bag_distribution(path, dist, scene):
         ax.plot(angle[order], s[order] / 1e6, "k.-", ms=3, label="interlocked")
     ax.axhline(scene.bag.bag.sigma_limit / 1e6, color="r", ls="--", label="sigma_limit")
     ax.set(xlabel="position angle around the centre (deg; 0 = right side, 90 = top)",
-           ylabel="sigma_bag (MPa)", title=f"bag stress at u2 = {last.u2 * 100:.2f} cm")
+           ylabel="sigma_bag (MPa)",
+           title=f"{interface.capitalize()} soilbag: bag stress at u2 = {last.u2 * 100:.2f} cm")
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -365,7 +367,10 @@ def _band_text(b, key):
             f"({b['thickness'] * 1e3:.1f} mm; elements {b['element_size'] * 1e3:.1f} mm)")
 
 
-def _figures(out, hist, sm):
+def _figures(out, hist, sm, interface, sigma_limit):
+    """fig4_14_bag.png and fig4_15_pv_volume.png of the history ``hist`` against the
+    analytical models, titled by the ``interface``; the bag-stress curve marks
+    sigma_limit (Pa) and the u2 where it is first reached (`history_limit_u2`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -381,14 +386,21 @@ def _figures(out, hist, sm):
     ax[0].plot(ua * 100, ml.dL_over_L0, "b--", label="Matsuoka & Liu")
     ax[0].plot(ua * 100, sc.dL_over_L0, "g:", label="semicircle A")
     ax[0].set(xlabel="u2 (cm)", ylabel="dL/L0", title="(a) perimeter")
-    ax[1].plot(u2 * 100, [s.sigma_bag / 1e6 for s in hist], "k-o", ms=3, label="FE")
+    ax[1].plot(u2 * 100, [s.sigma_bag / 1e6 for s in hist], "k-o", ms=3, label="FE mean")
+    if interface == "interlocked":
+        ax[1].plot(u2 * 100, [s.sigma_bag_max / 1e6 for s in hist], "k--", label="FE max")
+    ax[1].axhline(sigma_limit / 1e6, color="r", ls="--", lw=1, label="sigma_limit")
+    u2_lim = history_limit_u2(hist, sigma_limit)
+    if u2_lim is not None:
+        ax[1].axvline(u2_lim * 100, color="r", ls=":", lw=1,
+                      label=f"reached at u2 = {u2_lim * 100:.2f} cm")
     ax[1].plot(ua * 100, ml.sigma_bag / 1e6, "b--", label="Matsuoka & Liu")
     ax[1].plot(ua * 100, sc.sigma_bag / 1e6, "g:", label="semicircle A")
     ax[1].set(xlabel="u2 (cm)", ylabel="sigma_bag (MPa)", title="(b) bag stress")
     for a in ax:
         a.grid(alpha=0.3)
         a.legend()
-    fig.suptitle("Frictionless soilbag (cf. thesis Fig. 4.14)")
+    fig.suptitle(f"{interface.capitalize()} soilbag (cf. thesis Fig. 4.14)")
     fig.tight_layout()
     fig.savefig(out / "fig4_14_bag.png", dpi=130)
     plt.close(fig)
@@ -404,7 +416,7 @@ def _figures(out, hist, sm):
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend()
-    fig.suptitle("Frictionless soilbag (cf. thesis Fig. 4.15)")
+    fig.suptitle(f"{interface.capitalize()} soilbag (cf. thesis Fig. 4.15)")
     fig.tight_layout()
     fig.savefig(out / "fig4_15_pv_volume.png", dpi=130)
     plt.close(fig)

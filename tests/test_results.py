@@ -1,5 +1,8 @@
 """Field output of a coarse soilbag run read with pyvista (`soilbag_fenicsx.results`):
-the named fields at the initial, the sigma_limit and the last frame."""
+the named fields at the initial, the sigma_limit and the last frame; the pyvista contour
+plots cover the curved cells; the figure titles follow the interface."""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -91,3 +94,32 @@ def test_curved_cell_contour_has_no_background_holes(run):
                                         grid.points)
     straight.cell_data["e"] = grid.cell_data["e"]
     assert _background_samples(grid, straight)[0] > 0
+
+
+@pytest.mark.parametrize("interface", ["frictionless", "interlocked"])
+def test_figure_titles_follow_the_interface_and_mark_sigma_limit(tmp_path, monkeypatch,
+                                                                  interface):
+    import matplotlib.figure
+
+    from soilbag_fenicsx import soilbag_report
+    from soilbag_fenicsx.mesh_soilbag import build_mesh
+    from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, SoilbagState
+
+    drawn = []
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                        lambda fig, path, **kw: drawn.append((Path(path).name, fig)))
+    u2 = [0.0, 0.005, 0.010, 0.015]
+    sigma = [0.0, 30e6, 69.99e6, 70e6]       # sigma_limit = 70 MPa reached at 1.0 cm
+    hist = [SoilbagState(**{**dict.fromkeys(HISTORY_COLUMNS, 1.0), "u2": u, "sigma_bag": s,
+                            "sigma_bag_max": s}) for u, s in zip(u2, sigma)]
+    soilbag_report._figures(tmp_path, hist, build_mesh("rounded", h=0.05), interface, 70e6)
+    titles = {name: fig._suptitle.get_text() for name, fig in drawn}
+    assert titles == {"fig4_14_bag.png": f"{interface.capitalize()} soilbag (cf. thesis "
+                                         "Fig. 4.14)",
+                      "fig4_15_pv_volume.png": f"{interface.capitalize()} soilbag (cf. "
+                                               "thesis Fig. 4.15)"}
+    bag_stress = dict(drawn)["fig4_14_bag.png"].axes[1]
+    lines = {line.get_label(): line for line in bag_stress.get_lines()}
+    assert list(lines["sigma_limit"].get_ydata()) == [70.0, 70.0]
+    assert list(lines["reached at u2 = 1.00 cm"].get_xdata()) == [1.0, 1.0]
+    assert ("FE max" in lines) == (interface == "interlocked")
