@@ -65,3 +65,36 @@ class FieldSeries:
         import pyvista
 
         return pyvista.read(self.frames[index].path)
+
+
+def section(grid, x1: float, fields, n: int = 101) -> dict:
+    """Profile of ``fields`` (names of point or cell data) of the frame ``grid`` along the
+    vertical line x1 (m) through its current section: {"x2": heights (m), field: values
+    (first component)} at ``n`` points from the bottom to the top, where the line lies
+    inside the section."""
+    y0, y1 = grid.bounds[2], grid.bounds[3]
+    line = grid.sample_over_line((x1, y0, 0.0), (x1, y1, 0.0), resolution=n - 1)
+    inside = np.asarray(line["vtkValidPointMask"]) == 1
+    out = {"x2": np.asarray(line.points[inside, 1])}
+    for name in fields:
+        values = np.asarray(line[name])
+        out[name] = (values if values.ndim == 1 else values[:, 0])[inside]
+    return out
+
+
+def history(series: FieldSeries, X, fields) -> dict:
+    """State at a material point over the frames: the cell means ``fields`` (cell data
+    names) of the cell that holds the reference point ``X`` = (x1, x2) (m) of the
+    undeformed section, {"u2": (m), field: values}. ValueError if no cell holds X."""
+    first = series.mesh(0)
+    reference = first.copy()
+    reference.points = first.points - first.point_data["u"]
+    cell = int(reference.find_containing_cell((X[0], X[1], 0.0)))
+    if cell < 0:
+        raise ValueError(f"no cell holds the point x1 = {X[0]} m, x2 = {X[1]} m")
+    out = {"u2": series.u2, **{name: [] for name in fields}}
+    for i in range(len(series)):
+        grid = first if i == 0 else series.mesh(i)
+        for name in fields:
+            out[name].append(grid.cell_data[name][cell])
+    return {k: np.asarray(v) for k, v in out.items()}

@@ -31,6 +31,19 @@ THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u
 }
 #: u2 (m) of the thesis band measurements (frictionless bag, strain-rate fields)
 BAND_STATES = (0.002, 0.005, 0.019)
+#: vertical sections for the profiles: name -> x1 (m) in the current configuration. The
+#: thesis text places 0-0 in the middle and 4-4 at the side of the soilbag; the x1 of
+#: 1-1 and 4-4 are this project's choice (the thesis draws them in its Fig. 4.12 only)
+SECTIONS = {"0-0": 0.0, "1-1": 0.10, "4-4": 0.175}
+#: material points of the point histories: name -> (x1, x2) (m) in the undeformed section
+TRACKED_POINTS = {"centre": (0.0, 0.05), "1-1 mid-height": (0.10, 0.05),
+                  "4-4 mid-height": (0.175, 0.05), "4-4 near the bottom": (0.175, 0.02)}
+#: profile quantities: cell or point data name -> (axis label, factor to the drawn unit)
+PROFILE_FIELDS = {"e": ("e", 1.0), "omega": ("omega (rad)", 1.0),
+                  "ddev_rate": ("||d^d|| per u2 (1/m)", 1.0),
+                  "curv_rate": ("|k| per u2 (1/m^2)", 1.0), "s11": ("sigma11 (kPa)", 1e-3),
+                  "s22": ("sigma22 (kPa)", 1e-3), "s12": ("sigma12 (kPa)", 1e-3),
+                  "p": ("p (kPa)", 1e-3)}
 
 
 def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
@@ -454,11 +467,13 @@ def plot_cells(ax, cells, label, vmin=None, vmax=None, cmap="viridis"):
 
 
 def field_pictures(out, title):
-    """Contour plots (`pictures.contour_figure`) from the field frames of the run in
-    ``out`` (none without fields.pvd): fields_<field>.png of every field of
-    `pictures.FIELDS`, one panel per frame at the thesis u2 states (FIELD_STATES) the run
-    reached, or of its last frame if it reached none, and deformed_e.png, the void ratio
-    of the last frame. Returns the paths written."""
+    """Figures from the field frames of the run in ``out`` (none without fields.pvd),
+    titled ``title``: contour plots fields_<field>.png (`pictures.contour_figure`) of
+    every field of `pictures.FIELDS`, one panel per frame at the thesis u2 states
+    (FIELD_STATES) the run reached, or of its last frame if it reached none;
+    deformed_e.png, the void ratio of the last frame; profiles_<section>.png along
+    SECTIONS at the same frames; point_histories.png of TRACKED_POINTS over all frames.
+    Returns the paths written."""
     from . import pictures
     from .results import PVD, FieldSeries
 
@@ -477,4 +492,63 @@ def field_pictures(out, title):
              for field in pictures.FIELDS]
     paths.append(pictures.contour_figure(out / "deformed_e.png", [panel(len(series) - 1)],
                                          "e", title))
+    paths += [_profiles(out / f"profiles_{name}.png", [panel(i) for i in chosen], name, x1,
+                        title) for name, x1 in SECTIONS.items()]
+    paths.append(_point_histories(out / "point_histories.png", series, title))
     return paths
+
+
+def _profiles(path, frames, name, x1, title):
+    """PROFILE_FIELDS against x2 along the vertical section ``name`` at x1 (m), one curve
+    per (frame grid, label) of ``frames``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .results import section
+
+    fig, axes = plt.subplots(2, 4, figsize=(13, 6), sharey=True)
+    for (grid, label), style in zip(frames, ("-", "--", ":", "-.", "-")):
+        prof = section(grid, x1, PROFILE_FIELDS)
+        for ax, (field, (axis, factor)) in zip(axes.flat, PROFILE_FIELDS.items()):
+            ax.plot(prof[field] * factor, prof["x2"] * 100, "k" + style, label=label)
+            ax.set_xlabel(axis)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("x2 (cm)")
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(f"{title}: section {name} at x1 = {x1 * 100:.1f} cm (cf. thesis Figs. "
+                 "4.16-4.19, 4.30-4.33)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def _point_histories(path, series, title):
+    """e and p against u2 at TRACKED_POINTS (cf. thesis Figs. 4.24, 4.37)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .results import history
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for name, X in TRACKED_POINTS.items():
+        h = history(series, X, ("e", "p"))
+        label = f"{name} ({X[0] * 100:.1f}, {X[1] * 100:.1f}) cm"
+        ax[0].plot(h["u2"] * 100, h["e"], "o-", ms=3, label=label)
+        ax[1].plot(h["u2"] * 100, h["p"] / 1e3, "o-", ms=3, label=label)
+    ax[0].set(xlabel="u2 (cm)", ylabel="e", title="void ratio")
+    ax[1].set(xlabel="u2 (cm)", ylabel="p (kPa)", title="mean pressure")
+    for a in ax:
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize=8)
+    fig.suptitle(f"{title}: state at material points (cf. thesis Figs. 4.24, 4.37)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

@@ -47,11 +47,45 @@ def test_field_series_has_initial_limit_and_final_frames(run):
     assert np.all(last.cell_data["p"] > 0) and np.all(np.isfinite(last.cell_data["ddev_rate"]))
 
 
-def test_report_draws_the_contour_plots(run):
+def test_report_draws_the_contour_plots_profiles_and_histories(run):
     from soilbag_fenicsx.pictures import FIELDS
+    from soilbag_fenicsx.soilbag_report import SECTIONS
 
-    for name in [f"fields_{f}.png" for f in FIELDS] + ["deformed_e.png"]:
+    for name in ([f"fields_{f}.png" for f in FIELDS] + ["deformed_e.png", "point_histories.png"]
+                 + [f"profiles_{s}.png" for s in SECTIONS]):
         assert (run / name).stat().st_size > 10_000, name
+
+
+def test_section_profile_reads_the_cells_on_the_line(run):
+    from soilbag_fenicsx.results import section
+
+    grid = FieldSeries(run).mesh(-1)
+    u2 = read_history(run / "history.csv")["u2"][-1]
+    prof = section(grid, 0.05, ["p", "omega"], n=41)
+    assert prof["x2"].size >= 39 and prof["x2"].max() == pytest.approx(0.10 - u2, abs=1e-9)
+    inner = prof["x2"][1:-1]     # at the boundary the two searches may pick other cells
+    cells = [grid.find_containing_cell((0.05, y, 0.0)) for y in inner]
+    np.testing.assert_array_equal(prof["p"][1:-1], grid.cell_data["p"][cells])
+    assert np.ptp(prof["omega"]) > 0                  # point data, interpolated
+
+
+def test_point_history_follows_the_material_point(run):
+    from soilbag_fenicsx.results import history
+
+    series = FieldSeries(run)
+    X = (0.15, 0.03)
+    h = history(series, X, ["e", "p"])
+    np.testing.assert_array_equal(h["u2"], series.u2)
+    assert h["e"][0] == pytest.approx(0.60) and h["p"][0] == pytest.approx(1e4)
+    # at the end the point has moved by u: the cell holding X + u(X) in the deformed frame
+    last = series.mesh(-1)
+    start = series.mesh(0)
+    near = np.argmin(np.linalg.norm(start.points[:, :2] - X, axis=1))
+    moved = np.array(X) + last.point_data["u"][near, :2]
+    cell = last.find_containing_cell((*moved, 0.0))
+    assert h["e"][-1] == last.cell_data["e"][cell]
+    with pytest.raises(ValueError, match="no cell holds"):
+        history(series, (0.5, 0.05), ["e"])
 
 
 def _background_samples(grid, drawn=None, size=(2400, 700)):
