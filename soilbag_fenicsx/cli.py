@@ -8,6 +8,7 @@ element tests of the material card, meshes and reports; see docs/cli.md.
     soilbag element-test TEST --e0 --p0 --strain [--material SCENE.toml] [--out FILE.csv]
     soilbag mesh [--kind] [--h] --out FILE.msh  write a gmsh mesh, print statistics
     soilbag report DIR [--against DIR2]         DIR/report.md from a run's files
+    soilbag plot DIR --field F --at U2          one contour plot of a run's fields
 
 Exit codes (EXIT_CODES): 0 the command reached its end; 1 an internal error; 2 bad input
 (one line naming the problem); 3 a run or element test that stopped short (its results
@@ -579,6 +580,26 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_plot(args) -> int:
+    from soilbag_fenicsx import pictures
+    from soilbag_fenicsx.results import PVD, FieldSeries
+
+    directory = _run_directory(args.dir)
+    if not (directory / PVD).is_file():
+        raise CliError(f"{directory} has no {PVD} (run with output.fields_every > 0)")
+    series = FieldSeries(directory)
+    i = series.at(args.at)
+    u2 = series.frames[i].u2
+    interface = load_scene(directory / "scene.toml")["bag"]["interface"] \
+        if (directory / "scene.toml").is_file() else load_scene(None)["bag"]["interface"]
+    out = args.out or directory / f"plot_{args.field}_u2_{u2 * 100:.2f}cm.png"
+    pictures.contour_figure(out, [(series.mesh(i), f"u2 = {u2 * 100:.2f} cm")], args.field,
+                            f"{interface.capitalize()} soilbag")
+    print(f"wrote {out} (frame {i + 1} of {len(series)}: u2 = {u2 * 100:.3f} cm, nearest to "
+          f"{args.at * 100:.3f} cm)")
+    return OK
+
+
 # ---------------------------------------------------------------------------------------
 # parser and entry point
 # ---------------------------------------------------------------------------------------
@@ -586,6 +607,7 @@ def cmd_report(args) -> int:
 def parser() -> argparse.ArgumentParser:
     from soilbag_fenicsx.element_test import TESTS
     from soilbag_fenicsx.mesh_soilbag import KINDS
+    from soilbag_fenicsx.pictures import FIELDS
 
     ap = argparse.ArgumentParser(
         prog="soilbag", description=__doc__.split("\n\n")[0].replace("\n", " "),
@@ -648,6 +670,16 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--against", type=Path, default=None, metavar="DIR2",
                    help="frictionless run directory: compare p_v with it (interlocked run)")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("plot", help="draw one contour plot from the fields of a run")
+    p.add_argument("dir", type=Path, help="results folder of a run (with fields.pvd)")
+    p.add_argument("--field", choices=FIELDS, default="e",
+                   help="the field: " + ", ".join(FIELDS))
+    p.add_argument("--at", type=float, required=True, metavar="U2",
+                   help="platen displacement u2 (m): the frame nearest to it is drawn")
+    p.add_argument("--out", type=Path, default=None,
+                   help="PNG file (default DIR/plot_<field>_u2_<u2>cm.png)")
+    p.set_defaults(func=cmd_plot)
     return ap
 
 

@@ -56,6 +56,17 @@ def test_report_draws_the_contour_plots_profiles_and_histories(run):
         assert (run / name).stat().st_size > 10_000, name
 
 
+def test_plot_command_draws_the_nearest_frame(run, tmp_path, capsys):
+    assert cli.main(["plot", str(run), "--field", "s12", "--at", "0.0009"]) == 0
+    out = run / "plot_s12_u2_0.10cm.png"
+    assert out.stat().st_size > 10_000
+    assert capsys.readouterr().out.strip() == (f"wrote {out} (frame 3 of 3: u2 = 0.100 cm, "
+                                               "nearest to 0.090 cm)")
+    (tmp_path / "history.csv").write_text((run / "history.csv").read_text())
+    assert cli.main(["plot", str(tmp_path), "--at", "0.01"]) == cli.BAD_INPUT
+    assert "has no fields.pvd" in capsys.readouterr().err
+
+
 def test_section_profile_reads_the_cells_on_the_line(run):
     from soilbag_fenicsx.results import section
 
