@@ -168,3 +168,22 @@ def test_figure_titles_follow_the_interface_and_mark_sigma_limit(tmp_path, monke
     assert list(lines["sigma_limit"].get_ydata()) == [70.0, 70.0]
     assert list(lines["reached at u2 = 1.00 cm"].get_xdata()) == [1.0, 1.0]
     assert ("FE max" in lines) == (interface == "interlocked")
+
+
+def test_frame_labels_at_the_thesis_states_and_sigma_limit():
+    from types import SimpleNamespace
+
+    from soilbag_fenicsx.scenes.soilbag import FIELD_STATES, Soilbag
+
+    def label(u2, sigma, every=5):
+        hist = [SimpleNamespace(u2=u, sigma_bag_max=s) for u, s in zip(u2, sigma)]
+        scene = SimpleNamespace(history=hist,
+                                bag=SimpleNamespace(bag=SimpleNamespace(sigma_limit=70e6)))
+        return Soilbag._frame_label(scene, every, FIELD_STATES)
+
+    assert label([0.0, 0.0015, 0.0021], [0, 1e6, 2e6]) == "u2 = 0.2 cm"
+    assert label([0.0, 0.002, 0.0025], [0, 1e6, 2e6]) is None      # 0.2 cm was the one before
+    assert label([0.0, 0.0018, 0.0052], [0, 1e6, 69.99e6]) == "u2 = 0.2 cm, u2 = 0.5 cm, " \
+                                                                "sigma_limit"
+    assert label([0.0, 0.015, 0.016], [0, 70e6, 70e6]) is None     # reached before
+    assert label([0.0] * 5 + [0.001], [0] * 6) == ""                # every 5th increment
