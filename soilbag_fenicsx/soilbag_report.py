@@ -1,6 +1,7 @@
 """Run a soilbag scene to its end and write its results folder (shared by the demos
 and the command line): history.csv and log.csv, the figures (cf. thesis Figs. 4.13-4.16,
-4.28) with the analytical models, the deformed void-ratio plot, the shear bands measured
+4.28) with the analytical models, the contour plots of the field frames
+(`field_pictures`), the shear bands measured
 (`soilbag_fenicsx.shear_bands`) on the deviatoric strain rate of the last increment at the
 thesis states u2 = 0.2, 0.5 and 1.9 cm, where sigma_bag first reaches sigma_limit and at
 the end of the run, and summary.txt (u2 at sigma_limit against the thesis FE value of the
@@ -19,6 +20,7 @@ import numpy as np
 from . import analytical
 from .fem.bag import InterlockedBag
 from .fem.stepping import StepSizeError
+from .scenes.soilbag import FIELD_STATES, LIMIT_FRACTION
 
 KEY_RESULTS = "key_results.json"
 THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u2 in m
@@ -29,6 +31,19 @@ THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u
 }
 #: u2 (m) of the thesis band measurements (frictionless bag, strain-rate fields)
 BAND_STATES = (0.002, 0.005, 0.019)
+#: vertical sections for the profiles: name -> x1 (m) in the current configuration. The
+#: thesis text places 0-0 in the middle and 4-4 at the side of the soilbag; the x1 of
+#: 1-1 and 4-4 are this project's choice (the thesis draws them in its Fig. 4.12 only)
+SECTIONS = {"0-0": 0.0, "1-1": 0.10, "4-4": 0.175}
+#: material points of the point histories: name -> (x1, x2) (m) in the undeformed section
+TRACKED_POINTS = {"centre": (0.0, 0.05), "1-1 mid-height": (0.10, 0.05),
+                  "4-4 mid-height": (0.175, 0.05), "4-4 near the bottom": (0.175, 0.02)}
+#: profile quantities: cell or point data name -> (axis label, factor to the drawn unit)
+PROFILE_FIELDS = {"e": ("e", 1.0), "omega": ("omega (rad)", 1.0),
+                  "ddev_rate": ("||d^d|| per u2 (1/m)", 1.0),
+                  "curv_rate": ("|k| per u2 (1/m^2)", 1.0), "s11": ("sigma11 (kPa)", 1e-3),
+                  "s22": ("sigma22 (kPa)", 1e-3), "s12": ("sigma12 (kPa)", 1e-3),
+                  "p": ("p (kPa)", 1e-3)}
 
 
 def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
@@ -52,7 +67,8 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     probe = BandProbe(scene, checkpoint)
     try:
         hist, _ = scene.run(u2_end, control, out_dir=out, fields_every=fields_every,
-                            echo=echo, log=log, checkpoint=probe, resume=resume)
+                            echo=echo, log=log, checkpoint=probe, resume=resume,
+                            fields_at=FIELD_STATES)
     except StepSizeError as err:
         hist = scene.history
         stop = f"stopped: {err}"
@@ -69,16 +85,14 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
-        _figures(out, hist, scene.sm)
-        _deformed(out / "deformed_e.png", scene)
-        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene)
         interface = "interlocked" if isinstance(scene.bag, InterlockedBag) else "frictionless"
+        _figures(out, hist, scene.sm, interface, sigma_limit)
+        field_pictures(out, f"{interface.capitalize()} soilbag")
+        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene, interface)
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
                  interface, checkpoint, restarted=resume is not None, log_rows=log.rows)
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
         print((out / "summary.txt").read_text(), flush=True)
-    else:
-        _deformed(None, scene)   # collective gather
     return hist
 
 
@@ -94,7 +108,7 @@ def _write_log(path, rows):
 def first_limit_index(sigma_bag_max, sigma_limit):
     """Index of the first increment whose largest bag stress reaches sigma_limit (Pa),
     to 0.1 %; None if none does."""
-    reached = np.flatnonzero(np.asarray(sigma_bag_max) >= 0.999 * sigma_limit)
+    reached = np.flatnonzero(np.asarray(sigma_bag_max) >= LIMIT_FRACTION * sigma_limit)
     return int(reached[0]) if reached.size else None
 
 
@@ -136,14 +150,16 @@ class BandProbe:
         done = scene.history[-1] if scene.history else None     # a restarted run
         self._pending = [u for u in BAND_STATES if done is None or u > done.u2]
         self._limit = done is not None and any(
-            st.sigma_bag_max >= 0.999 * scene.bag.bag.sigma_limit for st in scene.history)
+            st.sigma_bag_max >= LIMIT_FRACTION * scene.bag.bag.sigma_limit
+            for st in scene.history)
 
     def __call__(self, stepper, log):
         st = self.scene.history[-1]
         d_lambda = log.rows[-1]["d_lambda"]
         while self._pending and st.u2 >= self._pending[0] * (1 - 1e-9):
             self.measure(f"u2 = {self._pending.pop(0) * 100:.1f} cm", d_lambda)
-        if not self._limit and st.sigma_bag_max >= 0.999 * self.scene.bag.bag.sigma_limit:
+        limit = LIMIT_FRACTION * self.scene.bag.bag.sigma_limit
+        if not self._limit and st.sigma_bag_max >= limit:
             self._limit = True
             self.measure("sigma_limit", d_lambda)
         if self.checkpoint is not None:
@@ -178,8 +194,9 @@ def _gather_distribution(scene):
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-def _bag_distribution(path, dist, scene):
-    """sigma_bag against the position along the circumference (cf. Figs. 4.13, 4.28)."""
+def _bag_distribution(path, dist, scene, interface):
+    """sigma_bag against the position along the circumference (cf. Figs. 4.13, 4.28),
+    titled by the ``interface``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -198,7 +215,8 @@ def _bag_distribution(path, dist, scene):
         ax.plot(angle[order], s[order] / 1e6, "k.-", ms=3, label="interlocked")
     ax.axhline(scene.bag.bag.sigma_limit / 1e6, color="r", ls="--", label="sigma_limit")
     ax.set(xlabel="position angle around the centre (deg; 0 = right side, 90 = top)",
-           ylabel="sigma_bag (MPa)", title=f"bag stress at u2 = {last.u2 * 100:.2f} cm")
+           ylabel="sigma_bag (MPa)",
+           title=f"{interface.capitalize()} soilbag: bag stress at u2 = {last.u2 * 100:.2f} cm")
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -362,7 +380,10 @@ def _band_text(b, key):
             f"({b['thickness'] * 1e3:.1f} mm; elements {b['element_size'] * 1e3:.1f} mm)")
 
 
-def _figures(out, hist, sm):
+def _figures(out, hist, sm, interface, sigma_limit):
+    """fig4_14_bag.png and fig4_15_pv_volume.png of the history ``hist`` against the
+    analytical models, titled by the ``interface``; the bag-stress curve marks
+    sigma_limit (Pa) and the u2 where it is first reached (`history_limit_u2`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -378,14 +399,21 @@ def _figures(out, hist, sm):
     ax[0].plot(ua * 100, ml.dL_over_L0, "b--", label="Matsuoka & Liu")
     ax[0].plot(ua * 100, sc.dL_over_L0, "g:", label="semicircle A")
     ax[0].set(xlabel="u2 (cm)", ylabel="dL/L0", title="(a) perimeter")
-    ax[1].plot(u2 * 100, [s.sigma_bag / 1e6 for s in hist], "k-o", ms=3, label="FE")
+    ax[1].plot(u2 * 100, [s.sigma_bag / 1e6 for s in hist], "k-o", ms=3, label="FE mean")
+    if interface == "interlocked":
+        ax[1].plot(u2 * 100, [s.sigma_bag_max / 1e6 for s in hist], "k--", label="FE max")
+    ax[1].axhline(sigma_limit / 1e6, color="r", ls="--", lw=1, label="sigma_limit")
+    u2_lim = history_limit_u2(hist, sigma_limit)
+    if u2_lim is not None:
+        ax[1].axvline(u2_lim * 100, color="r", ls=":", lw=1,
+                      label=f"reached at u2 = {u2_lim * 100:.2f} cm")
     ax[1].plot(ua * 100, ml.sigma_bag / 1e6, "b--", label="Matsuoka & Liu")
     ax[1].plot(ua * 100, sc.sigma_bag / 1e6, "g:", label="semicircle A")
     ax[1].set(xlabel="u2 (cm)", ylabel="sigma_bag (MPa)", title="(b) bag stress")
     for a in ax:
         a.grid(alpha=0.3)
         a.legend()
-    fig.suptitle("Frictionless soilbag (cf. thesis Fig. 4.14)")
+    fig.suptitle(f"{interface.capitalize()} soilbag (cf. thesis Fig. 4.14)")
     fig.tight_layout()
     fig.savefig(out / "fig4_14_bag.png", dpi=130)
     plt.close(fig)
@@ -401,7 +429,7 @@ def _figures(out, hist, sm):
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend()
-    fig.suptitle("Frictionless soilbag (cf. thesis Fig. 4.15)")
+    fig.suptitle(f"{interface.capitalize()} soilbag (cf. thesis Fig. 4.15)")
     fig.tight_layout()
     fig.savefig(out / "fig4_15_pv_volume.png", dpi=130)
     plt.close(fig)
@@ -438,19 +466,89 @@ def plot_cells(ax, cells, label, vmin=None, vmax=None, cmap="viridis"):
     return pc
 
 
-def _deformed(path, scene):
-    """Deformed mesh coloured by the cell-mean void ratio (gathered on rank 0)."""
-    cells = gather_cells(scene, scene.problem.e_n)
-    if path is None or cells is None:
-        return
+def field_pictures(out, title):
+    """Figures from the field frames of the run in ``out`` (none without fields.pvd),
+    titled ``title``: contour plots fields_<field>.png (`pictures.contour_figure`) of
+    every field of `pictures.FIELDS`, one panel per frame at the thesis u2 states
+    (FIELD_STATES) the run reached, or of its last frame if it reached none;
+    deformed_e.png, the void ratio of the last frame; profiles_<section>.png along
+    SECTIONS at the same frames; point_histories.png of TRACKED_POINTS over all frames.
+    Returns the paths written."""
+    from . import pictures
+    from .results import PVD, FieldSeries
+
+    if not (Path(out) / PVD).is_file():
+        return []
+    series = FieldSeries(out)
+    chosen = [i for i in (series.labelled(f"u2 = {u * 100:.1f} cm") for u in FIELD_STATES)
+              if i is not None] or [len(series) - 1]
+    grids = {i: series.mesh(i) for i in {*chosen, len(series) - 1}}
+
+    def panel(i):
+        return grids[i], f"u2 = {series.frames[i].u2 * 100:.2f} cm"
+
+    paths = [pictures.contour_figure(out / f"fields_{field}.png", [panel(i) for i in chosen],
+                                     field, title)
+             for field in pictures.FIELDS]
+    paths.append(pictures.contour_figure(out / "deformed_e.png", [panel(len(series) - 1)],
+                                         "e", title))
+    paths += [_profiles(out / f"profiles_{name}.png", [panel(i) for i in chosen], name, x1,
+                        title) for name, x1 in SECTIONS.items()]
+    paths.append(_point_histories(out / "point_histories.png", series, title))
+    return paths
+
+
+def _profiles(path, frames, name, x1, title):
+    """PROFILE_FIELDS against x2 along the vertical section ``name`` at x1 (m), one curve
+    per (frame grid, label) of ``frames``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(10, 3.2))
-    plot_cells(ax, cells, "e")
-    ax.set_title(f"void ratio at u2 = {scene.history[-1].u2 * 100:.2f} cm")
+    from .results import section
+
+    fig, axes = plt.subplots(2, 4, figsize=(13, 6), sharey=True)
+    for (grid, label), style in zip(frames, ("-", "--", ":", "-.", "-")):
+        prof = section(grid, x1, PROFILE_FIELDS)
+        for ax, (field, (axis, factor)) in zip(axes.flat, PROFILE_FIELDS.items()):
+            ax.plot(prof[field] * factor, prof["x2"] * 100, "k" + style, label=label)
+            ax.set_xlabel(axis)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("x2 (cm)")
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(f"{title}: section {name} at x1 = {x1 * 100:.1f} cm (cf. thesis Figs. "
+                 "4.16-4.19, 4.30-4.33)")
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
+    return Path(path)
+
+
+def _point_histories(path, series, title):
+    """e and p against u2 at TRACKED_POINTS (cf. thesis Figs. 4.24, 4.37)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .results import history
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for name, X in TRACKED_POINTS.items():
+        h = history(series, X, ("e", "p"))
+        label = f"{name} ({X[0] * 100:.1f}, {X[1] * 100:.1f}) cm"
+        ax[0].plot(h["u2"] * 100, h["e"], "o-", ms=3, label=label)
+        ax[1].plot(h["u2"] * 100, h["p"] / 1e3, "o-", ms=3, label=label)
+    ax[0].set(xlabel="u2 (cm)", ylabel="e", title="void ratio")
+    ax[1].set(xlabel="u2 (cm)", ylabel="p (kPa)", title="mean pressure")
+    for a in ax:
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize=8)
+    fig.suptitle(f"{title}: state at material points (cf. thesis Figs. 4.24, 4.37)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

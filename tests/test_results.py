@@ -1,0 +1,189 @@
+"""Field output of a coarse soilbag run read with pyvista (`soilbag_fenicsx.results`):
+the named fields at the initial, the sigma_limit and the last frame; the pyvista contour
+plots cover the curved cells; the figure titles follow the interface."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from soilbag_fenicsx import cli
+from soilbag_fenicsx.fem.output import CELL_FIELDS
+from soilbag_fenicsx.results import FieldSeries
+from soilbag_fenicsx.soilbag_report import read_history
+
+# curved cells (the default degree 2); a low sigma_limit is reached at the second of
+# three increments (0.25, 0.375, 0.375 mm); fields_every keeps its default
+SCENE = ("[geometry]\nh = 0.02\n[bag]\nsigma_limit = 0.8e6\n"
+         "[loading]\nu2_end = 0.001\ndu_first = 2.5e-4\n")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    base = tmp_path_factory.mktemp("fields")
+    (base / "scene.toml").write_text(SCENE)
+    assert cli.main(["run", str(base / "scene.toml"), "--out", str(base / "run")]) == 0
+    return base / "run"
+
+
+def test_field_series_has_initial_limit_and_final_frames(run):
+    series = FieldSeries(run)
+    hist = read_history(run / "history.csv")
+    assert [f.labels for f in series.frames] == [("initial",), ("sigma_limit",), ("final",)]
+    assert [f.increment for f in series.frames] == [0, 2, 3]
+    np.testing.assert_array_equal(series.u2, hist["u2"][[0, 2, 3]])
+    assert series.at(0.0009) == 2 and series.labelled("sigma_limit") == 1
+    for i in range(len(series)):
+        grid = series.mesh(i)
+        assert set(CELL_FIELDS) <= set(grid.cell_data), i
+        assert {"u", "omega"} <= set(grid.point_data), i
+        assert set(grid.celltypes) == {69}       # 6-node Lagrange triangles (VTK 69)
+    first, last = series.mesh(0), series.mesh(2)
+    assert np.allclose(first.point_data["u"], 0.0)
+    # the frames are the deformed configuration: x = X + u, the top at H0 - u2
+    reference = last.points[:, :2] - last.point_data["u"][:, :2]
+    assert np.allclose(reference, first.points[:, :2], atol=1e-12)
+    assert last.points[:, 1].max() == pytest.approx(0.10 - hist["u2"][-1], abs=1e-9)
+    assert np.all(last.cell_data["p"] > 0) and np.all(np.isfinite(last.cell_data["ddev_rate"]))
+
+
+def test_report_draws_the_contour_plots_profiles_and_histories(run):
+    from soilbag_fenicsx.pictures import FIELDS
+    from soilbag_fenicsx.soilbag_report import SECTIONS
+
+    for name in ([f"fields_{f}.png" for f in FIELDS] + ["deformed_e.png", "point_histories.png"]
+                 + [f"profiles_{s}.png" for s in SECTIONS]):
+        assert (run / name).stat().st_size > 10_000, name
+
+
+def test_plot_command_draws_the_nearest_frame(run, tmp_path, capsys):
+    assert cli.main(["plot", str(run), "--field", "s12", "--at", "0.0009"]) == 0
+    out = run / "plot_s12_u2_0.10cm.png"
+    assert out.stat().st_size > 10_000
+    assert capsys.readouterr().out.strip() == (f"wrote {out} (frame 3 of 3: u2 = 0.100 cm, "
+                                               "nearest to 0.090 cm)")
+    (tmp_path / "history.csv").write_text((run / "history.csv").read_text())
+    assert cli.main(["plot", str(tmp_path), "--at", "0.01"]) == cli.BAD_INPUT
+    assert "has no fields.pvd" in capsys.readouterr().err
+
+
+def test_section_profile_reads_the_cells_on_the_line(run):
+    from soilbag_fenicsx.results import section
+
+    grid = FieldSeries(run).mesh(-1)
+    u2 = read_history(run / "history.csv")["u2"][-1]
+    prof = section(grid, 0.05, ["p", "omega"], n=41)
+    assert prof["x2"].size >= 39 and prof["x2"].max() == pytest.approx(0.10 - u2, abs=1e-9)
+    inner = prof["x2"][1:-1]     # at the boundary the two searches may pick other cells
+    cells = [grid.find_containing_cell((0.05, y, 0.0)) for y in inner]
+    np.testing.assert_array_equal(prof["p"][1:-1], grid.cell_data["p"][cells])
+    assert np.ptp(prof["omega"]) > 0                  # point data, interpolated
+
+
+def test_point_history_follows_the_material_point(run):
+    from soilbag_fenicsx.results import history
+
+    series = FieldSeries(run)
+    X = (0.15, 0.03)
+    h = history(series, X, ["e", "p"])
+    np.testing.assert_array_equal(h["u2"], series.u2)
+    assert h["e"][0] == pytest.approx(0.60) and h["p"][0] == pytest.approx(1e4)
+    # at the end the point has moved by u: the cell holding X + u(X) in the deformed frame
+    last = series.mesh(-1)
+    start = series.mesh(0)
+    near = np.argmin(np.linalg.norm(start.points[:, :2] - X, axis=1))
+    moved = np.array(X) + last.point_data["u"][near, :2]
+    cell = last.find_containing_cell((*moved, 0.0))
+    assert h["e"][-1] == last.cell_data["e"][cell]
+    with pytest.raises(ValueError, match="no cell holds"):
+        history(series, (0.5, 0.05), ["e"])
+
+
+def _background_samples(grid, drawn=None, size=(2400, 700)):
+    """Sample points inside the section of the frame ``grid`` (cell centroids and points a
+    tenth of the way from each edge's mid-node to the centroid, i.e. next to the curved
+    edges) that a rendered contour of e of ``drawn`` (default ``grid``) shows in the
+    background colour: (number of such points, of all)."""
+    import pyvista
+    import vtk
+
+    from soilbag_fenicsx.pictures import BACKGROUND, draw
+
+    plotter = pyvista.Plotter(off_screen=True, window_size=size)
+    plotter.set_background(BACKGROUND)
+    draw(plotter, grid if drawn is None else drawn, "e", "u2")
+    image = plotter.screenshot(return_img=True)
+    cells = grid.points[grid.cells_dict[69]][:, :, :2] * 100       # cm
+    centroid = cells[:, :3].mean(axis=1)
+    samples = np.concatenate([centroid, *(0.9 * cells[:, k] + 0.1 * centroid
+                                          for k in (3, 4, 5))])
+    coord = vtk.vtkCoordinate()
+    coord.SetCoordinateSystemToWorld()
+    holes = 0
+    for x, y in samples:
+        coord.SetValue(x, y, 0.0)
+        col, row = coord.GetComputedDisplayValue(plotter.renderer)
+        holes += bool(np.all(image[size[1] - 1 - row, col] == 255))
+    plotter.close()
+    return holes, len(samples)
+
+
+def test_curved_cell_contour_has_no_background_holes(run):
+    import pyvista
+
+    grid = FieldSeries(run).mesh(-1)
+    holes, n = _background_samples(grid)
+    assert n == 4 * grid.n_cells and holes == 0
+    # the same cells drawn straight (corner nodes only) leave the curved edges uncovered
+    straight = pyvista.UnstructuredGrid({pyvista.CellType.TRIANGLE: grid.cells_dict[69][:, :3]},
+                                        grid.points)
+    straight.cell_data["e"] = grid.cell_data["e"]
+    assert _background_samples(grid, straight)[0] > 0
+
+
+@pytest.mark.parametrize("interface", ["frictionless", "interlocked"])
+def test_figure_titles_follow_the_interface_and_mark_sigma_limit(tmp_path, monkeypatch,
+                                                                  interface):
+    import matplotlib.figure
+
+    from soilbag_fenicsx import soilbag_report
+    from soilbag_fenicsx.mesh_soilbag import build_mesh
+    from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, SoilbagState
+
+    drawn = []
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                        lambda fig, path, **kw: drawn.append((Path(path).name, fig)))
+    u2 = [0.0, 0.005, 0.010, 0.015]
+    sigma = [0.0, 30e6, 69.99e6, 70e6]       # sigma_limit = 70 MPa reached at 1.0 cm
+    hist = [SoilbagState(**{**dict.fromkeys(HISTORY_COLUMNS, 1.0), "u2": u, "sigma_bag": s,
+                            "sigma_bag_max": s}) for u, s in zip(u2, sigma)]
+    soilbag_report._figures(tmp_path, hist, build_mesh("rounded", h=0.05), interface, 70e6)
+    titles = {name: fig._suptitle.get_text() for name, fig in drawn}
+    assert titles == {"fig4_14_bag.png": f"{interface.capitalize()} soilbag (cf. thesis "
+                                         "Fig. 4.14)",
+                      "fig4_15_pv_volume.png": f"{interface.capitalize()} soilbag (cf. "
+                                               "thesis Fig. 4.15)"}
+    bag_stress = dict(drawn)["fig4_14_bag.png"].axes[1]
+    lines = {line.get_label(): line for line in bag_stress.get_lines()}
+    assert list(lines["sigma_limit"].get_ydata()) == [70.0, 70.0]
+    assert list(lines["reached at u2 = 1.00 cm"].get_xdata()) == [1.0, 1.0]
+    assert ("FE max" in lines) == (interface == "interlocked")
+
+
+def test_frame_labels_at_the_thesis_states_and_sigma_limit():
+    from types import SimpleNamespace
+
+    from soilbag_fenicsx.scenes.soilbag import FIELD_STATES, Soilbag
+
+    def label(u2, sigma, every=5):
+        hist = [SimpleNamespace(u2=u, sigma_bag_max=s) for u, s in zip(u2, sigma)]
+        scene = SimpleNamespace(history=hist,
+                                bag=SimpleNamespace(bag=SimpleNamespace(sigma_limit=70e6)))
+        return Soilbag._frame_label(scene, every, FIELD_STATES)
+
+    assert label([0.0, 0.0015, 0.0021], [0, 1e6, 2e6]) == "u2 = 0.2 cm"
+    assert label([0.0, 0.002, 0.0025], [0, 1e6, 2e6]) is None      # 0.2 cm was the one before
+    assert label([0.0, 0.0018, 0.0052], [0, 1e6, 69.99e6]) == "u2 = 0.2 cm, u2 = 0.5 cm, " \
+                                                                "sigma_limit"
+    assert label([0.0, 0.015, 0.016], [0, 70e6, 70e6]) is None     # reached before
+    assert label([0.0] * 5 + [0.001], [0] * 6) == ""                # every 5th increment
