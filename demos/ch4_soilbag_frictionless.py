@@ -24,83 +24,102 @@ history and figures up to the last converged increment and says why.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
-from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
-from soilbag_fenicsx.material.truss import BagParameters
-from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import (DEFAULT_CONFINEMENT_RELEASE, DEFAULT_DU_MAX,
-                                            Soilbag, step_control)
+from soilbag_fenicsx.scene_file import SCHEMA, resolve_scene
+from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 from soilbag_fenicsx.soilbag_report import run_and_report
+
+
+def default(key):
+    """The scene-file default of ``section.name``: the demo and `soilbag run` share them."""
+    section, name = key.split(".")
+    return SCHEMA[section][name][0]
 
 
 def parse(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/ch4_soilbag_frictionless"))
-    ap.add_argument("--h", type=float, default=0.005, help="element size (m); thesis 0.002")
-    ap.add_argument("--u2", type=float, default=0.025, help="final platen displacement (m)")
-    ap.add_argument("--du", type=float, default=5e-4, help="first increment (m)")
-    ap.add_argument("--du-max", type=float, default=DEFAULT_DU_MAX,
+    ap.add_argument("--h", type=float, default=default("geometry.h"),
+                    help="element size (m); thesis 0.002")
+    ap.add_argument("--u2", type=float, default=default("loading.u2_end"),
+                    help="final platen displacement (m)")
+    ap.add_argument("--du", type=float, default=default("loading.du_first"),
+                    help="first increment (m)")
+    ap.add_argument("--du-max", type=float, default=default("loading.du_max"),
                     help="largest increment (m); the load-step error grows with it "
                          "(docs/accuracy.md)")
-    ap.add_argument("--p-init", type=float, default=1e4, help="initial isotropic pressure (Pa)")
-    ap.add_argument("--release", type=float, default=DEFAULT_CONFINEMENT_RELEASE,
+    ap.add_argument("--p-init", type=float, default=default("material.p_init"),
+                    help="initial isotropic pressure (Pa)")
+    ap.add_argument("--release", type=float, default=default("loading.confinement_release"),
                     help="platen displacement (m) over which the initial confinement is "
                          "ramped to zero")
     ap.add_argument("--keep-confinement", action="store_true",
                     help="keep the initial confinement on the bag for the whole run (a "
                          "comparison only: it loads the bag)")
-    ap.add_argument("--e0", type=float, default=0.60)
-    ap.add_argument("--p-min", type=float, default=0.0,
+    ap.add_argument("--e0", type=float, default=default("material.e0"),
+                    help="initial void ratio")
+    ap.add_argument("--p-min", type=float, default=default("material.p_min"),
                     help="stiffness floor of f_s (Pa); 0 = the thesis law as written")
-    ap.add_argument("--p-cut", type=float, default=100.0,
+    ap.add_argument("--p-cut", type=float, default=default("material.p_cut"),
                     help="tension cut-off of the soil (Pa, apex -p_cut 1); 0 = off")
     ap.add_argument("--non-polar", action="store_true", help="non-polar law (Eq. 2.44)")
-    ap.add_argument("--coupling", choices=("lagrange", "penalty"), default="lagrange",
+    ap.add_argument("--coupling", choices=("lagrange", "penalty"),
+                    default=default("bag.coupling"),
                     help="frictionless bag: Lagrange multiplier or lagged penalty")
     ap.add_argument("--interface", choices=("frictionless", "interlocked"),
-                    default="frictionless")
-    ap.add_argument("--rotation-tie", choices=("penalty", "lagrange"), default=None,
+                    default=default("bag.interface"), help="soil-bag interface")
+    ap.add_argument("--rotation-tie", choices=("penalty", "lagrange"),
+                    default=default("bag.rotation_tie"),
                     help="interlocked bag: tie of the Cosserat rotation to the bag rotation "
                          "by a Lagrange multiplier on the bag facets (default) or a penalty "
                          "(docs/soilbag.md)")
     ap.add_argument("--constant-section", action="store_true",
                     help="keep the bag thickness t0 (default: incompressible update "
                          "t = t0 / stretch, under which the yielded bag softens in force)")
-    ap.add_argument("--geometry-degree", type=int, choices=(1, 2), default=2,
+    ap.add_argument("--geometry-degree", type=int, choices=(1, 2),
+                    default=default("geometry.degree"),
                     help="degree of the cells' geometry: 2 (curved, the mesh follows the P2 "
                          "displacement exactly) or 1 (straight; loses volume every increment)")
-    ap.add_argument("--fields", type=int, default=5,
+    ap.add_argument("--fields", type=int, default=default("output.fields_every"),
                     help="write fields every N increments (0 = never)")
     ap.add_argument("--snes-max-it", type=int, default=25,
                     help="Newton iterations before an increment is cut back (BENCHMARKS.md)")
-    ap.add_argument("--residual-tol", type=float, default=1e-6,
+    ap.add_argument("--residual-tol", type=float, default=default("loading.residual_tolerance"),
                     help="Newton's absolute residual tolerance relative to the platen force")
     return ap.parse_args(argv)
 
 
+def scene_of(args) -> dict:
+    """The resolved scene (scene-file sections) of the command-line options."""
+    return resolve_scene({
+        "geometry": {"h": args.h, "degree": args.geometry_degree},
+        "material": {"e0": args.e0, "p_init": args.p_init, "p_min": args.p_min,
+                     "p_cut": args.p_cut, "polar": not args.non_polar},
+        "bag": {"update_section": not args.constant_section, "interface": args.interface,
+                "coupling": args.coupling, "rotation_tie": args.rotation_tie},
+        "loading": {"u2_end": args.u2, "du_first": args.du, "du_max": args.du_max,
+                    "residual_tolerance": args.residual_tol,
+                    "confinement_release": args.release,
+                    "keep_confinement": args.keep_confinement},
+        "output": {"fields_every": args.fields},
+    })
+
+
 def main(argv=None):
     args = parse(argv)
-    sm = build_mesh("rounded", h=args.h, geometry_degree=args.geometry_degree)
+    scene = scene_of(args)
+    run = build_soilbag(scene, petsc_options={"snes_max_it": args.snes_max_it})
+    sm = run.mesh
     echo = print if sm.comm.rank == 0 else None
     stats = sm.statistics()          # collective: every rank calls it
     if echo:
         echo(f"mesh: {stats['cells']} cells, h = {args.h * 100:.2f} cm, L0 = "
              f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
-    params = dataclasses.replace(QUARTZ_SAND, p_min=args.p_min, p_cut=args.p_cut)
-    law = HypoplasticLaw(params, IntegratorSettings(polar=not args.non_polar))
-    bag = BagParameters(update_section=not args.constant_section)
-    scene = Soilbag(sm, law, e0=args.e0, p_init=args.p_init, bag=bag,
-                    interface=args.interface, bag_coupling=args.coupling,
-                    rotation_tie=args.rotation_tie,
-                    confinement_release=None if args.keep_confinement else args.release,
-                    residual_tolerance=args.residual_tol,
-                    petsc_options={"snes_max_it": args.snes_max_it})
-    return run_and_report(scene, args.u2, step_control(args.du, args.du_max), args.out,
-                          fields_every=args.fields, echo=echo)
+    return run_and_report(run.scene, run.u2_end, run.control, args.out,
+                          fields_every=run.fields_every, echo=echo)
 
 
 if __name__ == "__main__":

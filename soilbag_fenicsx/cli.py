@@ -352,24 +352,17 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
     increment with `RunInterrupted`; a failed FE solution (a RuntimeError, e.g. no initial
     equilibrium) raises `RunStopped`. Returns the history."""
     from soilbag_fenicsx import checkpoint
-    from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
-    from soilbag_fenicsx.material.truss import BagParameters
-    from soilbag_fenicsx.mesh_soilbag import build_mesh
     from soilbag_fenicsx.run_folder import write_units
-    from soilbag_fenicsx.scenes.soilbag import Soilbag, step_control
+    from soilbag_fenicsx.scenes.soilbag_build import (bag_and_control, build_mesh_of,
+                                                      build_soilbag)
     from soilbag_fenicsx.soilbag_report import run_and_report
 
     comm = _comm()
     rank0 = comm.rank == 0
-    g, m, b, ld = scene["geometry"], scene["material"], scene["bag"], scene["loading"]
+    g, ld = scene["geometry"], scene["loading"]
     # the bag and sand parameters are built (and validated) before anything is written
-    params = material_parameters(scene)
-    try:
-        bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"],
-                            update_section=b["update_section"])
-        control = step_control(ld["du_first"], ld["du_max"])
-    except ValueError as err:
-        raise SceneError(str(err)) from None
+    material_parameters(scene)
+    bag_and_control(scene)
     if rank0:
         out.mkdir(parents=True, exist_ok=True)
         if not restart:
@@ -385,30 +378,14 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
         write_units(out / "history.csv", HISTORY_UNITS)
         write_units(out / "log.csv", LOG_UNITS)
     comm.barrier()
-    if g["kind"] == "stadium":
-        sm = build_mesh("stadium", B0_star=g["B0"] - g["H0"], H0=g["H0"], h=g["h"],
-                        geometry_degree=g["degree"])
-    else:
-        sm = build_mesh("rounded", B0=g["B0"], H0=g["H0"], r=g["r"], h=g["h"],
-                        geometry_degree=g["degree"])
+    sm = build_mesh_of(scene, comm)
     stats = sm.statistics()
     echo = print if rank0 else None
     if rank0:
         print(f"mesh: {stats['cells']} cells ({g['kind']}), h = {g['h'] * 100:.2f} cm, "
               f"L0 = {sm.L0 * 100:.2f} cm, ranks = {comm.size}", flush=True)
-    law = HypoplasticLaw(params, IntegratorSettings(polar=m["polar"]))
-    e0 = m["e0"]
-    if m["e0_std"] > 0:   # random per cell, thesis section 4.2.4
-        from soilbag_fenicsx.fem.random_field import RandomVoidRatio
-        from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
-
-        e0 = RandomVoidRatio(BetaVoidRatio.from_parameters(e0, m["e0_std"], params),
-                             m["e0_seed"])
-    interlocked = b["interface"] == "interlocked"
-    fe = Soilbag(sm, law, e0=e0, p_init=m["p_init"], bag=bag,
-                 interface=b["interface"], bag_coupling=b["coupling"],
-                 rotation_tie=b["rotation_tie"] if interlocked else None,
-                 residual_tolerance=ld["residual_tolerance"])
+    built = build_soilbag(scene, comm, mesh=sm)
+    fe, control = built.scene, built.control
     every = scene["output"]["checkpoint_every"]
     with checkpoint.StopRequest(echo) as stop:
         resume = log = None

@@ -10,7 +10,8 @@ u2_end = 2.5 cm)::
     [bag]       E, t, sigma_limit, rupture_strain, update_section,
                 interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty"
-    [loading]   u2_end, du_first, du_max, residual_tolerance
+    [loading]   u2_end, du_first, du_max, residual_tolerance, confinement_release,
+                keep_confinement
     [output]    fields_every, checkpoint_every
 
 The material card: ``material.preset`` names a parameter set of
@@ -95,6 +96,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "du_first": (5.0e-4, "float", "positive"),
         "du_max": (5.0e-4, "float", "positive"),
         "residual_tolerance": (1.0e-6, "float", "nonneg"),
+        "confinement_release": (1.0e-3, "float", "positive"),
+        "keep_confinement": (False, "bool", None),
     },
     "output": {
         "fields_every": (5, "int", "nonneg"),
@@ -148,6 +151,10 @@ DESCRIPTIONS = {
     "loading.du_max": "largest increment (m); the load-step error grows with it",
     "loading.residual_tolerance": "Newton's absolute residual tolerance relative to the "
                                   "platen force F_v",
+    "loading.confinement_release": "platen travel (m) over which the confining pressure "
+                                   "p_init of the start is ramped to zero",
+    "loading.keep_confinement": "keep the confining pressure for the whole run (a "
+                                "comparison only: it loads the bag); needed when p_cut = 0",
     "output.fields_every": "write the fields (fields.pvd, VTX) every N increments, with "
                            "the initial state, the thesis u2 states, sigma_limit and "
                            "the last increment (0 = never)",
@@ -243,6 +250,11 @@ def _cross_checks(scene, data):
                          f"got {g['h']!r}")
     m = scene["material"]
     params = material_parameters(scene)
+    if m["p_cut"] == 0 and not scene["loading"]["keep_confinement"]:
+        # released, the confinement leaves the free flat sides at zero stress, where the
+        # law without a cut-off is singular
+        raise SceneError("loading.keep_confinement must be true when material.p_cut = 0 "
+                         "(the confinement cannot be released without a tension cut-off)")
     if m["p_init"] <= m["p_cut"]:
         # every point would start at the cut-off apex, where the soil has no stiffness
         raise SceneError(f"material.p_init must be > material.p_cut = {m['p_cut']!r} Pa, "

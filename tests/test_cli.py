@@ -72,6 +72,7 @@ def test_resolved_scene_round_trips_through_toml():
     ("[material]\ne0 = 1.19\n", "material.e0 = 1.19 is outside [e_d, e_i]"),
     ("[material]\np_init = 0\n", "material.p_init must be > 0"),
     ("[material]\np_init = 50.0\n", "material.p_init must be > material.p_cut = 100.0"),
+    ("[material]\np_cut = 0.0\n", "loading.keep_confinement must be true when"),
     ("[geometry]\nkind = 'stadium'\nB0 = 0.1\n", "geometry.B0 must be > geometry.H0"),
     ("[geometry]\nB0 = 0.08\nr = 0.01\n", "geometry.B0 must be > geometry.H0"),
     ("[material]\ne_c0 = 0.4\n", "material.e_c0 must be > e_d0 = 0.51, got 0.4"),

@@ -7,6 +7,14 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "demos"))
 import ch4_soilbag_frictionless as demo  # noqa: E402
 
 
+def test_demo_defaults_are_the_scene_file_defaults():
+    """The demo builds its run through the same scene as `soilbag run`: with no options
+    it is the default scene (the defaults live in `scene_file.SCHEMA` only)."""
+    from soilbag_fenicsx.scene_file import resolve_scene
+
+    assert demo.scene_of(demo.parse([])) == resolve_scene(None)
+
+
 def test_demo_writes_history_figures_and_summary(tmp_path):
     hist = demo.main(["--h", "0.02", "--u2", "0.001", "--du", "5e-4", "--out", str(tmp_path)])
     for name in ("history.csv", "log.csv", "summary.txt", "fig4_14_bag.png",

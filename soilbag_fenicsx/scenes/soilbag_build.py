@@ -1,0 +1,80 @@
+"""Build the FE soilbag of a resolved scene: the one place where a scene becomes a run.
+
+The command line (`soilbag run`) and the soilbag demos describe a run by a scene (the
+sections of a scene file, `soilbag_fenicsx.scene_file`; every key has its default there)
+and build it here, so the defaults live in one place (`scene_file.SCHEMA`) and a scene
+means the same run whichever way it is started.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..fem.stepping import StepControl
+from ..material import HypoplasticLaw, IntegratorSettings
+from ..material.truss import BagParameters
+from ..mesh_soilbag import SoilbagMesh, build_mesh
+from ..scene_file import SceneError, material_parameters
+from .soilbag import Soilbag, step_control
+
+
+@dataclass
+class SoilbagRun:
+    """What a resolved scene builds: the mesh, the scene, its step control and its end
+    (u2_end, m) and field interval (increments)."""
+
+    mesh: SoilbagMesh
+    scene: Soilbag
+    control: StepControl
+    u2_end: float
+    fields_every: int
+
+
+def bag_and_control(scene: dict) -> tuple[BagParameters, StepControl]:
+    """The bag law and the step control of a resolved scene, validated before anything
+    is built (a bad value raises `SceneError` naming it)."""
+    b, ld = scene["bag"], scene["loading"]
+    try:
+        bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"],
+                            update_section=b["update_section"])
+        return bag, step_control(ld["du_first"], ld["du_max"])
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+
+
+def build_mesh_of(scene: dict, comm=None) -> SoilbagMesh:
+    """The gmsh section of ``scene["geometry"]`` (collective on ``comm``)."""
+    g = scene["geometry"]
+    if g["kind"] == "stadium":
+        return build_mesh("stadium", comm=comm, B0_star=g["B0"] - g["H0"], H0=g["H0"],
+                          h=g["h"], geometry_degree=g["degree"])
+    return build_mesh("rounded", comm=comm, B0=g["B0"], H0=g["H0"], r=g["r"], h=g["h"],
+                      geometry_degree=g["degree"])
+
+
+def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
+                  petsc_options: dict | None = None) -> SoilbagRun:
+    """The soilbag run of a resolved scene (`scene_file.resolve_scene`): mesh (or the
+    given ``mesh``), hypoplastic law of the material card, initial void ratio (uniform,
+    or random per cell for ``material.e0_std`` > 0, thesis section 4.2.4), bag, interface
+    and load stepping. ``petsc_options`` are passed to the Newton solver."""
+    m, b, ld = scene["material"], scene["bag"], scene["loading"]
+    params = material_parameters(scene)
+    bag, control = bag_and_control(scene)
+    sm = mesh if mesh is not None else build_mesh_of(scene, comm)
+    law = HypoplasticLaw(params, IntegratorSettings(polar=m["polar"]))
+    e0 = m["e0"]
+    if m["e0_std"] > 0:
+        from ..fem.random_field import RandomVoidRatio
+        from ..material.random_void_ratio import BetaVoidRatio
+
+        e0 = RandomVoidRatio(BetaVoidRatio.from_parameters(e0, m["e0_std"], params),
+                             m["e0_seed"])
+    interlocked = b["interface"] == "interlocked"
+    fe = Soilbag(sm, law, e0=e0, p_init=m["p_init"], bag=bag, interface=b["interface"],
+                 bag_coupling=b["coupling"],
+                 rotation_tie=b["rotation_tie"] if interlocked else None,
+                 confinement_release=(None if ld["keep_confinement"]
+                                      else ld["confinement_release"]),
+                 residual_tolerance=ld["residual_tolerance"], petsc_options=petsc_options)
+    return SoilbagRun(sm, fe, control, ld["u2_end"], scene["output"]["fields_every"])
