@@ -133,7 +133,7 @@ class Soilbag:
                 (see the module docstring)
     """
 
-    def __init__(self, sm, law, *, e0=0.60, p_init=1.0e3, initial="confined",
+    def __init__(self, sm, law, *, e0=0.60, p_init=1.0e4, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
                  rotation_penalty=None, rotation_tie=None,
                  confinement_release=DEFAULT_CONFINEMENT_RELEASE,
