@@ -1,4 +1,4 @@
-"""Shared helpers of the soilbag accuracy and stability studies (issue 8).
+"""Shared helpers of the soilbag accuracy and stability studies.
 
 One soilbag run (`run_case`) with its outcome, cost and physical results,
 read-outs of the history (values at a platen displacement, u2 at sigma_limit), Richardson

@@ -1,4 +1,4 @@
-"""Smoke test of the random-void-ratio demo (issue 7) on a very coarse mesh."""
+"""Smoke test of the random-void-ratio demo on a very coarse mesh."""
 
 import csv
 import math

@@ -1,4 +1,4 @@
-"""Element tests on the kernel against an independent solve_ivp integration (issue 3)."""
+"""Element tests on the kernel against an independent solve_ivp integration."""
 
 import numpy as np
 import pytest

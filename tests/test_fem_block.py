@@ -1,4 +1,4 @@
-"""FE core on the homogeneous block: the FE twin of the element test (issue 4)."""
+"""FE core on the homogeneous block: the FE twin of the element test."""
 
 import sys
 from pathlib import Path

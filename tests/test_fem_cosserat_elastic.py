@@ -1,4 +1,4 @@
-"""FE core against closed-form linear Cosserat elasticity: the sheared layer (issue 4).
+"""FE core against closed-form linear Cosserat elasticity: the sheared layer.
 
 Layer 0 <= x2 <= h, base fixed (u = 0, omega = 0), top displaced by u1 = U (u2 = 0) with
 omega = 0 ("fixed") or mu32 = 0 ("free"). Fields depend on x2 only; the 2D strip carries

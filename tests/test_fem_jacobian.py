@@ -1,4 +1,4 @@
-"""The assembled consistent Jacobian against finite differences of the residual (issue 4).
+"""The assembled consistent Jacobian against finite differences of the residual.
 
 Small polar hypoplastic block, large deformation, follower pressure on one side, no
 Dirichlet conditions (they would only replace rows by identity), at a random increment.

@@ -1,4 +1,4 @@
-"""No volumetric locking of the P2/P1 Cosserat element (issue 4).
+"""No volumetric locking of the P2/P1 Cosserat element.
 
 A 2 x 1 block of a nearly incompressible material between rough platens (u1 = 0), top
 compressed by 0.1 %: the deformation is non-homogeneous and isochoric in the limit, so a

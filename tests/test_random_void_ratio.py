@@ -1,4 +1,4 @@
-"""Random initial void ratio (issue 7, thesis section 4.2.4, Eq. 4.40-4.47)."""
+"""Random initial void ratio (thesis section 4.2.4, Eq. 4.40-4.47)."""
 
 import sys
 from pathlib import Path

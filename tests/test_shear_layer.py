@@ -1,4 +1,4 @@
-"""The 1D Cosserat column and the sheared layer of thesis chapter 3 (issue 5, case 1).
+"""The 1D Cosserat column and the sheared layer of thesis chapter 3 (case 1).
 
 Elastic verification: the column with linear Cosserat elasticity against the closed form
 of the sheared layer, here with the boundary conditions of the thesis layer: top

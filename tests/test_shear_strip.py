@@ -1,4 +1,4 @@
-"""The 2D periodic shear strip (thesis sections 3.1, 3.3; issue 5): the periodic
+"""The 2D periodic shear strip (thesis sections 3.1, 3.3): the periodic
 prolongation and reduced Newton of `fem.periodic` against the 1D column (case 1), the
 periodic constraint, 2 ranks against serial, and the bit-by-bit locking (cases 2, 3).
 Coarse meshes (2.5-5 mm elements) and few increments keep the fast target near 45 s."""

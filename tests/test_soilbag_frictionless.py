@@ -1,4 +1,4 @@
-"""Frictionless soilbag: bag law, bag coupling Jacobian, global equilibrium (issue 6, WIP)."""
+"""Frictionless soilbag: bag law, bag coupling Jacobian, global equilibrium."""
 
 import numpy as np
 import pytest
@@ -314,7 +314,7 @@ def test_u2_at_sigma_limit_is_interpolated_within_the_increment():
 
 
 def test_p_init_at_or_below_the_tension_cutoff_is_rejected():
-    """Regression (issue 8 stability table): p_init = p_cut = 100 Pa put every point at the
+    """Regression (the stability table of docs/stability.md): p_init = p_cut = 100 Pa put every point at the
     cut-off apex (zero tangent) and the run failed at u2 = 0.7 mm on DIVERGED_MAX_IT."""
     import dataclasses
 

@@ -1,5 +1,5 @@
-"""Interlocked soilbag: the rotation tie by a Lagrange multiplier or a penalty (issue 6,
-item 2). Coarse mesh (h = 2 cm), u2 to 1 mm in 0.25 mm steps, as tests/mpi/soilbag_short.py.
+"""Interlocked soilbag: the rotation tie by a Lagrange multiplier or a penalty. Coarse
+mesh (h = 2 cm), u2 to 1 mm in 0.25 mm steps, as tests/mpi/soilbag_short.py.
 
 What "the tie holds" means for the P1 multiplier: the mismatch m = d omega - d theta of
 the increment is L2-orthogonal to the P1 trace space, i.e. its nodal weighted means

@@ -1,4 +1,4 @@
-"""Smoke tests of the soilbag accuracy and stability studies (benchmarks/, issue 8): each
+"""Smoke tests of the soilbag accuracy and stability studies (benchmarks/): each
 runs its ``--quick`` version (8 cm meshes, u2 of 1-2 mm) so that the scripts cannot rot.
 No accuracy or timing figures are asserted here beyond sanity; those are in the docs."""
 

@@ -1,4 +1,4 @@
-"""FE discretization error of the frictionless soilbag against cost (issue 8).
+"""FE discretization error of the frictionless soilbag against cost.
 
 Element size h and element type (P2/P1 with 3-point quadrature, the default; P1/P1 with
 1-point quadrature; P2/P1 with 6-point quadrature) for the thesis soilbag (40 x 10 cm,

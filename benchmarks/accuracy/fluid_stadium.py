@@ -1,4 +1,4 @@
-"""FE error of the fluid-filled stadium against the exact semicircle model (issue 8).
+"""FE error of the fluid-filled stadium against the exact semicircle model.
 
 The stadium bag (B0* = 30 cm, H0 = 10 cm) filled with the incompressible, inviscid fill
 of `soilbag_fenicsx.fem.fluid` (regularizing shear modulus G = 10 kPa), bag without

@@ -1,4 +1,4 @@
-"""Load-step error of the frictionless soilbag against cost (issue 8).
+"""Load-step error of the frictionless soilbag against cost.
 
 The thesis soilbag (see `fe_discretization.py`) on one mesh (h = 2 cm, P2/P1), compressed
 to u2 = 2 cm with different `StepControl` settings, one curve per knob:

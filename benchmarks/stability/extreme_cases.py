@@ -1,4 +1,4 @@
-"""Stability of the frictionless soilbag on stiff and extreme cases (issue 8).
+"""Stability of the frictionless soilbag on stiff and extreme cases.
 
 Each case changes one thing of the thesis soilbag on a coarse mesh (h = 2 cm, P2/P1,
 polar quartz sand e0 = 0.60, p_init = 10 kPa, p_cut = 100 Pa, step control of the demos:

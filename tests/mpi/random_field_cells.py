@@ -1,4 +1,4 @@
-"""Run under mpirun (or call `run`): the random initial void ratio of issue 7 in the
+"""Run under mpirun (or call `run`): the random initial void ratio in the
 soilbag and the shear-column quadrature states; prints JSON on rank 0."""
 
 import sys
