@@ -159,6 +159,31 @@ def test_points_are_independent_and_vectorized():
     np.testing.assert_array_equal(res.C[1], single.C[0])
 
 
+@pytest.mark.parametrize("scheme,p_cut", [("rk23", 0.0), ("theta", 0.0), ("rk23", 100.0)])
+def test_stress_only_update_is_bitwise_the_stress_of_a_tangent_update(scheme, p_cut):
+    """The FE layer evaluates the stress alone where no Jacobian follows and relies on
+    getting the iterate of an update with the tangent: same sub-steps, status and bits."""
+    rng = np.random.default_rng(3)
+    n = 400
+    p = 10 ** rng.uniform(1.0, 6.5, n)
+    S = -p[:, None] * (1.0 + rng.uniform(-0.4, 0.4, (n, 7)) * [1, 1, 1, 0, 0, 0, 0])
+    S[:, 3:5] = p[:, None] * rng.uniform(-0.3, 0.3, (n, 2))
+    S[:, 5:] = (p * QUARTZ_SAND.d50)[:, None] * rng.uniform(-0.2, 0.2, (n, 2))
+    mag = 10 ** rng.uniform(-7, -2, n)
+    dE = rng.normal(size=(n, 6)) * mag[:, None] * [1, 1, 1, 1, 1 / QUARTZ_SAND.d50,
+                                                    1 / QUARTZ_SAND.d50]
+    args = (S, rng.uniform(0.45, 1.0, n), dE, rng.normal(size=n) * mag,
+            dataclasses.replace(QUARTZ_SAND, p_cut=p_cut), IntegratorSettings(scheme=scheme))
+    full, stress = update_plane_strain(*args, tangent=True), update_plane_strain(*args,
+                                                                                 tangent=False)
+    assert stress.C is None and stress.C_spin is None
+    ok = full.status == OK
+    assert 0.5 * n < ok.sum() < n          # mostly admissible, some failures as well
+    for name in ("status", "substeps", "below_e_d", "e"):
+        np.testing.assert_array_equal(getattr(stress, name), getattr(full, name))
+    np.testing.assert_array_equal(stress.S[ok], full.S[ok])
+
+
 #: strain-rate path with curvature and non-symmetric strain, per unit time (k in 1/m)
 POLAR_RATE = np.array([-1.0, 0.4, 0.0, 0.7, -0.3, 60.0, -40.0])
 

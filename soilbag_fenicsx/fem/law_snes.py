@@ -1,9 +1,11 @@
 """The SNES machinery shared by the incremental problems with a quadrature-space law.
 
 `QuadratureLawProblem` holds what `CosseratProblem` (2D) and `CosseratColumn` (1D) have in
-common: the law evaluated at the quadrature points inside the SNES residual callback (and
-again in the Jacobian callback only if the iterate changed), the failure report of a
-material point, the solve of one increment and the commit of the history.
+common: the law evaluated at the quadrature points inside the SNES callbacks (in the
+residual callback with the consistent tangent only if a Jacobian is expected at that
+iterate, see `QuadratureLawProblem._jacobian_expected`; in the Jacobian callback again, with
+the tangent, if the stored fields do not hold the tangent of its iterate), the failure
+report of a material point, the solve of one increment and the commit of the history.
 
 A subclass provides, before `_attach_snes` is called: ``mesh``, ``law``, ``rule`` (a
 `QuadratureRule`), ``S_n``/``e_n`` (history), ``S_q``/``C_q``/``Cw_q`` (quadrature
@@ -243,6 +245,7 @@ class QuadratureLawProblem:
         self._x_evaluated = problem.x.duplicate()
         self._x_work = problem.x.duplicate()
         self._evaluated = False
+        self._evaluated_tangent = False
 
     def _monitor(self, snes, iteration, rnorm):
         self._residuals.append(float(rnorm))
@@ -254,14 +257,18 @@ class QuadratureLawProblem:
         return p.solver, p.x, p.b, p.A
 
     # ----- SNES callbacks ----------------------------------------------------------------
-    def _evaluate_law(self, x):
-        """Law at the current iterate; returns False if any point failed (all ranks)."""
+    def _evaluate_law(self, x, tangent):
+        """Law at the current iterate x: the stress and, with ``tangent``, the consistent
+        tangent into the quadrature Functions; returns False if any point failed (all
+        ranks). A stress-only update gives bitwise the stress of an update with the tangent
+        (same sub-steps), so the iterates do not depend on which callback evaluated."""
         x.copy(self._x_evaluated)
         self._evaluated = True
+        self._evaluated_tangent = tangent
         t0 = time.perf_counter()
         kin = self.rule.evaluate(self._kin_expr)
         res = self.law.update(self.S_n, self.e_n, np.ascontiguousarray(kin[:, :6]),
-                              np.ascontiguousarray(kin[:, 6]), tangent=True)
+                              np.ascontiguousarray(kin[:, 6]), tangent=tangent)
         comm = self.mesh.comm
         local_ok = res.ok
         ok = comm.allreduce(local_ok, op=MPI.LAND)
@@ -275,8 +282,9 @@ class QuadratureLawProblem:
         if ok:
             self.S_trial, self.e_trial, self._kin_trial = res.S, res.e, kin
             self.rule.write(self.S_q, res.S)
-            self.rule.write(self.C_q, res.C.reshape(self.rule.size, 36))
-            self.rule.write(self.Cw_q, res.C_spin)
+            if tangent:
+                self.rule.write(self.C_q, res.C.reshape(self.rule.size, 36))
+                self.rule.write(self.Cw_q, res.C_spin)
         self.timers["law"] += time.perf_counter() - t0
         return ok
 
@@ -286,10 +294,29 @@ class QuadratureLawProblem:
     def _before_solve(self, lam0, dlam):
         """Hook per increment, just before SNES starts (e.g. VI bounds)."""
 
+    def _jacobian_expected(self, snes) -> bool:
+        """Whether SNES will ask for the Jacobian at the iterate whose residual is about to
+        be evaluated: not at its last iteration, and not if the residual norm extrapolated
+        from the last two at their ratio is below the tolerance (the check of a converged
+        iterate, about a fifth of the residuals of a soilbag run).
+
+        The residual callback evaluates the tangent only then. An update with the tangent
+        costs 2.2-3.5 stress-only ones, so the stress alone in every residual and the tangent
+        again in each Jacobian would cost more than it saves (1.2x the law time, measured); a
+        wrong guess costs an unused tangent or one extra stress-only update, never a
+        different iterate."""
+        r = self._residuals
+        rtol, atol, _, max_it = snes.getTolerances()
+        if len(r) >= max_it:
+            return False
+        if len(r) < 2 or r[-2] <= 0.0:
+            return True
+        return r[-1] * r[-1] / r[-2] >= max(atol, rtol * r[0])
+
     def _residual(self, snes, x, b, **ctx):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         fem.petsc.assign(x, self._u_ctx)
-        if not self._evaluate_law(x):
+        if not self._evaluate_law(x, tangent=self._jacobian_expected(snes)):
             b.set(np.inf)
             return
         self._before_assembly()
@@ -306,10 +333,12 @@ class QuadratureLawProblem:
         return self._x_work.norm(PETSc.NormType.NORM_INFINITY) == 0.0
 
     def _jacobian(self, snes, x, A, P, **ctx):
-        if not self._evaluated_at(x):
+        """SNES Jacobian: the law is evaluated again, with the tangent, unless the stored
+        fields hold the tangent of the iterate x."""
+        if not (self._evaluated_tangent and self._evaluated_at(x)):
             x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
             fem.petsc.assign(x, self._u_ctx)
-            self._evaluate_law(x)
+            self._evaluate_law(x, tangent=True)
         t0 = time.perf_counter()
         assemble_jacobian(snes, x, A, P, **ctx)
         self.timers["jacobian"] += time.perf_counter() - t0
@@ -337,7 +366,7 @@ class QuadratureLawProblem:
         converged = reason > 0
         if converged and not self._evaluated_at(problem.x):
             # the stored trial state must belong to the converged iterate
-            converged = self._evaluate_law(problem.x)
+            converged = self._evaluate_law(problem.x, tangent=False)
         message = "converged" if converged else (self.last_failure or reason_text(reason))
         return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
                                reason, message, time.perf_counter() - t0, dict(self.timers),
