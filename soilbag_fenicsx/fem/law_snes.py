@@ -38,6 +38,12 @@ DEFAULT_PETSC_OPTIONS = {
     "pc_type": "lu",
     "pc_factor_mat_solver_type": "mumps",
     "mat_mumps_icntl_14": 200,   # extra MUMPS workspace (VI reduced systems, dense bag rows)
+    # AMD ordering: the VI solver factorizes a new reduced matrix at every Newton iteration,
+    # so the analysis is redone each time, and METIS (MUMPS' automatic choice from about
+    # h = 0.5 cm on) costs 5x AMD in the analysis for the same numeric factorization time:
+    # soilbag h = 0.5 cm, linear solve 0.62x, run 0.85x, identical increments (BENCHMARKS.md);
+    # at h = 1 cm the automatic choice is AMF, as fast as AMD.
+    "mat_mumps_icntl_7": 0,
 }
 
 
