@@ -26,6 +26,7 @@ import platform
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
@@ -172,6 +173,39 @@ def _die_with_parent(launcher: int):
         os.kill(os.getpid(), signal.SIGTERM)
 
 
+LAUNCHER_PID = "SOILBAG_LAUNCHER_PID"   # set by `_relaunch` for the ranks it starts
+LAUNCHER_GRACE = 20.0   # s a rank waits for its graceful stop once the launcher is gone
+
+
+def _watch_launcher(pid: int, poll: float = 0.5) -> None:
+    """In a rank started by the ``--np`` launcher ``pid``: once the launcher is gone,
+    request the graceful stop (SIGTERM to this rank: the run stops after the current
+    increment, with its checkpoint), and end the rank if it has not stopped
+    LAUNCHER_GRACE s later. mpirun also gets SIGTERM when the launcher dies
+    (`_die_with_parent`); this watch makes the end of the ranks independent of how the
+    MPI launcher passes that on."""
+    import signal
+    import threading
+
+    def alive() -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+
+    def watch():
+        while alive():
+            time.sleep(poll)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(LAUNCHER_GRACE)
+        os._exit(128 + signal.SIGTERM)
+
+    threading.Thread(target=watch, daemon=True, name="launcher-watch").start()
+
+
 def _relaunch(args, out: Path) -> int:
     """Run this command again under ``mpirun -n args.np``, in its own process group so
     that only the forwarded SIGINT/SIGTERM reach it; on Linux mpirun (and so the ranks)
@@ -189,6 +223,7 @@ def _relaunch(args, out: Path) -> int:
         cmd += ["--out", str(out)] + ([str(args.scene)] if args.scene else [])
     env = dict(os.environ)
     env.setdefault("NUMBA_NUM_THREADS", "1")
+    env[LAUNCHER_PID] = str(os.getpid())
     print(" ".join(cmd), flush=True)
     linux = sys.platform.startswith("linux")
     child = subprocess.Popen(cmd, env=env, start_new_session=True,
@@ -253,6 +288,8 @@ def cmd_run(args) -> int:
     if args.np > 1 and _mpi_size() == 1:
         run_folder.prepare(out, replace=args.replace, restart=restart).release()
         return _relaunch(args, out)
+    if os.environ.get(LAUNCHER_PID) and _mpi_size() > 1:
+        _watch_launcher(int(os.environ[LAUNCHER_PID]))
     lock = _prepare_folder(out, args.replace, restart)
     rank0 = _mpi_rank() == 0
     console = run_folder.ConsoleLog(out / run_folder.CONSOLE_LOG, append=restart) if rank0 \

@@ -419,7 +419,10 @@ def test_killed_launcher_leaves_no_ranks(tmp_path):
     assert len(_ranks_of(out)) >= 3   # launcher, mpirun, ranks
     launcher.send_signal(signal.SIGKILL)
     launcher.wait()
-    deadline = time.time() + 10
+    # measured: gone within about 1 s; the bound was 10 s and is now LAUNCHER_GRACE + 10 s,
+    # after a run in the full suite left mpirun and a rank alive past 10 s (not reproduced
+    # alone): each rank now watches its launcher and ends LAUNCHER_GRACE s after it at most
+    deadline = time.time() + cli.LAUNCHER_GRACE + 10
     while time.time() < deadline and _ranks_of(out):
         time.sleep(0.2)
     left = _ranks_of(out)
