@@ -1,4 +1,4 @@
-"""The soilbag of thesis section 4.2 under vertical compression (frictionless interface).
+"""The soilbag of thesis section 4.2 under vertical compression.
 
 Composition (each part only where this scene needs it):
 
@@ -6,15 +6,18 @@ Composition (each part only where this scene needs it):
   for the exact check against the semicircle model) in a `CosseratProblem`; the
   Cosserat rotation is present only if the law is micro-polar;
 * bag: `UniformTensionBag` (frictionless interface: one uniform tension, Lagrange
-  multiplier or lagged penalty coupling), zero couple stress on the boundary;
-* platens: rigid and frictionless, bottom at x2 = 0 and top at x2 = H0 - u2; contact of
-  the boundary nodes by variable bounds of the SNES VI solver (vinewtonrsls) on their
-  vertical displacement increment (``contact="vi"``, exact), or by a penalty on the
-  penetration (``contact="penalty"``, `fem.contact.PenaltyPlatens`, stiffness
-  ``contact_penalty`` in Pa/m);
-* the rigid-body modes left by frictionless platens are removed by u = 0 at the
-  bottom-centre vertex, which stays on the bottom platen (the solution is symmetric, so
-  the horizontal reaction vanishes; the vertical one is part of the bottom platen force).
+  multiplier or lagged penalty coupling, zero couple stress on the boundary) or
+  `InterlockedBag` (the bag shares the boundary nodes, its rotation tied to the Cosserat
+  rotation);
+* platens: rigid and frictionless, bottom at x2 = 0 and top at x2 = H0 - u2; every
+  boundary node, the flats included, is a unilateral contact candidate of both, by
+  variable bounds of the SNES VI solver (vinewtonrsls) on its vertical displacement
+  increment (``contact="vi"``, exact), or by a penalty on the penetration
+  (``contact="penalty"``, `fem.contact.PenaltyPlatens`, stiffness ``contact_penalty`` in
+  Pa/m); the largest tensile contact reaction is recorded (``contact_tension``);
+* the horizontal sliding mode left by frictionless platens is removed by u1 = 0 at the
+  bottom-centre vertex (the solution is symmetric, so that reaction vanishes); the
+  vertical translation is held by the two platens.
 
 Load parameter lambda = u2, the platen displacement (m). The initial state is isotropic
 -p_init (the law is singular at zero stress), in equilibrium by one of
@@ -250,8 +253,6 @@ class Soilbag:
         _, y = self._heights()
         lo[self._contact_w] = -y
         hi[self._contact_w] = self.H0 - (lam0 + dlam) - y
-        self._active_upper = hi
-        self._active_lower = lo
         return lo, hi
 
     def _contact_forces(self, lam):
