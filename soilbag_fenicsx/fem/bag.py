@@ -28,6 +28,7 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
+from .coupling import Coupling
 from .law_snes import geometry_degree
 from .quadrature import boundary_measure
 
@@ -42,7 +43,7 @@ def _perimeter_density(du, n, large):
     return ufl.sqrt(ufl.dot(Ft, Ft))
 
 
-class UniformTensionBag:
+class UniformTensionBag(Coupling):
     """Coupling of a frictionless bag to a `CosseratProblem` (see module docstring).
 
     ds       ufl Measure of the bag facets (the whole soil boundary)
@@ -60,7 +61,7 @@ class UniformTensionBag:
         msh = problem.mesh
         self.comm = msh.comm
         n = ufl.FacetNormal(msh)
-        self._density = _perimeter_density(problem._du, n, problem.large)
+        self._density = _perimeter_density(problem.du, n, problem.large)
         self._length_form = fem.form(self._density * ds)
         self._ref_length_form = fem.form(fem.Constant(msh, 1.0) * ds)
         self.L0 = self.reference_length()
@@ -82,7 +83,6 @@ class UniformTensionBag:
             self.unknowns = [self.R]
         else:
             self.R = None
-            self.unknowns = []
         self._set_unknowns(self.T_n, self.L_n)
         problem.add_coupling(self)
 
@@ -183,7 +183,7 @@ class UniformTensionBag:
 ROTATION_TIES = ("penalty", "lagrange")
 
 
-class InterlockedBag:
+class InterlockedBag(Coupling):
     """Interlocked interface: the bag shares the soil's boundary nodes (thesis 4.2.3).
 
     The bag is a truss along the soil boundary whose tension T(s) varies along it. Its
@@ -243,7 +243,7 @@ class InterlockedBag:
         self._test0 = ufl.TestFunction(D0)
         n = ufl.FacetNormal(msh)
         self._tau = ufl.as_vector([-n[1], n[0]])
-        du = problem._du
+        du = problem.du
         self._F = ufl.Identity(2) + ufl.grad(du) if problem.large else ufl.Identity(2)
         Ft = ufl.dot(self._F, self._tau)
         self._stretch_n = ufl.sqrt(ufl.dot(Ft, Ft))                      # |F tau_n|
@@ -255,8 +255,7 @@ class InterlockedBag:
                                  ufl.dot(self._tau, Ft))
         k = rotation_penalty if rotation_penalty is not None else 1e2 * bag.E * bag.t
         self._k = fem.Constant(msh, PETSc.ScalarType(k))
-        self._dom = problem._dom
-        self._mismatch = self._dom - self._dtheta
+        self._mismatch = problem.domega - self._dtheta
         self._eps_form = fem.form(self.strain * self._test0 * ds)
         self._len_form = fem.form(self._test0 * ds)
         self._L_form = fem.form(self._stretch_n * ds)
@@ -269,7 +268,6 @@ class InterlockedBag:
             self._init_multiplier(msh, P1)
         else:
             self.moment = self.moment_n = None
-            self.unknowns, self.entity_maps = [], []
         self._last = self._measure()
         problem.add_coupling(self)
 
@@ -326,9 +324,6 @@ class InterlockedBag:
         """Multiplier tie: start the increment (or its retry) from the committed moment."""
         if self.moment is not None:
             self.moment.x.array[:] = self.moment_n.x.array[self._moment_dofs]
-
-    def update_iterate(self, problem):
-        pass
 
     def commit(self, problem):
         """Record the bag state and update the plastic strain from the facet-mean bag

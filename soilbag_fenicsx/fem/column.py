@@ -143,7 +143,7 @@ class CosseratColumn(QuadratureLawProblem):
         F = self._F_internal
         for _, const, ds, sign in self.tractions:
             # traction vector t = sigma n; on the base n = -e2
-            F = F - sign * const * self._v[1] * ds
+            F = F - sign * const * self.v[1] * ds
         self._dirichlet = [fem.dirichletbc(bc.value, bc.dofs, bc.space) for bc in self.bcs]
         J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
         problem = nonlinear_problem(F, self.dw, J, self._dirichlet, self.prefix,

@@ -20,11 +20,12 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
+from .coupling import Coupling
 from .parallel import global_sum
 from .quadrature import boundary_measure
 
 
-class PenaltyPlatens:
+class PenaltyPlatens(Coupling):
     """Coupling (see `CosseratProblem.add_coupling`): penalty contact with two platens.
 
     problem  the `CosseratProblem`
@@ -36,7 +37,6 @@ class PenaltyPlatens:
     def __init__(self, problem, ds, height, k: float):
         if not k > 0:
             raise ValueError(f"contact penalty k must be > 0 (Pa/m), got {k}")
-        self.unknowns = []
         self._height = height
         msh = problem.mesh
         self.comm = msh.comm
@@ -46,7 +46,7 @@ class PenaltyPlatens:
         self.ds = boundary_measure(ds)
         self._k = fem.Constant(msh, PETSc.ScalarType(k))
         self._H = fem.Constant(msh, PETSc.ScalarType(height(0.0)))
-        du = problem._du
+        du = problem.du
         x2 = ufl.SpatialCoordinate(msh)[1] + du[1]
         self._p_top = self._k * ufl.max_value(x2 - self._H, 0.0)
         self._p_bottom = self._k * ufl.max_value(-x2, 0.0)
@@ -54,17 +54,10 @@ class PenaltyPlatens:
         problem.add_coupling(self)
 
     def residuals(self, problem):
-        v = problem._v          # the displacement test function of the problem
-        return (self._p_top - self._p_bottom) * v[1] * self.ds, []
+        return (self._p_top - self._p_bottom) * problem.v[1] * self.ds, []
 
     def prepare(self, problem, lam0, dlam):
         self._H.value = self._height(lam0 + dlam)
-
-    def update_iterate(self, problem):
-        pass
-
-    def commit(self, problem):
-        pass
 
     def forces(self) -> tuple[float, float]:
         """(top, bottom) platen forces k int <g> ds of the current iterate (N/m,

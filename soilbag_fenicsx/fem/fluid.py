@@ -27,10 +27,11 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
+from .coupling import Coupling
 from .kinematics import stress_vector_work
 
 
-class IncompressibleFill:
+class IncompressibleFill(Coupling):
     """Coupling (see `CosseratProblem.add_coupling`): uniform pressure p, constant area.
 
     problem   the `CosseratProblem` whose whole mesh is the fill
@@ -61,8 +62,7 @@ class IncompressibleFill:
 
     # -- coupling interface ------------------------------------------------------------
     def residuals(self, problem):
-        du = problem._du
-        v = problem._v          # the displacement test function of the problem
+        du, v = problem.du, problem.v
         p = self.p
         zero = 0.0 * p
         work = stress_vector_work(ufl.as_vector([-p, -p, zero, zero, zero, zero]), v, None,
@@ -76,9 +76,6 @@ class IncompressibleFill:
     def prepare(self, problem, lam0, dlam):
         self._c_An.value = self.area()
         self.p.x.array[:] = self.p_n
-
-    def update_iterate(self, problem):
-        pass
 
     def commit(self, problem):
         self.p_n = float(self.p.x.array[0])

@@ -220,7 +220,9 @@ class QuadratureLawProblem:
         dS = self.C_q * ufl.derivative(dE, self.dw, trial) + self.Cw_q * ufl.derivative(
             dW, self.dw, trial)
         self._J_material = work(dS, v, eta, du, self.large) * dx
-        self._du, self._dom, self._v, self._eta = du, dom, v, eta
+        # the public handles of the couplings (`fem.coupling`): the UFL increment and the
+        # test functions of the displacement and of the rotation (None if not micro-polar)
+        self.du, self.domega, self.v, self.eta = du, dom, v, eta
 
     def _init_law_state(self):
         self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)

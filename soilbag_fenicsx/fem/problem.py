@@ -85,16 +85,8 @@ class CosseratProblem(QuadratureLawProblem):
         return load
 
     def add_coupling(self, coupling) -> None:
-        """Attach a component with extra unknowns and residual terms (e.g. the bag).
-
-        A coupling has ``unknowns`` (list of Functions, e.g. in a real space),
-        ``residuals(problem)`` -> (term added to the residual of W or None, list with one
-        residual form per unknown), ``prepare(problem, lam0, dlam)`` (before an increment),
-        ``update_iterate(problem)`` (per Newton iterate, before assembly) and
-        ``commit(problem)`` (after a converged increment, before the mesh moves). An
-        unknown on a submesh (e.g. a multiplier on boundary facets) needs the coupling's
-        ``entity_maps`` (list of `dolfinx.mesh.EntityMap`, optional) in the forms.
-        """
+        """Attach a component with extra unknowns and residual terms (e.g. the bag): a
+        `fem.coupling.Coupling` (its protocol and the handles it may use are there)."""
         self.couplings.append(coupling)
         self._snes_problem = None
 
@@ -106,7 +98,7 @@ class CosseratProblem(QuadratureLawProblem):
         n = ufl.FacetNormal(self.mesh)
         F = self._F_internal
         for load in self.pressures:
-            F = F - follower_pressure_work(load.constant, self._v, self._du, n, self.large) * load.ds
+            F = F - follower_pressure_work(load.constant, self.v, self.du, n, self.large) * load.ds
         extra_F = []
         for c in self.couplings:
             term, forms = c.residuals(self)
@@ -123,7 +115,7 @@ class CosseratProblem(QuadratureLawProblem):
             J = [[ufl.derivative(Fi, uj, ufl.TrialFunction(uj.function_space))
                   for uj in unknowns] for Fi in Fs]
             J[0][0] = J[0][0] + self._J_material
-            entity_maps = [m for c in self.couplings for m in getattr(c, "entity_maps", [])]
+            entity_maps = [m for c in self.couplings for m in c.entity_maps]
             problem = nonlinear_problem(Fs, unknowns, J, self._dirichlet, self.prefix, options,
                                         kind="mpi", entity_maps=entity_maps)
             self._attach_snes(problem, unknowns)
@@ -213,5 +205,5 @@ class CosseratProblem(QuadratureLawProblem):
         of W (e.g. 1 on the top u2 dofs gives the platen force), N per m depth."""
         dv, deta = ufl.split(direction) if self.micropolar else (direction, None)
         S6 = ufl.as_vector([self.S_q[k] for k in WEAK_FORM_COMPONENTS])
-        form = fem.form(stress_vector_work(S6, dv, deta, self._du, self.large) * self.rule.dx)
+        form = fem.form(stress_vector_work(S6, dv, deta, self.du, self.large) * self.rule.dx)
         return self.mesh.comm.allreduce(fem.assemble_scalar(form))
