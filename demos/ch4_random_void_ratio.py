@@ -163,7 +163,7 @@ def run_case(args, interface, e0, echo=None):
     if scene.history[-1].u2 > 0:
         snaps["last"] = _snapshot(scene)
     return dict(history=scene.history, rows=rows, snaps=snaps, stop=stop,
-                seconds=time.perf_counter() - t0, sigma_limit=scene.bag.bag.sigma_limit)
+                seconds=time.perf_counter() - t0, sigma_limit=scene.bag.material.sigma_limit)
 
 
 def _snapshot(scene):

@@ -81,7 +81,7 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
         probe.measure("end of run", log.rows[-1]["d_lambda"])
     bands = probe.states
     dist = _gather_distribution(scene)
-    sigma_limit = scene.bag.bag.sigma_limit
+    sigma_limit = scene.bag.material.sigma_limit
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
@@ -150,7 +150,7 @@ class BandProbe:
         done = scene.history[-1] if scene.history else None     # a restarted run
         self._pending = [u for u in BAND_STATES if done is None or u > done.u2]
         self._limit = done is not None and any(
-            st.sigma_bag_max >= LIMIT_FRACTION * scene.bag.bag.sigma_limit
+            st.sigma_bag_max >= LIMIT_FRACTION * scene.bag.material.sigma_limit
             for st in scene.history)
 
     def __call__(self, stepper, log):
@@ -158,7 +158,7 @@ class BandProbe:
         d_lambda = log.rows[-1]["d_lambda"]
         while self._pending and st.u2 >= self._pending[0] * (1 - 1e-9):
             self.measure(f"u2 = {self._pending.pop(0) * 100:.1f} cm", d_lambda)
-        limit = LIMIT_FRACTION * self.scene.bag.bag.sigma_limit
+        limit = LIMIT_FRACTION * self.scene.bag.material.sigma_limit
         if not self._limit and st.sigma_bag_max >= limit:
             self._limit = True
             self.measure("sigma_limit", d_lambda)
@@ -213,7 +213,7 @@ def _bag_distribution(path, dist, scene, interface):
         angle = np.degrees(np.arctan2(x[:, 1] - H0 / 2, x[:, 0]))
         order = np.argsort(angle)
         ax.plot(angle[order], s[order] / 1e6, "k.-", ms=3, label="interlocked")
-    ax.axhline(scene.bag.bag.sigma_limit / 1e6, color="r", ls="--", label="sigma_limit")
+    ax.axhline(scene.bag.material.sigma_limit / 1e6, color="r", ls="--", label="sigma_limit")
     ax.set(xlabel="position angle around the centre (deg; 0 = right side, 90 = top)",
            ylabel="sigma_bag (MPa)",
            title=f"{interface.capitalize()} soilbag: bag stress at u2 = {last.u2 * 100:.2f} cm")

@@ -178,7 +178,7 @@ def test_frame_labels_at_the_thesis_states_and_sigma_limit():
     def label(u2, sigma, every=5):
         hist = [SimpleNamespace(u2=u, sigma_bag_max=s) for u, s in zip(u2, sigma)]
         scene = SimpleNamespace(history=hist,
-                                bag=SimpleNamespace(bag=SimpleNamespace(sigma_limit=70e6)))
+                                bag=SimpleNamespace(material=SimpleNamespace(sigma_limit=70e6)))
         return Soilbag._frame_label(scene, every, FIELD_STATES)
 
     assert label([0.0, 0.0015, 0.0021], [0, 1e6, 2e6]) == "u2 = 0.2 cm"

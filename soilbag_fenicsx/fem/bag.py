@@ -47,7 +47,7 @@ class UniformTensionBag(Coupling):
     """Coupling of a frictionless bag to a `CosseratProblem` (see module docstring).
 
     ds       ufl Measure of the bag facets (the whole soil boundary)
-    bag      BagParameters (E, t, sigma_limit, update_section)
+    bag      BagParameters (E, t, sigma_limit, update_section), kept as ``material``
     T0       initial tension (N/m); the stress-free length is chosen so that the bag
              carries T0 on the initial perimeter (pre-tension in equilibrium with p_init)
     """
@@ -55,7 +55,7 @@ class UniformTensionBag(Coupling):
     def __init__(self, problem, ds, bag, T0=0.0, coupling="lagrange"):
         if coupling not in ("lagrange", "penalty"):
             raise ValueError(f"coupling must be 'lagrange' or 'penalty', got {coupling!r}")
-        self.bag = bag
+        self.material = bag
         self.ds = ds = boundary_measure(ds)
         self.coupling = coupling
         msh = problem.mesh
@@ -109,7 +109,7 @@ class UniformTensionBag(Coupling):
         return out
 
     def tension_of(self, L):
-        return float(self.bag.tension(L, self.L_free, self.eps_p))
+        return float(self.material.tension(L, self.L_free, self.eps_p))
 
     @property
     def T(self) -> float:
@@ -128,8 +128,8 @@ class UniformTensionBag(Coupling):
             return self._c_T * dL, []
         T, L = self.R[0], self.R[1]
         q = ufl.TestFunction(self.R.function_space)
-        k = self.bag.E * self.bag.t / self.L0        # N/m per m: scales the length equation
-        Tbag = self.bag.tension(L, self._c_free, self._c_eps_p, ufl.max_value, ufl.min_value)
+        k = self.material.E * self.material.t / self.L0        # N/m per m: scales the length equation
+        Tbag = self.material.tension(L, self._c_free, self._c_eps_p, ufl.max_value, ufl.min_value)
         F_R = ((T - Tbag) * q[0] / self._c_omega * self._dx
                + k * (L / self._c_gamma - self._density) * q[1] * self.ds)
         return T * dL, [F_R]
@@ -150,7 +150,7 @@ class UniformTensionBag(Coupling):
         L = self.length()
         self.L_n = L
         self.T_n = self.tension_of(L)
-        self.eps_p = float(self.bag.plastic_strain(L, self.L_free, self.eps_p))
+        self.eps_p = float(self.material.plastic_strain(L, self.L_free, self.eps_p))
         self._c_eps_p.value = self.eps_p
 
     # -- checkpoint ------------------------------------------------------------------------
@@ -173,10 +173,10 @@ class UniformTensionBag(Coupling):
     def state(self) -> dict:
         """Bag quantities after the last commit (SI): L, dL/L0, T, T/T_limit, sigma_bag (and
         its min and max, equal for a uniform tension)."""
-        t = float(self.bag.thickness(self.L_n, self.L_free))
+        t = float(self.material.thickness(self.L_n, self.L_free))
         sigma = self.T_n / t
         return dict(L=self.L_n, dL_over_L0=self.L_n / self.L0 - 1.0, T=self.T_n,
-                    T_over_T_limit=self.T_n / self.bag.T_limit, sigma_bag=sigma,
+                    T_over_T_limit=self.T_n / self.material.T_limit, sigma_bag=sigma,
                     sigma_bag_min=sigma, sigma_bag_max=sigma)
 
 
@@ -228,7 +228,7 @@ class InterlockedBag(Coupling):
         if rotation_tie not in ROTATION_TIES:
             raise ValueError(f"rotation_tie must be one of {list(ROTATION_TIES)}, got "
                              f"{rotation_tie!r}")
-        self.bag = bag
+        self.material = bag
         self.ds = ds = boundary_measure(ds)
         self.rotation_tie = rotation_tie
         msh = problem.mesh
@@ -305,8 +305,8 @@ class InterlockedBag(Coupling):
     def tension(self):
         """UFL tension T(s) (N/m) of the current iterate."""
         stretch = self.stretch
-        sig = self.bag.stress(stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value)
-        return sig * self.bag.thickness(stretch, 1.0)
+        sig = self.material.stress(stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value)
+        return sig * self.material.thickness(stretch, 1.0)
 
     def residuals(self, problem):
         """W residual: bag work plus the tie  int_Gamma mu dm[v] ds, mu = k m (penalty)
@@ -339,7 +339,7 @@ class InterlockedBag(Coupling):
         has = length.array > 0
         mean = np.zeros_like(arr)
         mean[has] = eps.array[has] / length.array[has]
-        arr[has] = np.maximum(arr[has], mean[has] - self.bag.sigma_limit / self.bag.E)
+        arr[has] = np.maximum(arr[has], mean[has] - self.material.sigma_limit / self.material.E)
         self.eps_p.x.scatter_forward()
 
     def _facet_means(self, expr):
@@ -355,7 +355,7 @@ class InterlockedBag(Coupling):
 
     def distribution(self):
         """(x1, x2 of the boundary cells, sigma_bag) along the bag, owned part (Pa)."""
-        sig = self.tension() / self.bag.thickness(self.stretch, 1.0)
+        sig = self.tension() / self.material.thickness(self.stretch, 1.0)
         values, cells = self._facet_means(sig)
         from dolfinx import mesh as dmesh
 
@@ -391,7 +391,7 @@ class InterlockedBag(Coupling):
         """`state` of the current increment iterate (evaluate before the mesh moves)."""
         L = self.comm.allreduce(fem.assemble_scalar(self._L_form))
         T_int = self.comm.allreduce(fem.assemble_scalar(fem.form(self.tension() * self.ds)))
-        sig = self.tension() / self.bag.thickness(self.stretch, 1.0)
+        sig = self.tension() / self.material.thickness(self.stretch, 1.0)
         s_int = self.comm.allreduce(fem.assemble_scalar(fem.form(sig * self.ds)))
         T_cells, _ = self._facet_means(self.tension())
         s_cells, _ = self._facet_means(sig)
@@ -400,7 +400,7 @@ class InterlockedBag(Coupling):
         s_min = self.comm.allreduce(s_cells.min() if s_cells.size else big, op=_mpi_min())
         s_max = self.comm.allreduce(s_cells.max() if s_cells.size else -big, op=_mpi_max())
         return dict(L=L, dL_over_L0=L / self.L0 - 1.0, T=T_int / self.L0,
-                    T_over_T_limit=T_max / self.bag.T_limit, sigma_bag=s_int / self.L0,
+                    T_over_T_limit=T_max / self.material.T_limit, sigma_bag=s_int / self.L0,
                     sigma_bag_min=s_min, sigma_bag_max=s_max, **self.tie_mismatch())
 
 

@@ -414,7 +414,7 @@ class Soilbag:
         one, "u2 = 0.5 cm", "sigma_limit", joined by ", "), None if it is none."""
         hist = self.history
         n = len(hist) - 1
-        limit = LIMIT_FRACTION * self.bag.bag.sigma_limit
+        limit = LIMIT_FRACTION * self.bag.material.sigma_limit
         labels = [f"u2 = {u * 100:.1f} cm" for u in fields_at
                   if hist[-2].u2 < u * (1 - 1e-9) <= hist[-1].u2]
         if hist[-1].sigma_bag_max >= limit and all(st.sigma_bag_max < limit
