@@ -94,7 +94,7 @@ def test_soilbag_global_equilibrium_and_bag_consistency(coarse_hypoplastic_run):
     assert abs(last.F_v_bottom / last.F_v - 1) < 1e-6
     # the uniform tension is the bag law at the current perimeter
     bag = scene.bag
-    assert last.T == pytest.approx(float(bag.bag.tension(last.L, bag.L_free, bag.eps_p)),
+    assert last.T == pytest.approx(float(bag.material.tension(last.L, bag.L_free, bag.eps_p)),
                                    rel=1e-9)
     dl = np.array([s.dL_over_L0 for s in hist])
     assert np.all(np.diff(dl[1:]) > 0) and last.sigma_bag > 0
