@@ -279,14 +279,17 @@ class QuadratureLawProblem:
                               np.ascontiguousarray(kin[:, 6]), tangent=tangent)
         comm = self.mesh.comm
         local_ok = res.ok
-        ok = comm.allreduce(local_ok, op=MPI.LAND)
+        # one collective per evaluation: the failed ranks and the flagged points
+        failed, far = comm.allreduce(
+            np.array([0 if local_ok else 1, res.n_below_e_d_far]), op=MPI.SUM)
+        ok = failed == 0
+        self.points_below_e_d_far = int(far)
         if not local_ok:
             fails = res.failures()
             i, msg = fails[0]
             self.last_failure = (f"{msg} at quadrature point {i} (rank {comm.rank}, "
                                  f"{len(fails)} points failed; S = {np.round(self.S_n[i], 1)}"
                                  f", e = {self.e_n[i]:.4f}, increment = {kin[i]})")
-        self.points_below_e_d_far = comm.allreduce(getattr(res, "n_below_e_d_far", 0))
         if ok:
             self.S_trial, self.e_trial, self._kin_trial = res.S, res.e, kin
             self.rule.write(self.S_q, res.S)
