@@ -118,7 +118,7 @@ def main(argv=None):
     if echo:
         echo(f"mesh: {stats['cells']} cells, h = {args.h * 100:.2f} cm, L0 = "
              f"{sm.L0 * 100:.2f} cm, ranks = {sm.comm.size}")
-    return run_and_report(run.scene, run.u2_end, run.control, args.out,
+    return run_and_report(run.scene, run.program, run.control, args.out,
                           fields_every=run.fields_every, echo=echo)
 
 

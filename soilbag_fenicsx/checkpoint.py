@@ -29,6 +29,7 @@ the current increment: it writes a checkpoint (if that increment had none) and r
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -42,7 +43,7 @@ from mpi4py import MPI
 from .fem.stepping import StepperState
 
 FILE = "checkpoint.npz"
-FORMAT = 1
+FORMAT = 2   # 2: the platens (position, friction anchors) and the load-program stage
 META_KEYS = ("format", "scene", "ranks", "stepper", "scalars", "history", "log")
 ARRAY_KEYS = ("reference_x", "reference_cells", "geometry_x")
 
@@ -98,7 +99,7 @@ class StopRequest:
 
 def _components(scene) -> dict:
     """The parts of a `Soilbag` with a checkpoint interface."""
-    return {"problem": scene.problem, "bag": scene.bag}
+    return {"problem": scene.problem, "bag": scene.bag, "platens": scene.platens}
 
 
 def _owned_cells(msh):
@@ -207,8 +208,7 @@ class Checkpointer:
         path = self.directory / FILE
         if comm.rank == 0:
             meta = dict(format=FORMAT, scene=self.scene_dict, ranks=comm.size,
-                        stepper=dict(lam=state.lam, d_lambda=state.d_lambda,
-                                     prev_dlam=state.prev_dlam),
+                        stepper=dataclasses.asdict(state),
                         scalars=scalars,
                         history=[{k: _jsonable(v) for k, v in st.__dict__.items()}
                                  for st in scene.history],
@@ -346,7 +346,7 @@ def load(directory, scene, scene_dict, stop: StopRequest | None = None, every=1)
     log = StepLog()
     log.rows = list(meta["log"])
     st = meta["stepper"]
-    state = StepperState(st["lam"], st["d_lambda"], st["prev_dlam"])
+    state = StepperState(**st)
     checkpointer = Checkpointer(scene, directory, scene_dict, every=every, stop=stop,
                                 reference=(X, C))
     return state, log, checkpointer

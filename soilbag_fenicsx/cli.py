@@ -41,7 +41,7 @@ EXIT_CODES = {OK: "reached its end", INTERNAL_ERROR: "internal error",
               BAD_INPUT: "bad input", STOPPED_SHORT: "stopped short (results kept)"}
 
 HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionless
-    "u2": ("m", "platen displacement"),
+    "u2": ("m", "top platen displacement, downwards"),
     "F_v": ("N/m", "top platen force per metre depth"),
     "F_v_bottom": ("N/m", "bottom platen force per metre depth"),
     "p_v": ("Pa", "mean top contact pressure, F_v over the contact width"),
@@ -57,12 +57,18 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "sigma_bag_min": ("Pa", "smallest bag stress"),
     "sigma_bag_max": ("Pa", "largest bag stress"),
     "dV_over_V0": ("1", "relative change of the sand area"),
+    "u1": ("m", "top platen displacement, sideways"),
+    "F_h": ("N/m", "horizontal force of the top platen on the bag, along u1"),
+    "F_h_bottom": ("N/m", "horizontal force of the bottom platen on the bag"),
+    "sliding_top": ("1", "share of the top contact length that slides"),
+    "sliding_bottom": ("1", "share of the bottom contact length that slides"),
+    "stage": ("1", "index of the load-program stage (from 0)"),
     "iterations": ("1", "Newton iterations of the increment"),
     "seconds": ("s", "wall time of the increment"),
 }
 LOG_UNITS = {   # log.csv: one row per attempted increment
-    "lambda0": ("m", "u2 at the start of the attempt"),
-    "d_lambda": ("m", "attempted increment of u2"),
+    "lambda0": ("m", "platen travel (u2 of a compression) at the start of the attempt"),
+    "d_lambda": ("m", "attempted increment of the platen travel"),
     "converged": ("bool", "whether Newton converged"),
     "iterations": ("1", "Newton iterations"),
     "residual_first": ("N/m", "first residual norm"),
@@ -300,7 +306,7 @@ def cmd_run(args) -> int:
                 for w in warnings(scene):
                     print(f"warning: {w}", flush=True)
             try:
-                hist = run_scene(scene, out, source=args.scene, restart=restart)
+                fe = run_scene(scene, out, source=args.scene, restart=restart)
             except RunInterrupted as err:
                 return _say(str(err), 128 + err.signum)
             except RunStopped as err:
@@ -308,8 +314,8 @@ def cmd_run(args) -> int:
                     _stopped_summary(out, scene, err)
                 more = f"; continue with: soilbag run --restart {out}" \
                     if (out / checkpoint.FILE).is_file() else ""
-                return _say(f"stopped at u2 = {_u2_cm(err.history)} of "
-                            f"{scene['loading']['u2_end'] * 100:.3f} cm: {one_line(err)}; "
+                return _say(f"stopped at u2 = {_u2_cm(err.history)} {_goal(scene)}: "
+                            f"{one_line(err)}; "
                             f"the results so far are in {out}{more}", STOPPED_SHORT)
             except (SceneError, CliError, CheckpointError) as err:
                 return _say(f"error: {err}", BAD_INPUT)
@@ -322,18 +328,26 @@ def cmd_run(args) -> int:
                 if _mpi_size() > 1:   # the other ranks would wait forever
                     _comm().Abort(code)
                 return code
+            hist = fe.history
             if rank0:
                 _finish(out, scene, hist)
-            u2_end = scene["loading"]["u2_end"]
-            if hist[-1].u2 < u2_end - 1e-12 * max(1.0, u2_end):
+            if not fe.finished:
                 reason = (out / "summary.txt").read_text().splitlines()[0] if rank0 else ""
-                return _say(f"stopped short at u2 = {_u2_cm(hist)} of {u2_end * 100:.3f} "
-                            f"cm ({reason}); history, checkpoint and summary are in {out}",
+                return _say(f"stopped short at u2 = {_u2_cm(hist)} {_goal(scene)} "
+                            f"({reason}); history, checkpoint and summary are in {out}",
                             STOPPED_SHORT)
             return OK
     finally:
         if lock is not None:
             lock.release()
+
+
+def _goal(scene: dict) -> str:
+    """What the run was to reach, after "u2 = <cm>" in a stop message."""
+    stages = scene["loading"].get("stages")
+    if stages is None:
+        return f"of {scene['loading']['u2_end'] * 100:.3f} cm"
+    return f"cm, in a load program of {len(stages)} stages"
 
 
 def _u2_cm(history) -> str:
@@ -387,7 +401,9 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
     with a checkpoint every ``output.checkpoint_every`` increments. ``restart``:
     continue from out/checkpoint.npz. SIGINT/SIGTERM stop the run after the current
     increment with `RunInterrupted`; a failed FE solution (a RuntimeError, e.g. no initial
-    equilibrium) raises `RunStopped`. Returns the history."""
+    equilibrium, a compress-to-force stage short of its force) raises `RunStopped`.
+    Returns the `Soilbag` (its ``history``, and ``finished``: whether the whole load
+    program was done)."""
     from soilbag_fenicsx import checkpoint
     from soilbag_fenicsx.run_folder import write_units
     from soilbag_fenicsx.scenes.soilbag_build import (bag_and_control, build_mesh_of,
@@ -429,14 +445,16 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
         if restart:
             resume, log, ckpt = checkpoint.load(out, fe, scene, stop=stop, every=every)
             if rank0:
-                print(f"restart from {out / checkpoint.FILE}: u2 = {resume.lam * 100:.3f} cm, "
+                print(f"restart from {out / checkpoint.FILE}: u2 = "
+                      f"{fe.history[-1].u2 * 100:.3f} cm, stage {resume.stage + 1}, "
                       f"{len(fe.history) - 1} increments done", flush=True)
         else:
             ckpt = checkpoint.Checkpointer(fe, out, scene, every=every, stop=stop)
         try:
-            return run_and_report(fe, ld["u2_end"], control, out,
-                                  fields_every=scene["output"]["fields_every"], echo=echo,
-                                  checkpoint=ckpt, resume=resume, log=log)
+            run_and_report(fe, built.program, control, out,
+                           fields_every=scene["output"]["fields_every"], echo=echo,
+                           checkpoint=ckpt, resume=resume, log=log)
+            return fe
         except (RuntimeError, KeyboardInterrupt) as err:
             u2 = fe.history[-1].u2 if fe.history else 0.0
             if stop.signum:   # a signal ended the solve (e.g. a second one, at once)

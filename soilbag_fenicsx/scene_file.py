@@ -10,9 +10,20 @@ u2_end = 2.5 cm)::
     [bag]       E, t, sigma_limit, rupture_strain, update_section,
                 interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty"
+    [platens]   contact = "vi"|"penalty", penalty,
+                friction = "frictionless"|"coulomb"|"rough", friction_angle
     [loading]   u2_end, du_first, du_max, residual_tolerance, confinement_release,
                 keep_confinement
+    [[loading.stages]]  u2 | F_v, u1, du_first, du_max   (a load program, in order)
     [output]    fields_every, checkpoint_every
+
+Without ``[[loading.stages]]`` the run is one vertical compression to ``loading.u2_end``.
+With them the top platen follows the stages (`soilbag_fenicsx.fem.load_program`): ``u2``
+and ``u1`` (m) are displacement targets, ``F_v`` (N/m) alone compresses until the
+vertical force reaches it, ``F_v`` with ``u1`` holds that force while the platen moves
+sideways (force control: needs ``platens.contact = "penalty"``); ``loading.u2_end`` is
+then the deepest u2 a compress-to-force stage may reach. Platen friction needs penalty
+contact and the interlocked interface (a frictionless bag carries no tangential load).
 
 The material card: ``material.preset`` names a parameter set of
 `soilbag_fenicsx.material.PRESETS` (default the thesis quartz sand); each constant of
@@ -91,6 +102,12 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "coupling": ("lagrange", "str", ("lagrange", "penalty")),
         "rotation_tie": ("lagrange", "str", ("lagrange", "penalty")),
     },
+    "platens": {
+        "contact": ("vi", "str", ("vi", "penalty")),
+        "penalty": (1.0e12, "float", "positive"),
+        "friction": ("frictionless", "str", ("frictionless", "coulomb", "rough")),
+        "friction_angle": (0.0, "float", "nonneg"),
+    },
     "loading": {
         "u2_end": (0.025, "float", "positive"),
         "du_first": (5.0e-4, "float", "positive"),
@@ -146,7 +163,13 @@ DESCRIPTIONS = {
     "bag.rotation_tie": "interlocked bag: tie of the Cosserat rotation to the bag "
                         "rotation, penalty (k = 100 E t) or a Lagrange multiplier on the "
                         "bag facets; not used by a frictionless bag",
-    "loading.u2_end": "final platen displacement (m)",
+    "platens.contact": "normal contact: exact SNES VI bounds (frictionless, displacement "
+                       "control) or a penalty (friction, force control)",
+    "platens.penalty": "contact penalty stiffness (Pa/m), normal and tangential",
+    "platens.friction": "platen-bag friction: none, Coulomb, or rough (no slip)",
+    "platens.friction_angle": "Coulomb friction angle of the platens (degrees)",
+    "loading.u2_end": "final platen displacement (m); with stages the deepest u2 of a "
+                      "compress-to-force stage",
     "loading.du_first": "first increment (m)",
     "loading.du_max": "largest increment (m); the load-step error grows with it",
     "loading.residual_tolerance": "Newton's absolute residual tolerance relative to the "
@@ -161,6 +184,10 @@ DESCRIPTIONS = {
     "output.checkpoint_every": "write checkpoint.npz every N increments (0 = only when "
                                "stopped by a signal)",
 }
+
+
+#: keys of one ``[[loading.stages]]`` table (m, N/m), all optional
+STAGE_KEYS = ("u2", "u1", "F_v", "du_first", "du_max")
 
 
 def defaults() -> dict[str, dict[str, Any]]:
@@ -205,6 +232,9 @@ def resolve_scene(data: dict | None = None) -> dict[str, dict[str, Any]]:
         if not isinstance(values, dict):
             raise SceneError(f"{sec} must be a section [{sec}], got {values!r}")
         for key, value in values.items():
+            if sec == "loading" and key == "stages":
+                scene["loading"]["stages"] = _check_stages(value)
+                continue
             if key not in SCHEMA[sec]:
                 raise SceneError(f"unknown key {sec}.{key}; allowed in [{sec}]: "
                                  f"{list(SCHEMA[sec])}")
@@ -217,6 +247,46 @@ def resolve_scene(data: dict | None = None) -> dict[str, dict[str, Any]]:
             scene["material"][key] = getattr(preset, key)
     _cross_checks(scene, data)
     return scene
+
+
+def _check_stages(value) -> list[dict[str, float]]:
+    """The ``[[loading.stages]]`` tables, each checked by `load_program.Stage`."""
+    from .fem.load_program import Stage
+
+    if not isinstance(value, list) or not value:
+        raise SceneError(f"loading.stages must be a non-empty array of tables "
+                         f"([[loading.stages]]), got {value!r}")
+    stages = []
+    for i, table in enumerate(value, 1):
+        name = f"loading.stages[{i}]"
+        if not isinstance(table, dict):
+            raise SceneError(f"{name} must be a table, got {table!r}")
+        for key, v in table.items():
+            if key not in STAGE_KEYS:
+                raise SceneError(f"unknown key {name}.{key}; allowed: {list(STAGE_KEYS)}")
+            _check_value(f"{name}.{key}", v, "float", None)
+        stage = {k: float(v) for k, v in table.items()}
+        try:
+            Stage(**stage)
+        except ValueError as err:
+            raise SceneError(f"{name}: {err}") from None
+        stages.append(stage)
+    return stages
+
+
+def load_program(scene: dict):
+    """The `load_program.LoadProgram` of a resolved scene."""
+    from .fem.load_program import LoadProgram, Stage
+
+    ld = scene["loading"]
+    if "stages" not in ld:
+        return LoadProgram.compression(ld["u2_end"])
+    return LoadProgram([Stage(**st) for st in ld["stages"]], ld["u2_end"])
+
+
+def holds_force(scene: dict) -> bool:
+    """Whether a stage of a resolved scene holds F_v (force control)."""
+    return any(st.kind == "hold_force" for st in load_program(scene).stages)
 
 
 def material_parameters(scene: dict) -> HypoplasticParameters:
@@ -270,6 +340,17 @@ def _cross_checks(scene, data):
     if not ed <= m["e0"] <= ei:
         raise SceneError(f"material.e0 = {m['e0']!r} is outside [e_d, e_i] = [{ed:.4f}, "
                          f"{ei:.4f}] at p_init = {m['p_init']!r} Pa (Eq. 2.41)")
+    pl, b = scene["platens"], scene["bag"]
+    if pl["contact"] == "vi" and (pl["friction"] != "frictionless" or holds_force(scene)):
+        raise SceneError("platens.contact must be 'penalty' for platen friction or a stage "
+                         "that holds F_v (the VI contact is frictionless and "
+                         "displacement-driven)")
+    if pl["friction"] == "coulomb" and not 0 < pl["friction_angle"] < 90:
+        raise SceneError(f"platens.friction_angle must lie in (0, 90) degrees for "
+                         f"Coulomb friction, got {pl['friction_angle']!r}")
+    if pl["friction"] != "frictionless" and b["interface"] == "frictionless":
+        raise SceneError("platens.friction needs bag.interface = 'interlocked' (a "
+                         "frictionless bag interface carries no tangential load)")
     ld = scene["loading"]
     if ld["du_first"] > ld["u2_end"]:
         raise SceneError(f"loading.du_first must be <= loading.u2_end = {ld['u2_end']!r}, "
@@ -354,8 +435,13 @@ def dumps_scene(scene: dict, header: str | None = None) -> str:
             continue
         lines.append(f"[{sec}]")
         for key, value in scene[sec].items():
-            lines.append(f"{key} = {_toml_value(value)}")
+            if key != "stages":
+                lines.append(f"{key} = {_toml_value(value)}")
         lines.append("")
+        for stage in scene[sec].get("stages", ()):
+            lines.append(f"[[{sec}.stages]]")
+            lines += [f"{key} = {_toml_value(value)}" for key, value in stage.items()]
+            lines.append("")
     return "\n".join(lines)
 
 

@@ -46,9 +46,11 @@ PROFILE_FIELDS = {"e": ("e", 1.0), "omega": ("omega (rad)", 1.0),
                   "p": ("p (kPa)", 1e-3)}
 
 
-def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
+def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None,
                    checkpoint=None, resume=None, log=None):
-    """Run ``scene`` (a `scenes.soilbag.Soilbag`) to u2_end with ``control`` and write
+    """Run ``scene`` (a `scenes.soilbag.Soilbag`) through ``program`` (a
+    `fem.load_program.LoadProgram`, or the platen displacement u2_end, m) with
+    ``control`` and write
     the results into ``out`` (collective under MPI; files written by rank 0). A run that
     stops at the minimum step keeps its history and says why. ``checkpoint`` (a
     `soilbag_fenicsx.checkpoint.Checkpointer`), ``resume`` and ``log`` (from
@@ -63,10 +65,12 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     stats = scene.sm.statistics()
     log = log or StepLog()
     t0 = time.perf_counter()
-    stop = "reached the final displacement"
+    n_stages = len(getattr(program, "stages", (program,)))
+    stop = ("reached the final displacement" if n_stages == 1
+            else f"completed the load program of {n_stages} stages")
     probe = BandProbe(scene, checkpoint)
     try:
-        hist, _ = scene.run(u2_end, control, out_dir=out, fields_every=fields_every,
+        hist, _ = scene.run(program, control, out_dir=out, fields_every=fields_every,
                             echo=echo, log=log, checkpoint=probe, resume=resume,
                             fields_at=FIELD_STATES)
     except StepSizeError as err:

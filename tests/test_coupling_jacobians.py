@@ -61,7 +61,7 @@ def _compare(scene, dlam=1e-4, seed=0):
     assert hist[-1].contact_top > 0 and hist[-1].contact_bottom > 0
     P = scene.problem
     lam0 = hist[-1].u2
-    rec = P.solve_increment(lam0, dlam, scene._predictor(lam0, dlam))
+    rec = P.solve_increment(lam0, dlam, scene.platens.predictor(lam0, dlam))
     assert rec.converged, rec.message
     snes, x, _, _ = P.snes_objects
     x0 = x.getArray().copy()

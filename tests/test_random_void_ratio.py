@@ -179,7 +179,7 @@ def test_cli_runs_a_random_scene(tmp_path, monkeypatch):
     assert scene["material"]["e0_std"] == 0.0078 and scene["material"]["e0_seed"] == 1
     scene["geometry"]["h"] = 0.02
     scene["loading"].update(u2_end=5e-4, du_first=5e-4)
-    hist = cli.run_scene(scene, tmp_path)
+    hist = cli.run_scene(scene, tmp_path).history
     assert hist[-1].u2 == 5e-4 and hist[-1].F_v > 0
     assert (tmp_path / "deformed_e.png").stat().st_size > 0
     field = seen["e0"]

@@ -140,6 +140,7 @@ def test_lagrange_and_lagged_penalty_bag_couplings_agree():
 def test_confinement_release_ramps_the_confining_pressure_to_zero():
     import dataclasses
 
+    from soilbag_fenicsx.fem.load_program import LoadProgram
     from soilbag_fenicsx.material import QUARTZ_SAND
 
     sm = build_mesh("rounded", h=0.02)
@@ -147,6 +148,8 @@ def test_confinement_release_ramps_the_confining_pressure_to_zero():
     scene = Soilbag(sm, law, p_init=1e4)       # the default release: over 1 mm
     P = scene.problem
     (load,) = P.pressures
+    # the release follows the platen's u2 (here lambda, the travel of a compression)
+    scene.platens.set_segment(LoadProgram.compression(0.002).segment(0, 0.0, 0.0, 0.0))
     for lam, expected in ((0.0, 1e4), (5e-4, 5e3), (2e-3, 0.0)):
         P.prepare(lam, 0.0)
         assert float(load.constant.value) == pytest.approx(expected)
@@ -239,7 +242,7 @@ def test_tension_cutoff_carries_the_1cm_mesh_to_sigma_limit():
 def _bottom_penetration(scene):
     """Largest penetration (m) of a boundary vertex into the bottom platen (the mesh has
     moved to the last converged state)."""
-    _, y = scene._heights()
+    _, y = scene.platens.heights()
     return float(-y.min())
 
 

@@ -83,16 +83,20 @@ class StepperState:
     prev_dlam   step of the last converged increment, whose increment (still in
                 ``problem.dw``) scaled by d_lambda / prev_dlam is the next Newton guess;
                 None: the next increment starts from ``predictor`` (or zero)
+    stage       index of the stage of a multi-stage run (`load_program`) in progress,
+    stage_start load parameter at which that stage started
     """
 
     lam: float
     d_lambda: float
     prev_dlam: float | None = None
+    stage: int = 0
+    stage_start: float = 0.0
 
 
 def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepLog | None = None,
               lam_start=0.0, before_commit=None, predictor=None,
-              state: StepperState | None = None):
+              state: StepperState | None = None, event=None):
     """Advance ``problem`` (a CosseratProblem or anything with solve_increment / commit)
     from lam_start to lam_end. ``before_commit(lam, record)`` runs on the converged
     increment while the mesh is still x_n (e.g. reactions from the residual),
@@ -101,7 +105,10 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
     no previous increment to extrapolate (the start, and after a cut-back).
     ``state``: a `StepperState` to continue from (a restart; lam_start is then ignored);
     it is updated in place before each ``on_commit``, so a checkpoint written there can
-    continue the run exactly. Returns the log."""
+    continue the run exactly. ``event``: an object whose ``retry_step(lam0, dlam)`` is
+    asked about each converged increment, before ``before_commit``: None accepts it, a
+    shorter step retries lam0 with that step (e.g. an increment that went past a target
+    force); after a commit, its ``reached`` ends the run early. Returns the log."""
     log = log or StepLog()
     if state is None:
         state = StepperState(lam_start, control.d_lambda)
@@ -123,6 +130,10 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
                     f"{lam:.6g}: {rec.message}", log)
             prev = None
             continue
+        if event is not None and (retry := event.retry_step(lam, dlam)) is not None:
+            log.rows[-1]["message"] = f"converged, beyond the target: retried with {retry:.3g}"
+            dlam = retry
+            continue
         if before_commit is not None:
             before_commit(lam + dlam, rec)
         problem.commit()
@@ -133,4 +144,6 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
         state.lam, state.d_lambda, state.prev_dlam = lam, dlam, prev[1]
         if on_commit is not None:
             on_commit(lam, rec)
+        if event is not None and event.reached:
+            break
     return log

@@ -9,17 +9,24 @@ Composition (each part only where this scene needs it):
   multiplier or lagged penalty coupling, zero couple stress on the boundary) or
   `InterlockedBag` (the bag shares the boundary nodes, its rotation tied to the Cosserat
   rotation);
-* platens: rigid and frictionless, bottom at x2 = 0 and top at x2 = H0 - u2; every
-  boundary node, the flats included, is a unilateral contact candidate of both, by
-  variable bounds of the SNES VI solver (vinewtonrsls) on its vertical displacement
-  increment (``contact="vi"``, exact), or by a penalty on the penetration
-  (``contact="penalty"``, `fem.contact.PenaltyPlatens`, stiffness ``contact_penalty`` in
-  Pa/m); the largest tensile contact reaction is recorded (``contact_tension``);
-* the horizontal sliding mode left by frictionless platens is removed by u1 = 0 at the
-  bottom-centre vertex (the solution is symmetric, so that reaction vanishes); the
-  vertical translation is held by the two platens.
+* platens: `fem.platens.RigidPlatens`, bottom at x2 = 0 and top at x2 = H0 - u2,
+  displaced sideways by u1; every boundary node, the flats included, is a unilateral
+  contact candidate of both, by variable bounds of the SNES VI solver (``contact="vi"``,
+  exact, frictionless) or by a penalty on the penetration (``contact="penalty"``,
+  stiffness ``contact_penalty`` in Pa/m), which also allows Coulomb or rough platens
+  (``platen_friction``, ``platen_friction_angle``) and stages that hold the vertical
+  force (``force_control``); the largest tensile contact reaction is recorded
+  (``contact_tension``);
+* with frictionless platens the horizontal sliding mode is removed by u1 = 0 at the
+  bottom-centre vertex (the solution of a vertical compression is symmetric, so that
+  reaction vanishes); with friction the platens hold it. The vertical translation is
+  held by the two platens.
 
-Load parameter lambda = u2, the platen displacement (m). The initial state is isotropic
+The load is a `fem.load_program.LoadProgram` of stages (a vertical compression to u2_end
+is its one-stage case), each driven by a load parameter lambda, the platen travel (m);
+for a single compression lambda = u2. Platen friction acts on the bag; a frictionless
+soil-bag interface carries no tangential load, so it cannot be combined with platen
+friction (a ValueError). The initial state is isotropic
 -p_init (the law is singular at zero stress), in equilibrium by one of
 ``initial="confined"``: a confining pressure p_init on the bag boundary holds it and the
 bag starts stress free (any shape); ``initial="pretensioned"``: the bag carries
@@ -56,9 +63,9 @@ import numpy as np
 from dolfinx import fem
 
 from ..fem.bag import InterlockedBag, UniformTensionBag
-from ..fem.contact import PenaltyPlatens
+from ..fem.load_program import FORCE_TOLERANCE, LoadProgram, Segment, Stage
 from ..fem.output import FieldWriter, HistoryWriter
-from ..fem.parallel import global_max, global_min, global_sum
+from ..fem.platens import RigidPlatens
 from ..fem.problem import CosseratProblem
 from ..fem.stepping import StepControl, StepLog, StepperState, StepSizeError, run_steps
 from ..material.truss import BagParameters
@@ -84,7 +91,8 @@ FIELD_STATES = (0.002, 0.005, 0.010, 0.019)
 HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top",
                    "contact_bottom", "contact_tension", "L", "dL_over_L0", "T",
                    "T_over_T_limit", "sigma_bag", "sigma_bag_min", "sigma_bag_max",
-                   "dV_over_V0", "iterations", "seconds")
+                   "dV_over_V0", "u1", "F_h", "F_h_bottom", "sliding_top", "sliding_bottom",
+                   "stage", "iterations", "seconds")
 
 
 @dataclass
@@ -109,6 +117,12 @@ class SoilbagState:
     dV_over_V0: float
     iterations: int
     seconds: float
+    u1: float = 0.0       # top platen horizontal displacement (m)
+    F_h: float = 0.0      # horizontal force of the top platen on the bag, along +x1 (N/m)
+    F_h_bottom: float = 0.0
+    sliding_top: float = 0.0     # sliding share of the top contact length (0..1)
+    sliding_bottom: float = 0.0
+    stage: int = 0        # index of the load-program stage (0 for the equilibration)
 
 
 class Soilbag:
@@ -131,6 +145,12 @@ class Soilbag:
                 the module docstring); None keeps it for the whole run (a comparison
                 only: it loads the bag)
     contact     "vi" (SNES VI bounds) or "penalty" (``contact_penalty`` Pa/m)
+    platen_friction, platen_friction_angle
+                "frictionless", "coulomb" (angle in degrees) or "rough" (penalty
+                contact only, see `fem.platens`)
+    force_control
+                build the top platen's u2 as an unknown, so that stages may hold F_v
+                (penalty contact only)
     residual_tolerance
                 Newton's absolute residual tolerance relative to the platen force
                 (see the module docstring)
@@ -140,7 +160,8 @@ class Soilbag:
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
                  rotation_penalty=None, rotation_tie=None,
                  confinement_release=DEFAULT_CONFINEMENT_RELEASE,
-                 contact="vi", contact_penalty=1.0e12, residual_tolerance=1.0e-6,
+                 contact="vi", contact_penalty=1.0e12, platen_friction="frictionless",
+                 platen_friction_angle=0.0, force_control=False, residual_tolerance=1.0e-6,
                  large=True, u_degree=2, w_degree=1, quad_degree=2, petsc_options=None):
         if p_init < 0:
             raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
@@ -185,10 +206,6 @@ class Soilbag:
         self.confinement_release = confinement_release
         self.history: list[SoilbagState] = []
         self._p_confine = p_init if initial == "confined" else 0.0
-        if self._p_confine > 0:
-            # a uniform tension cannot balance -p_init on flat sides: a confining pressure
-            # p_init on the bag holds it, and the bag starts stress free
-            P.add_pressure(self._confinement_at, sm.ds("bag"))
         T0 = p_init * sm.r if initial == "pretensioned" else 0.0
         if interface == "frictionless":
             if rotation_tie is not None:
@@ -204,118 +221,60 @@ class Soilbag:
         else:
             raise ValueError(f"interface must be 'frictionless' or 'interlocked', got "
                              f"{interface!r}")
-        U1, U2 = P.u_space(0), P.u_space(1)
-        # every boundary point is a unilateral contact candidate of both platens, the
-        # flats included: the soil may lift off anywhere, and a contact reaction is never
-        # tensile. u1 = 0 at the bottom-centre vertex removes the horizontal sliding mode;
-        # the vertical translation is held by the two platens (the predictor of every
-        # increment puts both in contact).
-        pin = sm.vertex_tags.find(sm.tags["bottom_centre"])
-        P.add_bc(U1, fem.locate_dofs_topological(U1, 0, pin))
-        V2, _ = U2.collapse()
-        w_dofs, v_dofs = fem.locate_dofs_topological((U2, V2), 1, sm.facet_tags.indices)
-        owned = w_dofs < P.w_owned_size
-        self._contact_w = w_dofs[owned]
-        self._contact_v = v_dofs[owned]
-        self._V2 = V2
-        if contact == "vi":
-            P.bounds = self._bounds
-            self.platens = None
-        elif contact == "penalty":
-            self.platens = PenaltyPlatens(P, sm.ds("bag"), lambda lam: self.H0 - lam,
-                                          contact_penalty)
-        else:
-            raise ValueError(f"contact must be 'vi' or 'penalty', got {contact!r}")
+        if platen_friction != "frictionless" and interface == "frictionless":
+            raise ValueError("platen friction acts on the bag, and a frictionless bag "
+                             "interface carries no tangential load: use interface="
+                             "'interlocked'")
+        self.platens = RigidPlatens(P, sm.facet_tags.indices, sm.ds("bag"), self.H0,
+                                    contact=contact, penalty=contact_penalty,
+                                    friction=platen_friction,
+                                    friction_angle=platen_friction_angle,
+                                    force_control=force_control)
+        self.platens.set_segment(_rest())
+        if self._p_confine > 0:
+            # a uniform tension cannot balance -p_init on flat sides: a confining pressure
+            # p_init on the bag holds it, and the bag starts stress free
+            P.add_pressure(self._confinement_at, sm.ds("bag"))
+        if platen_friction == "frictionless":
+            # u1 = 0 at the bottom-centre vertex removes the horizontal sliding mode
+            U1 = P.u_space(0)
+            pin = sm.vertex_tags.find(sm.tags["bottom_centre"])
+            P.add_bc(U1, fem.locate_dofs_topological(U1, 0, pin))
         self.V0 = sm.area()
+        self.finished = False     # whether `run` has completed its load program
 
     def _confinement_at(self, lam):
-        """Confining pressure (Pa) on the bag at the platen displacement lam (m)."""
+        """Confining pressure (Pa) on the bag at the load parameter lam: ramped to zero
+        over the first ``confinement_release`` (m) of the top platen's u2."""
         rel = self.confinement_release
         if rel is None:
             return self._p_confine
-        return self._p_confine * max(0.0, 1.0 - lam / rel)
+        return self._p_confine * max(0.0, 1.0 - self.platens.u2_prescribed(lam) / rel)
 
     def _absolute_tolerance(self):
         """SNES atol of the next increment (N/m), see the module docstring."""
         F_v = abs(self.history[-1].F_v) if self.history else 0.0
         return max(self.residual_tolerance * F_v, self._atol_floor)
 
-    # -- platen contact ------------------------------------------------------------------
-    def _heights(self):
-        """Current x1, x2 of the boundary u2 dofs (the mesh has moved to x_n)."""
-        X = self._V2.tabulate_dof_coordinates()[self._contact_v]
-        return X[:, 0], X[:, 1]
-
-    def _bounds(self, lam0, dlam):
-        nw = self.problem.w_owned_size
-        lo = np.full(nw, -PETSC_INF)
-        hi = np.full(nw, PETSC_INF)
-        _, y = self._heights()
-        lo[self._contact_w] = -y
-        hi[self._contact_w] = self.H0 - (lam0 + dlam) - y
-        return lo, hi
-
-    def _contact_forces(self, lam):
-        """Platen forces (N/m, compression positive), contact widths (m) and the largest
-        tensile nodal contact reaction (N/m, zero for a sound contact) of the current
-        iterate, from the residual on the boundary dofs that sit on a platen (VI) or from
-        the penalty pressure."""
-        P = self.problem
-        x, y = self._heights()
-        x2 = y + P.dw.x.array[self._contact_w]
-        if self.platens is None:       # VI: the reactions on the dofs at the bounds
-            r = P.residual_at_solution()[self._contact_w]
-            tol = 1e-7 * self.H0
-            top = np.abs(x2 - (self.H0 - lam)) < tol
-            bot = np.abs(x2) < tol
-            # the platen pushes down on the top (r < 0) and up on the bottom (r > 0)
-            F_top = -global_sum(self.comm, r[top].sum())
-            F_bot = global_sum(self.comm, r[bot].sum())
-            pulls = np.concatenate([r[top], -r[bot]])
-            tension = global_max(self.comm, pulls.max() if pulls.size else 0.0)
-        else:                          # penalty: k <g> >= 0 wherever it acts
-            top = x2 - (self.H0 - lam) > 0.0
-            bot = x2 < 0.0
-            F_top, F_bot = self.platens.forces()
-            tension = 0.0
-
-        def width(xs):
-            big = 1e30
-            hi_ = global_max(self.comm, xs.max() if xs.size else -big)
-            lo_ = global_min(self.comm, xs.min() if xs.size else big)
-            return max(hi_ - lo_, 0.0)
-
-        return F_top, F_bot, width(x[top]), width(x[bot]), max(tension, 0.0)
-
-    def _predictor(self, lam0, dlam):
-        """Homogeneous compression du2 = -dlam x2 / H, du1 = 0 as the first Newton guess:
-        it puts both platens in contact at once (with du = 0 only the top one would be
-        active and the vertical translation would be free)."""
-        P = self.problem
-        U2 = P.u_space(1)
-        V2, dofs = U2.collapse()
-        y = V2.tabulate_dof_coordinates()[:, 1]
-        guess = np.zeros_like(P.dw.x.array)
-        height = self.H0 - lam0
-        guess[np.ravel(dofs)] = -dlam * y / height
-        return guess
-
     # -- running ---------------------------------------------------------------------------
     def _before_commit(self, lam, rec):
-        self._contact = self._contact_forces(lam)
+        self._contact = self.platens.reactions(lam)
 
-    def _record(self, lam, rec):
-        F_top, F_bot, w_top, w_bot, tension = self._contact
+    def _record(self, lam, rec, stage=0):
+        c = self._contact
         b = self.bag.state()
         st = SoilbagState(
-            u2=lam, F_v=F_top, F_v_bottom=F_bot,
-            p_v=F_top / w_top if w_top > 0 else math.nan,
-            p_v_bottom=F_bot / w_bot if w_bot > 0 else math.nan,
-            contact_top=w_top, contact_bottom=w_bot, contact_tension=tension, L=b["L"], dL_over_L0=b["dL_over_L0"],
+            u2=c["u2"], F_v=c["F_v"], F_v_bottom=c["F_v_bottom"],
+            p_v=c["F_v"] / c["contact_top"] if c["contact_top"] > 0 else math.nan,
+            p_v_bottom=(c["F_v_bottom"] / c["contact_bottom"] if c["contact_bottom"] > 0
+                        else math.nan),
+            contact_top=c["contact_top"], contact_bottom=c["contact_bottom"],
+            contact_tension=c["contact_tension"], L=b["L"], dL_over_L0=b["dL_over_L0"],
             T=b["T"], T_over_T_limit=b["T_over_T_limit"], sigma_bag=b["sigma_bag"],
             sigma_bag_min=b["sigma_bag_min"], sigma_bag_max=b["sigma_bag_max"],
             dV_over_V0=self.sm.area() / self.V0 - 1.0, iterations=rec.iterations,
-            seconds=rec.seconds)
+            seconds=rec.seconds, u1=c["u1"], F_h=c["F_h"], F_h_bottom=c["F_h_bottom"],
+            sliding_top=c["sliding_top"], sliding_bottom=c["sliding_bottom"], stage=stage)
         self.history.append(st)
         return st
 
@@ -330,19 +289,27 @@ class Soilbag:
         self.problem.commit()
         return self._record(0.0, rec)
 
-    def run(self, u2_end, control: StepControl, out_dir=None, fields_every=0, echo=None,
+    def run(self, program, control: StepControl, out_dir=None, fields_every=0, echo=None,
             log=None, checkpoint=None, resume=None, fields_at=()):
-        """Compress to the platen displacement u2_end (m). With ``out_dir`` a history CSV
-        (every increment, flushed) and, if ``fields_every`` > 0, the fields
-        (`FieldWriter`: fields.pvd with its frames in fields/, and VTX fields.bp) are
-        written: the initial state, every ``fields_every``-th increment, the first
-        increment at or beyond each u2 of ``fields_at`` (m), the first one whose largest
-        bag stress reaches sigma_limit, and the last one (the frame labels say which).
-        ``checkpoint(stepper_state, log)`` runs after each committed increment and its
-        history row; ``resume`` (a `StepperState`) continues a run whose state, history
+        """Follow the load program ``program`` (a `LoadProgram`, or a number: the
+        compression to that platen displacement u2_end, m) with the step control
+        ``control`` (a stage's ``du_first``/``du_max`` override it there). With
+        ``out_dir`` a history CSV (every increment, flushed) and, if ``fields_every`` > 0,
+        the fields (`FieldWriter`: fields.pvd with its frames in fields/, and VTX
+        fields.bp) are written: the initial state, every ``fields_every``-th increment,
+        the first increment at or beyond each u2 of ``fields_at`` (m), the first one whose
+        largest bag stress reaches sigma_limit, and the last one (the frame labels say
+        which). ``checkpoint(stepper_state, log)`` runs after each committed increment and
+        its history row; ``resume`` (a `StepperState`) continues a run whose state, history
         and ``log`` were loaded from a checkpoint (fields.pvd then continues from the
         checkpoint's increment; VTX goes to a new fields_from_<increment>.bp). Returns
-        (history, step log); a `StepSizeError` keeps the history so far."""
+        (history, step log); a `StepSizeError` keeps the history so far, a RuntimeError
+        says a compress-to-force stage did not reach its force."""
+        if not isinstance(program, LoadProgram):
+            program = LoadProgram.compression(program)
+        if not self.platens.force_control and any(
+                st.kind == "hold_force" for st in program.stages):
+            raise ValueError("a stage holds F_v: build the scene with force_control=True")
         writer = fields = None
         if out_dir is not None:
             writer = HistoryWriter(f"{out_dir}/history.csv", HISTORY_COLUMNS, self.comm,
@@ -365,11 +332,37 @@ class Soilbag:
         if echo and log.echo is None and log.echo_failures is None:
             log.echo_failures = echo
         t_start = time.perf_counter()
-        u2_start = self.history[-1].u2
-        stepper = resume or StepperState(u2_start, control.d_lambda)
+        if resume is None:
+            last_row = self.history[-1]
+            first = _stage_control(program.stages[0], control).d_lambda
+            stepper = StepperState(last_row.u2, first, stage_start=last_row.u2)
+            self._stage_start = (last_row.u1, last_row.u2)
+        else:
+            stepper = resume
+            self._stage_start = self._position_before(stepper.stage)
+        last = []     # lambda, increment and d_lambda of the last committed increment
+        n_stages = len(program.stages)
+
+        def begin(index):
+            seg = program.segment(index, stepper.stage_start, *self._stage_start)
+            self.platens.set_segment(seg)
+            target = (_ForceTarget(self, seg.stage.F_v)
+                      if seg.stage.kind == "compress_to_force" else None)
+            return seg, target
+
+        def advance():
+            """Stage done: the stepper moves to the next stage (before the checkpoint of
+            this increment, so that a restart begins there)."""
+            stepper.stage += 1
+            stepper.stage_start = stepper.lam
+            stepper.prev_dlam = None
+            self._stage_start = (self.platens.u1, self.platens.u2)
+            if stepper.stage < n_stages:
+                stepper.d_lambda = _stage_control(program.stages[stepper.stage],
+                                                  control).d_lambda
 
         def on_commit(lam, rec):
-            st = self._record(lam, rec)
+            st = self._record(lam, rec, seg.index)
             if writer:
                 writer.write(st.__dict__)
             if fields:
@@ -380,11 +373,18 @@ class Soilbag:
                     fields.write(*last, label)
             if echo:
                 elapsed = time.perf_counter() - t_start
-                done = (lam - u2_start) / (u2_end - u2_start)
+                done = (lam - seg.lam_start) / (seg.lam_end - seg.lam_start)
+                stage = f"stage {seg.index + 1}/{n_stages}, " if n_stages > 1 else ""
+                shear = (f"u1 = {st.u1 * 100:.3f} cm, F_h = {st.F_h / 1e3:.2f} kN/m, "
+                         if n_stages > 1 else "")
                 left = elapsed * (1.0 - done) / done if done > 0 else math.nan
-                echo(f"u2 = {lam * 100:.3f} cm ({done:.0%}): F_v = {st.F_v / 1e3:.2f} kN/m, "
-                     f"sigma_bag = {st.sigma_bag / 1e6:.2f} MPa, {rec.iterations} it, "
-                     f"{elapsed:.0f} s, about {left:.0f} s left at this pace")
+                echo(f"{stage}u2 = {st.u2 * 100:.3f} cm ({done:.0%}): {shear}"
+                     f"F_v = {st.F_v / 1e3:.2f} kN/m, sigma_bag = {st.sigma_bag / 1e6:.2f} "
+                     f"MPa, {rec.iterations} it, {elapsed:.0f} s, about {left:.0f} s left at "
+                     "this pace")
+            at_end = lam >= seg.lam_end - 1e-12 * max(1.0, abs(seg.lam_end))
+            if (target.reached if target is not None else at_end):
+                advance()
             if checkpoint:
                 checkpoint(stepper, log)
 
@@ -392,22 +392,37 @@ class Soilbag:
             if fields and last:
                 fields.write(*last, ", ".join(filter(None, [written.get(last[1]), "final"])))
 
-        last = []     # lambda, increment and d_lambda of the last committed increment
         try:
             try:
-                run_steps(self.problem, u2_end, control, on_commit=on_commit, log=log,
-                          before_commit=self._before_commit, predictor=self._predictor,
-                          state=stepper)
-            except StepSizeError:
+                while stepper.stage < n_stages:
+                    seg, target = begin(stepper.stage)
+                    if target is not None and target.already_reached():
+                        advance()
+                        continue
+                    run_steps(self.problem, seg.lam_end, _stage_control(seg.stage, control),
+                              on_commit=on_commit, log=log, before_commit=self._before_commit,
+                              predictor=self.platens.predictor, state=stepper, event=target)
+                    if stepper.stage == seg.index:
+                        raise RuntimeError(
+                            f"stage {seg.index + 1}: F_v = {seg.stage.F_v:g} N/m not reached "
+                            f"by u2 = {program.u2_max!r} m (F_v = {self.history[-1].F_v:g})")
+            except (StepSizeError, RuntimeError):
                 final_frame()
                 raise
             final_frame()
+            self.finished = True
             if finish := getattr(checkpoint, "finish", None):
                 finish(stepper, log)      # the end state is always checkpointed
         finally:
             if fields:
                 fields.close()
         return self.history, log
+
+    def _position_before(self, stage: int) -> tuple[float, float]:
+        """Top platen (u1, u2) at the start of ``stage``: the last history row of an
+        earlier stage, or the initial state."""
+        rows = [st for st in self.history[1:] if st.stage < stage] or self.history[:1]
+        return rows[-1].u1, rows[-1].u2
 
     def _frame_label(self, fields_every, fields_at):
         """Why the last committed increment is a field frame of `run` ("" for a regular
@@ -425,4 +440,37 @@ class Soilbag:
         return None
 
 
-PETSC_INF = 1.0e300
+def _rest() -> Segment:
+    """The platens at rest in the initial state (the equilibration increment)."""
+    return Segment(-1, Stage(u2=0.0), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def _stage_control(stage: Stage, control: StepControl) -> StepControl:
+    """The step control of a stage: ``control`` with the stage's own du_first/du_max."""
+    if stage.du_first is None and stage.du_max is None:
+        return control
+    first = control.d_lambda if stage.du_first is None else stage.du_first
+    largest = control.d_max if stage.du_max is None else stage.du_max
+    return step_control(first, largest)
+
+
+class _ForceTarget:
+    """Event of a compress-to-force stage (`run_steps`): an increment whose F_v passes
+    the target by more than FORCE_TOLERANCE is retried with the secant step that lands on
+    it; ``reached`` once F_v is within the tolerance."""
+
+    def __init__(self, scene: Soilbag, F_v: float):
+        self.scene = scene
+        self.F_v = F_v
+        self.reached = False
+
+    def already_reached(self) -> bool:
+        return self.scene.history[-1].F_v >= self.F_v * (1 - FORCE_TOLERANCE)
+
+    def retry_step(self, lam0: float, dlam: float):
+        F1 = self.scene.platens.reactions(lam0 + dlam)["F_v"]
+        if F1 <= self.F_v * (1 + FORCE_TOLERANCE):
+            self.reached = F1 >= self.F_v * (1 - FORCE_TOLERANCE)
+            return None
+        F0 = self.scene.history[-1].F_v
+        return dlam * (self.F_v - F0) / (F1 - F0)

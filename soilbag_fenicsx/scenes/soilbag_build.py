@@ -10,23 +10,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..fem.load_program import LoadProgram
 from ..fem.stepping import StepControl
 from ..material import HypoplasticLaw, IntegratorSettings
 from ..material.truss import BagParameters
 from ..mesh_soilbag import SoilbagMesh, build_mesh
-from ..scene_file import SceneError, material_parameters
+from ..scene_file import SceneError, holds_force, load_program, material_parameters
 from .soilbag import Soilbag, step_control
 
 
 @dataclass
 class SoilbagRun:
-    """What a resolved scene builds: the mesh, the scene, its step control and its end
-    (u2_end, m) and field interval (increments)."""
+    """What a resolved scene builds: the mesh, the scene, its step control, its load
+    program and field interval (increments)."""
 
     mesh: SoilbagMesh
     scene: Soilbag
     control: StepControl
-    u2_end: float
+    program: LoadProgram
     fields_every: int
 
 
@@ -56,8 +57,8 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
                   petsc_options: dict | None = None) -> SoilbagRun:
     """The soilbag run of a resolved scene (`scene_file.resolve_scene`): mesh (or the
     given ``mesh``), hypoplastic law of the material card, initial void ratio (uniform,
-    or random per cell for ``material.e0_std`` > 0, thesis section 4.2.4), bag, interface
-    and load stepping. ``petsc_options`` are passed to the Newton solver."""
+    or random per cell for ``material.e0_std`` > 0, thesis section 4.2.4), bag, interface,
+    platens, load program and load stepping. ``petsc_options`` are passed to the Newton solver."""
     m, b, ld = scene["material"], scene["bag"], scene["loading"]
     params = material_parameters(scene)
     bag, control = bag_and_control(scene)
@@ -71,10 +72,14 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
         e0 = RandomVoidRatio(BetaVoidRatio.from_parameters(e0, m["e0_std"], params),
                              m["e0_seed"])
     interlocked = b["interface"] == "interlocked"
+    pl = scene["platens"]
     fe = Soilbag(sm, law, e0=e0, p_init=m["p_init"], bag=bag, interface=b["interface"],
                  bag_coupling=b["coupling"],
                  rotation_tie=b["rotation_tie"] if interlocked else None,
                  confinement_release=(None if ld["keep_confinement"]
                                       else ld["confinement_release"]),
+                 contact=pl["contact"], contact_penalty=pl["penalty"],
+                 platen_friction=pl["friction"], platen_friction_angle=pl["friction_angle"],
+                 force_control=holds_force(scene),
                  residual_tolerance=ld["residual_tolerance"], petsc_options=petsc_options)
-    return SoilbagRun(sm, fe, control, ld["u2_end"], scene["output"]["fields_every"])
+    return SoilbagRun(sm, fe, control, load_program(scene), scene["output"]["fields_every"])
