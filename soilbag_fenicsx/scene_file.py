@@ -10,7 +10,7 @@ u2_end = 2.5 cm)::
     [bag]       E, t, sigma_limit, rupture_strain, update_section,
                 interface = "frictionless"|"interlocked",
                 coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty"
-    [platens]   contact = "vi"|"penalty", penalty,
+    [platens]   contact = "vi"|"penalty", penalty, tangential_penalty,
                 friction = "frictionless"|"coulomb"|"rough", friction_angle
     [loading]   u2_end, du_first, du_max, residual_tolerance, confinement_release,
                 keep_confinement
@@ -105,6 +105,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
     "platens": {
         "contact": ("vi", "str", ("vi", "penalty")),
         "penalty": (1.0e12, "float", "positive"),
+        "tangential_penalty": (1.0e10, "float", "positive"),
         "friction": ("frictionless", "str", ("frictionless", "coulomb", "rough")),
         "friction_angle": (0.0, "float", "nonneg"),
     },
@@ -165,7 +166,9 @@ DESCRIPTIONS = {
                         "bag facets; not used by a frictionless bag",
     "platens.contact": "normal contact: exact SNES VI bounds (frictionless, displacement "
                        "control) or a penalty (friction, force control)",
-    "platens.penalty": "contact penalty stiffness (Pa/m), normal and tangential",
+    "platens.penalty": "normal contact penalty stiffness (Pa/m)",
+    "platens.tangential_penalty": "stick stiffness of platen friction (Pa/m): the elastic "
+                                  "slip before sliding is tan(delta) p over it",
     "platens.friction": "platen-bag friction: none, Coulomb, or rough (no slip)",
     "platens.friction_angle": "Coulomb friction angle of the platens (degrees)",
     "loading.u2_end": "final platen displacement (m); with stages the deepest u2 of a "

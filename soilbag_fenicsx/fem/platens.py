@@ -60,6 +60,14 @@ NODAL_RULE = {"quadrature_rule": "GLL", "quadrature_degree": 3}
 PETSC_INF = 1.0e300
 
 
+def _pressure(k, g):
+    """Penalty contact pressure k <g> (Pa) of the penetration g (m). A closed gap (g = 0)
+    counts as active, so its Jacobian holds the stiffness k: the predictor of an increment
+    puts the flats exactly on the platens, and with the derivative of max(g, 0) there
+    (zero) the first Newton matrix would leave the rigid modes free."""
+    return ufl.conditional(ufl.ge(g, 0.0), k * g, 0.0)
+
+
 class RigidPlatens(Coupling):
     """Coupling (`fem.coupling`) of the two rigid platens to a `CosseratProblem`.
 
@@ -75,7 +83,8 @@ class RigidPlatens(Coupling):
     """
 
     def __init__(self, problem, facets, ds, H0: float, *, contact="vi", penalty=1.0e12,
-                 friction="frictionless", friction_angle=0.0, force_control=False):
+                 friction="frictionless", friction_angle=0.0, force_control=False,
+                 tangential_penalty=None):
         if contact not in CONTACTS:
             raise ValueError(f"contact must be one of {list(CONTACTS)}, got {contact!r}")
         if friction not in FRICTIONS:
@@ -94,6 +103,7 @@ class RigidPlatens(Coupling):
         self.friction = friction
         self.friction_angle = friction_angle
         self.force_control = force_control
+        self.tangential_penalty = tangential_penalty
         msh = problem.mesh
         self.comm = msh.comm
         self.segment = None
@@ -108,6 +118,8 @@ class RigidPlatens(Coupling):
         self._u1_dofs = np.ravel(problem.u_space(0).collapse()[1])
         self.u1 = 0.0                  # committed platen position (m)
         self.u2 = 0.0
+        self._u2_rate = 0.0            # du2/dlambda of the last committed increment,
+        self._rate_stage = None        # in this stage
         self.unknowns = ()
         self._tau_top = self._tau_bottom = None
         if contact == "vi":
@@ -126,6 +138,7 @@ class RigidPlatens(Coupling):
         # one explicit rule for residual, Jacobian and force forms (module docstring)
         self.ds = ds(metadata=NODAL_RULE) if frictional else boundary_measure(ds)
         self._k = fem.Constant(msh, PETSc.ScalarType(k))
+        self._kt = fem.Constant(msh, PETSc.ScalarType(self.tangential_penalty or k))
         self._U1 = fem.Constant(msh, PETSc.ScalarType(0.0))
         if self.force_control:
             R = fem.functionspace(msh, basix.ufl.real_element(msh.basix_cell(), ()))
@@ -141,30 +154,31 @@ class RigidPlatens(Coupling):
         du = problem.du
         x = ufl.SpatialCoordinate(msh)
         x2 = x[1] + du[1]
-        self._p_top = self._k * ufl.max_value(x2 - (self.H0 - self.U2), 0.0)
-        self._p_bottom = self._k * ufl.max_value(-x2, 0.0)
+        self._p_top = _pressure(self._k, x2 - (self.H0 - self.U2))
+        self._p_bottom = _pressure(self._k, -x2)
         if frictional:
             V = fem.functionspace(msh, ("Lagrange", 2))
             self.anchor_top = fem.Function(V, name="anchor_top")
             self.anchor_bottom = fem.Function(V, name="anchor_bottom")
             s_top = x[0] + du[0] - self._U1
             s_bottom = x[0] + du[0]
-            self._tau_top, self._slip_top = self._friction(s_top, self.anchor_top,
-                                                           self._p_top)
-            self._tau_bottom, self._slip_bottom = self._friction(s_bottom, self.anchor_bottom,
-                                                                 self._p_bottom)
+            self._tau_top, self._slip_top = self._friction(
+                s_top, self.anchor_top, self._p_top, x2 - (self.H0 - self.U2))
+            self._tau_bottom, self._slip_bottom = self._friction(
+                s_bottom, self.anchor_bottom, self._p_bottom, -x2)
             points = V.element.interpolation_points
             self._anchor_exprs = [
-                (self.anchor_top, fem.Expression(s_top - self._tau_top / self._k, points)),
+                (self.anchor_top, fem.Expression(s_top - self._tau_top / self._kt, points)),
                 (self.anchor_bottom,
-                 fem.Expression(s_bottom - self._tau_bottom / self._k, points))]
+                 fem.Expression(s_bottom - self._tau_bottom / self._kt, points))]
+            self._update_anchors()       # at rest, out of contact: a = s, no friction
         self._force_forms = None
 
-    def _friction(self, s, anchor, p):
+    def _friction(self, s, anchor, p, gap):
         """(friction stress tau (Pa), slip indicator 1/0) of the return mapping."""
-        trial = self._k * (s - anchor)
+        trial = self._kt * (s - anchor)
         if self.friction == "rough":
-            return ufl.conditional(ufl.gt(p, 0.0), trial, 0.0), 0.0 * p
+            return ufl.conditional(ufl.ge(gap, 0.0), trial, 0.0), 0.0 * p
         mu = math.tan(math.radians(self.friction_angle))
         limit = mu * p
         slips = ufl.gt(abs(trial), limit)
@@ -203,6 +217,7 @@ class RigidPlatens(Coupling):
 
     def prepare(self, problem, lam0, dlam):
         self._lam = lam = lam0 + dlam     # the increment being solved (and committed)
+        self._dlam = dlam
         if self.contact == "vi":
             return
         seg = self.segment
@@ -214,8 +229,12 @@ class RigidPlatens(Coupling):
         self._force_mode.value = 1.0 if seg.force_held else 0.0
         self._F_target.value = seg.stage.F_v if seg.force_held else 0.0
         self._U2_target.value = self.u2 if seg.force_held else seg.u2_at(lam)
-        # the unknown restarts (also on a retry) from the committed position
-        self.U2.x.array[:] = self.u2
+        # the unknown starts (also on a retry) from the prescribed position, or while
+        # the force is held from the committed one moved at the rate of the last
+        # increment of the stage, as the increment of the soil is extrapolated
+        rate = self._u2_rate if self._rate_stage == seg.index else 0.0
+        start = self.u2 + rate * dlam if seg.force_held else seg.u2_at(lam)
+        self.U2.x.array[:] = start
 
     def predictor(self, lam0: float, dlam: float):
         """First Newton guess of an increment without a previous one to extrapolate:
@@ -315,23 +334,35 @@ class RigidPlatens(Coupling):
     # -- state --------------------------------------------------------------------------------
     def commit(self, problem):
         """Committed platen position and friction anchors (before the mesh moves)."""
-        self.u2 = self.iterate_u2(self._lam)
+        u2 = self.iterate_u2(self._lam)
+        if self._dlam > 0:
+            self._u2_rate = (u2 - self.u2) / self._dlam
+            self._rate_stage = self.segment.index
+        self.u2 = u2
         self.u1 = self.segment.u1_at(self._lam)
         if self._tau_top is not None:
-            for anchor, expr in self._anchor_exprs:
-                anchor.interpolate(expr)
-                anchor.x.scatter_forward()
+            self._update_anchors()
+
+    def _update_anchors(self):
+        """a_n = s - tau / k at the nodes, from the current increment."""
+        for anchor, expr in self._anchor_exprs:
+            anchor.interpolate(expr)
+            anchor.x.scatter_forward()
 
     def state_arrays(self) -> dict:
-        """Committed state for a checkpoint: ``scalars`` the platen position u1, u2 (m);
-        ``functions`` the friction anchors (m, loaded in place)."""
+        """Committed state for a checkpoint: ``scalars`` the platen position u1, u2 (m)
+        and the rate of u2 of the last increment (its stage: -1 for none); ``functions``
+        the friction anchors (m, loaded in place)."""
         functions = {}
         if self._tau_top is not None:
             functions = {"anchor_top": self.anchor_top, "anchor_bottom": self.anchor_bottom}
-        return {"scalars": dict(u1=self.u1, u2=self.u2), "functions": functions}
+        stage = -1 if self._rate_stage is None else self._rate_stage
+        return {"scalars": dict(u1=self.u1, u2=self.u2, u2_rate=self._u2_rate,
+                                rate_stage=stage), "functions": functions}
 
     def load_state(self, state: dict) -> None:
         sc = state["scalars"]
-        self.u1, self.u2 = sc["u1"], sc["u2"]
+        self.u1, self.u2, self._u2_rate = sc["u1"], sc["u2"], sc["u2_rate"]
+        self._rate_stage = None if sc["rate_stage"] < 0 else sc["rate_stage"]
         if self.contact == "penalty" and self.force_control:
             self.U2.x.array[:] = self.u2

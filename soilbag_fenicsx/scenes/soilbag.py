@@ -161,7 +161,8 @@ class Soilbag:
                  rotation_penalty=None, rotation_tie=None,
                  confinement_release=DEFAULT_CONFINEMENT_RELEASE,
                  contact="vi", contact_penalty=1.0e12, platen_friction="frictionless",
-                 platen_friction_angle=0.0, force_control=False, residual_tolerance=1.0e-6,
+                 platen_friction_angle=0.0, force_control=False, tangential_penalty=1.0e10,
+                 residual_tolerance=1.0e-6,
                  large=True, u_degree=2, w_degree=1, quad_degree=2, petsc_options=None):
         if p_init < 0:
             raise ValueError(f"p_init must be >= 0 (Pa), got {p_init}")
@@ -229,7 +230,8 @@ class Soilbag:
                                     contact=contact, penalty=contact_penalty,
                                     friction=platen_friction,
                                     friction_angle=platen_friction_angle,
-                                    force_control=force_control)
+                                    force_control=force_control,
+                                    tangential_penalty=tangential_penalty)
         self.platens.set_segment(_rest())
         if self._p_confine > 0:
             # a uniform tension cannot balance -p_init on flat sides: a confining pressure

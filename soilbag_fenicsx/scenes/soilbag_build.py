@@ -81,5 +81,6 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
                  contact=pl["contact"], contact_penalty=pl["penalty"],
                  platen_friction=pl["friction"], platen_friction_angle=pl["friction_angle"],
                  force_control=holds_force(scene),
+                 tangential_penalty=pl["tangential_penalty"],
                  residual_tolerance=ld["residual_tolerance"], petsc_options=petsc_options)
     return SoilbagRun(sm, fe, control, load_program(scene), scene["output"]["fields_every"])
