@@ -370,7 +370,18 @@ class QuadratureLawProblem:
         problem = self._snes_problem
         fem.petsc.assign(self._u_ctx, problem.x)
         self._before_solve(lam0, dlam)
-        snes = self._snes_solve(problem)
+        try:
+            snes = self._snes_solve(problem)
+        except PETSc.Error as err:
+            # an error inside SNES (e.g. MUMPS failing on a singular matrix) is a failed
+            # increment, cut back like a divergence, not a crash; it leaves the SNES
+            # vectors locked, so the solver is built anew for the next attempt
+            iterations = problem.solver.getIterationNumber()
+            self._snes_problem = None
+            return IncrementRecord(False, iterations, list(self._residuals), -1,
+                                   f"linear solve failed (PETSc error {err.ierr})",
+                                   time.perf_counter() - t0, dict(self.timers),
+                                   self.points_below_e_d_far)
         reason = snes.getConvergedReason()
         problem.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         fem.petsc.assign(problem.x, self._u_ctx)

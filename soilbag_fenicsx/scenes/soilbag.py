@@ -184,6 +184,11 @@ class Soilbag:
         # the floor of the absolute tolerance is on the scale of the bag force (N/m): the
         # initial residual of the equilibration increment is ~0, so rtol cannot stop it
         self._atol_floor = 1e-9 * bag.E * bag.t
+        if platen_friction != "frictionless":
+            # once the bag slides on both platens (F_h = tan(delta) F_v at each) its
+            # horizontal position is free: MUMPS' null-pivot detection solves the singular
+            # Newton system instead of failing (BENCHMARKS.md)
+            petsc_options = {"mat_mumps_icntl_24": 1, **(petsc_options or {})}
         P = CosseratProblem(msh, law, lambda x: np.tile(S0, (x.shape[0], 1)), e0,
                             u_degree=u_degree, w_degree=w_degree, quad_degree=quad_degree,
                             large=large, petsc_options=petsc_options)
