@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from soilbag_fenicsx.fem.fluid import IncompressibleFill
+from soilbag_fenicsx.fem.load_program import LoadProgram, Stage
 from soilbag_fenicsx.fem.stepping import StepControl
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSettings,
                                       LinearCosseratElastic)
@@ -54,13 +55,17 @@ def _fluid_scene():
     return scene
 
 
-def _compare(scene, dlam=1e-4, seed=0):
-    """Block errors at the converged next increment (plus noise) and the pieces used."""
+def _compare(scene, dlam=1e-4, seed=0, shear=False):
+    """Block errors at the converged next increment (plus noise) and the pieces used;
+    ``shear``: that increment moves the top platen sideways by dlam with F_v held."""
     hist, _ = scene.run(0.001, StepControl(5e-4, 1e-6, 5e-4))
     assert hist[-1].u2 == pytest.approx(0.001)
     assert hist[-1].contact_top > 0 and hist[-1].contact_bottom > 0
     P = scene.problem
     lam0 = hist[-1].u2
+    if shear:
+        program = LoadProgram([Stage(u2=lam0), Stage(F_v=hist[-1].F_v, u1=0.002)], lam0)
+        scene.platens.set_segment(program.segment(1, lam0, 0.0, lam0))
     rec = P.solve_increment(lam0, dlam, scene.platens.predictor(lam0, dlam))
     assert rec.converged, rec.message
     snes, x, _, _ = P.snes_objects
@@ -73,9 +78,12 @@ def _compare(scene, dlam=1e-4, seed=0):
     x0[: sizes[0]] += noise
     steps = np.full(x0.size, W_STEP)
     offset = sizes[0]
-    for size in sizes[1:]:      # real-space and multiplier unknowns: relative steps
+    for name, size in zip(names[1:], sizes[1:]):
+        # real-space and multiplier unknowns: relative steps; the platen's position (m)
+        # as the displacements (a larger step would cross stick-slip kinks)
         block = x0[offset:offset + size]
-        steps[offset:offset + size] = 1e-7 * max(np.abs(block).max(), 1.0)
+        steps[offset:offset + size] = (W_STEP if name == "platen_u2"
+                                       else 1e-7 * max(np.abs(block).max(), 1.0))
         offset += size
     J, Jfd = assembled_and_fd(P, x0, steps)
     return J, Jfd, sizes, names, fixed, hist
@@ -125,6 +133,21 @@ def test_interlocked_bag(tie):
     M = "bag_tie_moment"
     expected = {(W, W), (W, M), (M, W)} if tie == "lagrange" else {(W, W)}
     _assert_blocks(block_errors(J, Jfd, sizes, names, skip=fixed), expected)
+
+
+def test_frictional_platens_with_force_control_in_stick_and_slip():
+    """Coulomb platens (20 degrees) and the top platen's u2 as the unknown of the held
+    F_v, on a sheared increment where parts of each contact stick and parts slide."""
+    scene = _hypoplastic_scene(interface="interlocked", rotation_tie="penalty",
+                               contact="penalty", platen_friction="coulomb",
+                               platen_friction_angle=20.0, force_control=True)
+    J, Jfd, sizes, names, fixed, hist = _compare(scene, dlam=1e-5, shear=True)
+    reactions = scene.platens.reactions(hist[-1].u2 + 1e-5)
+    assert 0 < reactions["sliding_top"] < 1 and 0 < reactions["sliding_bottom"] < 1
+    assert reactions["F_h"] > 0
+    U = "platen_u2"
+    _assert_blocks(block_errors(J, Jfd, sizes, names, skip=fixed),
+                   {(W, W), (W, U), (U, W), (U, U)})
 
 
 def test_fluid_fill():
