@@ -38,9 +38,10 @@ def _arrays(directory):
         return {k: data[k] for k in data.files if k != "meta"}
 
 
-def _run_interrupted_and_restarted(base, text):
+def _run_interrupted_and_restarted(base, text, stop_after=STOP_AFTER):
     """An uninterrupted run of the scene ``text``, and one stopped by SIGTERM after
-    STOP_AFTER checkpoints (copied to ``interrupted`` before the restart), then restarted."""
+    ``stop_after`` checkpoints (copied to ``interrupted`` before the restart), then
+    restarted."""
     scene = base / "scene.toml"
     scene.write_text(text)
     full, part = base / "full", base / "part"
@@ -50,7 +51,7 @@ def _run_interrupted_and_restarted(base, text):
 
     def write_then_signal(self, state, log):
         path = write(self, state, log)
-        if self.count == STOP_AFTER:
+        if self.count == stop_after:
             os.kill(os.getpid(), signal.SIGTERM)   # handled by checkpoint.StopRequest
         return path
 
@@ -117,6 +118,65 @@ def test_interlocked_restart_equals_uninterrupted_bitwise(tmp_path, tie):
     assert "functions.bag.eps_p" in arrays
     assert ("functions.bag.tie_moment" in arrays) == (tie == "lagrange")
     _assert_same_run(r["full"], r["part"])
+
+
+# coarse interlocked bag on Coulomb platens: compressed to F_v = 20 kN/m (3 increments),
+# then sheared to u1 = 2 mm with F_v held (13 increments)
+SHEAR_SCENE = """[geometry]
+h = 0.02
+[bag]
+interface = "interlocked"
+[platens]
+contact = "penalty"
+friction = "coulomb"
+friction_angle = 20.0
+[loading]
+u2_end = 0.004
+[[loading.stages]]
+F_v = 2.0e4
+[[loading.stages]]
+F_v = 2.0e4
+u1 = 0.002
+du_first = 1.0e-4
+"""
+
+
+@pytest.fixture(scope="module")
+def shear_runs(tmp_path_factory):
+    return _run_interrupted_and_restarted(tmp_path_factory.mktemp("shear"), SHEAR_SCENE,
+                                          stop_after=6)
+
+
+def test_restart_in_the_shear_stage_equals_uninterrupted_bitwise(shear_runs):
+    """The platens' own state: position, the rate of the held u2, friction anchors."""
+    r = shear_runs
+    assert r["rc"] == 128 + signal.SIGTERM and r["rc_restart"] == 0
+    stages = [row["stage"] for row in _rows(r["interrupted"])]
+    assert stages[-1] == "1" and "0" in stages          # stopped inside the shear stage
+    assert "functions.platens.anchor_top" in _arrays(r["part"])
+    _assert_same_run(r["full"], r["part"])
+
+
+def test_shear_on_two_ranks_equals_one_rank(shear_runs, tmp_path):
+    """The same run on two ranks: the same increments and Newton iterations, the same
+    results to the Newton tolerance."""
+    env = dict(os.environ, NUMBA_NUM_THREADS="1",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    d = tmp_path / "np2"
+    res = subprocess.run([sys.executable, "-m", "soilbag_fenicsx.cli", "run",
+                          str(shear_runs["base"] / "scene.toml"), "--out", str(d), "--np", "2"],
+                         env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    one, two = _rows(shear_runs["full"]), _rows(d)
+    assert len(two) == len(one)
+    worst = 0.0
+    for r, s in zip(one, two):
+        assert r["iterations"] == s["iterations"]
+        for k in ("u2", "u1", "F_v", "F_h", "sigma_bag_max", "dV_over_V0"):
+            a, b = float(r[k]), float(s[k])
+            worst = max(worst, abs(a - b) / max(abs(a), 1e-30) if a else abs(b))
+    # to the Newton tolerance (residual 1e-6 F_v); measured 7.9e-8
+    assert worst < 1e-6, worst
 
 
 def test_restart_on_two_ranks_from_a_serial_checkpoint(runs, tmp_path):
