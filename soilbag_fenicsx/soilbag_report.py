@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import analytical
+from . import analytical, shear_report
 from .fem.bag import InterlockedBag
 from .fem.stepping import StepSizeError
 from .scenes.soilbag import FIELD_STATES, LIMIT_FRACTION
@@ -95,9 +95,22 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
         _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene, interface)
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
                  interface, checkpoint, restarted=resume is not None, log_rows=log.rows)
+        _shear_results(out, hist, sigma_limit, interface)
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
         print((out / "summary.txt").read_text(), flush=True)
     return hist
+
+
+def _shear_results(out, hist, sigma_limit, interface):
+    """The capacity line in summary.txt and shear_Fh_u1.png, for a run with a shear part
+    (`shear_report`)."""
+    cap = shear_report.capacity(hist, sigma_limit)
+    if cap is None:
+        return
+    with (out / "summary.txt").open("a") as f:
+        f.write(f"shear: {cap.describe()}\n")
+    shear_report.shear_figure(out / "shear_Fh_u1.png", hist,
+                              f"{interface.capitalize()} soilbag sheared on top")
 
 
 def _write_log(path, rows):
