@@ -1,0 +1,144 @@
+"""Beyond the thesis: the horizontal load capacity of a compressed soilbag.
+
+The thesis ends with vertical compression; a soilbag in a wall or foundation also carries
+horizontal load. Here the interlocked soilbag of thesis section 4.2.3 is compressed to a
+vertical force F_v, and then, with F_v held, the top platen is moved sideways by u1
+(`soilbag_fenicsx.fem.load_program`). For each held F_v and each platen-bag interface
+(Coulomb friction of angle delta_p, or rough) the run gives the peak horizontal force
+F_h and its failure mode (`soilbag_fenicsx.shear_report`): sliding at the platens
+(F_h = tan(delta_p) F_v, the rigid-plastic bound), the bag at its strength, or failure
+through the fill.
+
+Outputs in ``--out`` (default results/shear_capacity): one `soilbag run` folder per case
+(history, fields, pictures of e and of the deviatoric strain rate, summary), and
+capacity.csv, capacity_envelope.png (peak F_h against F_v, with the sliding bounds) and
+Fh_u1.png (the F_h-u1 curves of all cases).
+
+Run:  python demos/shear_capacity.py [--h 0.01] [--fv 25e3 50e3 100e3 200e3]
+                                     [--u1 0.03] [--angle 30] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from pathlib import Path
+
+from mpi4py import MPI
+
+from soilbag_fenicsx.cli import RunStopped, run_scene
+from soilbag_fenicsx.scene_file import load_scene, resolve_scene
+from soilbag_fenicsx.shear_report import capacity
+
+BASE = Path(__file__).resolve().parents[1] / "scenes" / "shear_interlocked.toml"
+
+
+def case_scene(F_v: float, friction: str, angle: float, h: float, u1: float) -> dict:
+    """The scene of one case: scenes/shear_interlocked.toml with the held force F_v (N/m),
+    the platen friction, the mesh size h and the shear travel u1 (m)."""
+    scene = load_scene(BASE)
+    scene["geometry"]["h"] = h
+    scene["platens"]["friction"] = friction
+    scene["platens"]["friction_angle"] = angle if friction == "coulomb" else 0.0
+    scene["loading"]["stages"] = [{"F_v": F_v},
+                                  {"F_v": F_v, "u1": u1, "du_first": 1.0e-4}]
+    return resolve_scene(scene)
+
+
+def run_case(out: Path, scene: dict) -> dict:
+    """Run one case into ``out`` (or read it if it finished before) and return its
+    capacity row."""
+    done = out / "summary.txt"
+    if not done.is_file():
+        try:
+            run_scene(scene, out)
+        except RunStopped as err:       # the history so far is kept and used
+            print(f"{out.name}: {err}", flush=True)
+    with (out / "history.csv").open(newline="") as f:
+        hist = list(csv.DictReader(f))
+    cap = capacity(hist, scene["bag"]["sigma_limit"])
+    return dict(F_v_target=scene["loading"]["stages"][0]["F_v"], F_v=cap.F_v, F_h=cap.F_h,
+                ratio=cap.ratio, u1=cap.u1, mode=cap.mode, u1_end=float(hist[-1]["u1"]))
+
+
+def figures(out: Path, rows: list[dict], cases: dict, angle: float) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    marks = {"sliding at the platens": "o", "bag at its strength": "s",
+             "through the fill": "^", "not reached": "x"}
+    for friction, color in (("coulomb", "b"), ("rough", "k")):
+        sel = sorted((r for r in rows if r["friction"] == friction), key=lambda r: r["F_v"])
+        if not sel:
+            continue
+        label = f"delta_p = {angle:g} deg" if friction == "coulomb" else "rough platens"
+        ax.plot([r["F_v"] / 1e3 for r in sel], [r["F_h"] / 1e3 for r in sel], color + "-",
+                label=label)
+        for r in sel:
+            ax.plot(r["F_v"] / 1e3, r["F_h"] / 1e3, color + marks[r["mode"]], ms=7)
+    fv = max(r["F_v"] for r in rows) / 1e3
+    ax.plot([0, fv], [0, fv * math.tan(math.radians(angle))], "b:", lw=1,
+            label=f"F_h = tan({angle:g} deg) F_v")
+    for mode, m in marks.items():
+        ax.plot([], [], "k" + m, ls="none", label=mode)
+    ax.set(xlabel="held F_v (kN/m)", ylabel="peak F_h (kN/m)",
+           title="Interlocked soilbag: horizontal capacity")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "capacity_envelope.png", dpi=130)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for name, folder in cases.items():
+        with (folder / "history.csv").open(newline="") as f:
+            hist = [r for r in csv.DictReader(f) if int(r["stage"]) > 0]
+        ax.plot([float(r["u1"]) * 100 for r in hist], [float(r["F_h"]) / 1e3 for r in hist],
+                label=name)
+    ax.set(xlabel="u1 (cm)", ylabel="F_h (kN/m)", title="F_h against the shear travel")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "Fh_u1.png", dpi=130)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--h", type=float, default=0.01, help="element size (m)")
+    ap.add_argument("--fv", type=float, nargs="+", default=[25e3, 50e3, 100e3, 200e3],
+                    help="held vertical forces (N/m)")
+    ap.add_argument("--u1", type=float, default=0.03, help="shear travel (m)")
+    ap.add_argument("--angle", type=float, default=30.0,
+                    help="Coulomb friction angle of the platens (degrees)")
+    ap.add_argument("--frictions", nargs="+", default=["coulomb", "rough"],
+                    choices=["coulomb", "rough"])
+    ap.add_argument("--out", type=Path, default=Path("results/shear_capacity"))
+    args = ap.parse_args(argv)
+    rows, cases = [], {}
+    for friction in args.frictions:
+        for F_v in args.fv:
+            name = f"{friction}_Fv{F_v / 1e3:g}k"
+            folder = args.out / name
+            row = run_case(folder, case_scene(F_v, friction, args.angle, args.h, args.u1))
+            rows.append(dict(case=name, friction=friction, **row))
+            cases[name] = folder
+    if MPI.COMM_WORLD.rank == 0:
+        with (args.out / "capacity.csv").open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        figures(args.out, rows, cases, args.angle)
+        for r in rows:
+            print(f"{r['case']}: F_v = {r['F_v'] / 1e3:.1f} kN/m, peak F_h = "
+                  f"{r['F_h'] / 1e3:.2f} kN/m (F_h/F_v = {r['ratio']:.3f}) at u1 = "
+                  f"{r['u1'] * 100:.2f} cm: {r['mode']}")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
