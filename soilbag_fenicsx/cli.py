@@ -32,7 +32,7 @@ from pathlib import Path
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx.checkpoint import CheckpointError
 from soilbag_fenicsx.run_folder import FolderError
-from soilbag_fenicsx.scene_file import (SceneError, band_resolved, load_scene,
+from soilbag_fenicsx.scene_file import (SceneError, band_resolved, kind_of, load_scene,
                                         material_parameters, warnings, write_scene)
 
 VERSIONS_FILE = "versions.txt"
@@ -80,17 +80,6 @@ LOG_UNITS = {   # log.csv: one row per attempted increment
     "points_below_e_d_far": ("1", "quadrature points evaluated below e_d beyond 10 p_cut"),
     "message": ("text", "solver outcome"),
 }
-ELEMENT_TEST_UNITS = {
-    "strain": ("1", "loading strain (axial shortening, or shear strain gamma)"),
-    **{c: ("Pa", f"stress component {c}") for c in ("s11", "s22", "s33", "s12", "s21")},
-    "m31": ("N/m", "couple stress m31"),
-    "m32": ("N/m", "couple stress m32"),
-    "e": ("1", "void ratio"),
-    "eps_v": ("1", "volumetric strain (negative = compaction)"),
-    "phi_m": ("deg", "mobilized friction angle"),
-}
-
-
 class CliError(Exception):
     """A user error outside the scene file (missing file, bad value)."""
 
@@ -291,6 +280,8 @@ def cmd_run(args) -> int:
         raise CliError(f"--np must be >= 1, got {args.np}")
     scene, out = _run_target(args)
     restart = args.restart is not None
+    if kind_of(scene) != "soilbag":
+        return _run_kind(scene, out, args)
     if args.np > 1 and _mpi_size() == 1:
         run_folder.prepare(out, replace=args.replace, restart=restart).release()
         return _relaunch(args, out)
@@ -340,6 +331,42 @@ def cmd_run(args) -> int:
     finally:
         if lock is not None:
             lock.release()
+
+
+def _run_kind(scene: dict, out: Path, args) -> int:
+    """``soilbag run`` of a scene kind other than the soilbag (`scenes.kinds`): the
+    resolved scene.toml, versions.txt, history.csv with its units and summary.txt in
+    ``out``, on one rank, without checkpoints."""
+    from soilbag_fenicsx.run_folder import write_units
+    from soilbag_fenicsx.scenes.kinds import RUNNERS
+
+    kind = kind_of(scene)
+    if args.restart is not None or args.np > 1:
+        raise CliError(f"a {kind} scene runs on one rank and without restart (--np, "
+                       "--restart are for soilbag scenes)")
+    lock = _prepare_folder(out, args.replace, False)
+    try:
+        write_scene(out / "scene.toml", scene,
+                    header=f"resolved scene (source: {args.scene or 'defaults'})")
+        info = versions()
+        (out / VERSIONS_FILE).write_text("".join(f"{k} = {v}\n" for k, v in info.items()))
+        t0 = time.perf_counter()
+        rows, cols, units, stop = RUNNERS[kind](scene, out, echo=print)
+        _write_table(out / "history.csv", cols, rows)
+        write_units(out / "history.csv", units)
+        last = dict(zip(cols, rows[-1]))
+        summary = [f"{kind}: " + (stop or "reached the end of the scene"),
+                   f"{len(rows)} states, wall time {time.perf_counter() - t0:.0f} s",
+                   "last state: " + ", ".join(f"{k} = {v:.6g}" for k, v in last.items())]
+        (out / "summary.txt").write_text("\n".join(summary) + "\n")
+        print("\n".join(summary), flush=True)
+    finally:
+        if lock is not None:
+            lock.release()
+    if stop is not None:
+        return _say(f"stopped short: {one_line(stop)}; the results so far are in {out}",
+                    STOPPED_SHORT)
+    return OK
 
 
 def _goal(scene: dict) -> str:
@@ -495,6 +522,7 @@ def _write_table(path: Path, cols, data) -> None:
 
 def cmd_element_test(args) -> int:
     from soilbag_fenicsx import element_test
+    from soilbag_fenicsx.scenes import kinds
     from soilbag_fenicsx.run_folder import write_units
 
     params = material_parameters(load_scene(args.material))
@@ -511,7 +539,7 @@ def cmd_element_test(args) -> int:
     cols, data = rec.as_table()
     if args.out is not None:
         _write_table(args.out, cols, data)
-        write_units(args.out, ELEMENT_TEST_UNITS)
+        write_units(args.out, kinds.ELEMENT_TEST_UNITS)
         print(f"wrote {args.out} ({len(data)} rows)")
     last = dict(zip(cols, data[-1]))
     print(" ".join(f"{k} = {v:.6g}" for k, v in last.items()))

@@ -123,6 +123,46 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
     },
 }
 
+#: The scene kinds: the key ``kind`` at the top of a scene file names one (default
+#: "soilbag"); each has its sections (`KIND_SCHEMAS`; the material card is shared, with
+#: the kind's own defaults in `KIND_MATERIAL_DEFAULTS`) and its runner in
+#: `soilbag_fenicsx.scenes.kinds`.
+KINDS = ("soilbag", "element_test", "shear_layer")
+KIND_SCHEMAS: dict[str, dict[str, dict[str, tuple[Any, str, Any]]]] = {
+    "soilbag": SCHEMA,
+    "element_test": {
+        # material.e0 and material.p_init are the initial void ratio and isotropic stress
+        "material": SCHEMA["material"],
+        "test": {
+            "type": ("triaxial", "str", ("isotropic", "oedometer", "triaxial", "biaxial",
+                                         "simple_shear")),
+            "strain": (0.1, "float", "positive"),
+            "steps": (200, "int", "positive"),
+        },
+    },
+    "shear_layer": {
+        # material.e0 and material.p_init are the initial void ratio and the vertical
+        # pressure on the top of the layer (thesis chapter 3)
+        "material": SCHEMA["material"],
+        "layer": {
+            "h0": (0.04, "float", "positive"),
+            "element_size": (1.25e-3, "float", "positive"),
+            "K0": (0.0, "float", "nonneg"),
+            "base": ("free", "str", ("free", "locked")),
+        },
+        "loading": {
+            "u1B_end": (0.056, "float", "positive"),
+            "du_max": (4.0e-5, "float", "positive"),
+        },
+    },
+}
+KIND_MATERIAL_DEFAULTS = {
+    "soilbag": {},
+    # thesis sections 2.3 and 3.2: the law without a cut-off, at 100 kPa
+    "element_test": {"p_init": 1.0e5, "p_cut": 0.0, "polar": False},
+    "shear_layer": {"p_init": 1.0e5, "p_cut": 0.0, "d50": 1.0e-3},
+}
+
 DESCRIPTIONS = {
     "geometry.kind": "cross-section shape",
     "geometry.B0": "width (m); total width for a stadium",
@@ -193,9 +233,20 @@ DESCRIPTIONS = {
 STAGE_KEYS = ("u2", "u1", "F_v", "du_first", "du_max")
 
 
-def defaults() -> dict[str, dict[str, Any]]:
-    """The default scene (frictionless thesis soilbag, h = 5 mm)."""
-    return {sec: {k: spec[0] for k, spec in keys.items()} for sec, keys in SCHEMA.items()}
+def defaults(kind: str = "soilbag") -> dict[str, Any]:
+    """The default scene of a kind (of "soilbag": the frictionless thesis soilbag,
+    h = 5 mm); a kind other than "soilbag" is named by the key ``kind``."""
+    scene: dict[str, Any] = {sec: {k: spec[0] for k, spec in keys.items()}
+                             for sec, keys in KIND_SCHEMAS[kind].items()}
+    scene["material"].update(KIND_MATERIAL_DEFAULTS[kind])
+    if kind != "soilbag":
+        scene["kind"] = kind
+    return scene
+
+
+def kind_of(scene: dict) -> str:
+    """The kind of a resolved scene."""
+    return scene.get("kind", "soilbag")
 
 
 def _check_value(name: str, value: Any, kind: str, constraint: Any) -> Any:
@@ -228,27 +279,34 @@ def resolve_scene(data: dict | None = None) -> dict[str, dict[str, Any]]:
     data = {} if data is None else data
     if not isinstance(data, dict):
         raise SceneError(f"a scene must be a table, got {type(data).__name__}")
-    scene = defaults()
+    kind = _check_value("kind", data.get("kind", "soilbag"), "str", KINDS)
+    schema = KIND_SCHEMAS[kind]
+    scene = defaults(kind)
     for sec, values in data.items():
-        if sec not in SCHEMA:
-            raise SceneError(f"unknown section [{sec}]; allowed: {list(SCHEMA)}")
+        if sec == "kind":
+            continue
+        if sec not in schema:
+            raise SceneError(f"unknown section [{sec}] of a {kind} scene; allowed: "
+                             f"{list(schema)}")
         if not isinstance(values, dict):
             raise SceneError(f"{sec} must be a section [{sec}], got {values!r}")
         for key, value in values.items():
             if sec == "loading" and key == "stages":
                 scene["loading"]["stages"] = _check_stages(value)
                 continue
-            if key not in SCHEMA[sec]:
+            if key not in schema[sec]:
                 raise SceneError(f"unknown key {sec}.{key}; allowed in [{sec}]: "
-                                 f"{list(SCHEMA[sec])}")
-            _, kind, constraint = SCHEMA[sec][key]
-            scene[sec][key] = _check_value(f"{sec}.{key}", value, kind, constraint)
+                                 f"{list(schema[sec])}")
+            _, vkind, constraint = schema[sec][key]
+            scene[sec][key] = _check_value(f"{sec}.{key}", value, vkind, constraint)
     given = data.get("material", {})
     preset = PRESETS[scene["material"]["preset"]]
     for key in CARD:
-        if key not in given:
+        if key not in given and key not in KIND_MATERIAL_DEFAULTS[kind]:
             scene["material"][key] = getattr(preset, key)
-    _cross_checks(scene, data)
+    _material_checks(scene)
+    if kind == "soilbag":
+        _cross_checks(scene, data)
     return scene
 
 
@@ -303,7 +361,29 @@ def material_parameters(scene: dict) -> HypoplasticParameters:
         raise SceneError(f"material.{err}") from None
 
 
+def _material_checks(scene):
+    """The checks of the material card shared by every kind (SceneError naming the key)."""
+    m = scene["material"]
+    params = material_parameters(scene)
+    if m["p_init"] <= m["p_cut"]:
+        # every point would start at the cut-off apex, where the soil has no stiffness
+        raise SceneError(f"material.p_init must be > material.p_cut = {m['p_cut']!r} Pa, "
+                         f"got {m['p_init']!r}")
+    if m["e0_std"] > 0:
+        from .material.random_void_ratio import BetaVoidRatio
+
+        try:
+            BetaVoidRatio.from_parameters(m["e0"], m["e0_std"], params)
+        except ValueError as err:
+            raise SceneError(f"material.e0_std / material.e0: {err}") from None
+    ei, _, ed = params.limit_void_ratios(-3.0 * m["p_init"])
+    if not ed <= m["e0"] <= ei:
+        raise SceneError(f"material.e0 = {m['e0']!r} is outside [e_d, e_i] = [{ed:.4f}, "
+                         f"{ei:.4f}] at p_init = {m['p_init']!r} Pa (Eq. 2.41)")
+
+
 def _cross_checks(scene, data):
+    """The checks of a soilbag scene across its sections."""
     g = scene["geometry"]
     if not g["B0"] > g["H0"]:
         # the flats on the platens and the analytical models need a bag wider than high
@@ -322,27 +402,11 @@ def _cross_checks(scene, data):
         raise SceneError(f"geometry.h must be <= min(B0, H0) = {min(g['B0'], g['H0'])!r}, "
                          f"got {g['h']!r}")
     m = scene["material"]
-    params = material_parameters(scene)
     if m["p_cut"] == 0 and not scene["loading"]["keep_confinement"]:
         # released, the confinement leaves the free flat sides at zero stress, where the
         # law without a cut-off is singular
         raise SceneError("loading.keep_confinement must be true when material.p_cut = 0 "
                          "(the confinement cannot be released without a tension cut-off)")
-    if m["p_init"] <= m["p_cut"]:
-        # every point would start at the cut-off apex, where the soil has no stiffness
-        raise SceneError(f"material.p_init must be > material.p_cut = {m['p_cut']!r} Pa, "
-                         f"got {m['p_init']!r}")
-    if m["e0_std"] > 0:
-        from .material.random_void_ratio import BetaVoidRatio
-
-        try:
-            BetaVoidRatio.from_parameters(m["e0"], m["e0_std"], params)
-        except ValueError as err:
-            raise SceneError(f"material.e0_std / material.e0: {err}") from None
-    ei, _, ed = params.limit_void_ratios(-3.0 * m["p_init"])
-    if not ed <= m["e0"] <= ei:
-        raise SceneError(f"material.e0 = {m['e0']!r} is outside [e_d, e_i] = [{ed:.4f}, "
-                         f"{ei:.4f}] at p_init = {m['p_init']!r} Pa (Eq. 2.41)")
     pl, b = scene["platens"], scene["bag"]
     if pl["contact"] == "vi" and (pl["friction"] != "frictionless" or holds_force(scene)):
         raise SceneError("platens.contact must be 'penalty' for platen friction or a stage "
@@ -433,7 +497,10 @@ def dumps_scene(scene: dict, header: str | None = None) -> str:
     lines = []
     if header:
         lines += [f"# {line}" for line in header.splitlines()] + [""]
-    for sec in SCHEMA:
+    kind = kind_of(scene)
+    if kind != "soilbag":
+        lines += [f"kind = {_toml_value(kind)}", ""]
+    for sec in KIND_SCHEMAS[kind]:
         if sec not in scene:
             continue
         lines.append(f"[{sec}]")

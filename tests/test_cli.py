@@ -14,7 +14,7 @@ import pytest
 import soilbag_fenicsx
 from soilbag_fenicsx import cli, run_folder
 from soilbag_fenicsx.material import PRESETS, QUARTZ_SAND
-from soilbag_fenicsx.scene_file import (SceneError, band_resolved, defaults, dumps_scene,
+from soilbag_fenicsx.scene_file import (SceneError, band_resolved, defaults, dumps_scene, kind_of,
                                         load_scene, loads_scene, material_parameters,
                                         resolve_scene, warnings)
 
@@ -28,7 +28,7 @@ def test_shipped_scenes_exist_and_validate():
     assert {"frictionless.toml", "interlocked.toml", "coarse_smoke.toml"} <= names
     for path in SCENES:
         scene = load_scene(path)
-        assert set(scene) == set(defaults())
+        assert set(scene) == set(defaults(kind_of(scene)))
     assert load_scene(ROOT / "scenes" / "interlocked.toml")["bag"]["interface"] == "interlocked"
     smoke = load_scene(SMOKE)
     assert smoke["geometry"]["h"] == 0.02 and smoke["loading"]["u2_end"] == 0.001

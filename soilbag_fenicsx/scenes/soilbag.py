@@ -347,7 +347,7 @@ class Soilbag:
         else:
             stepper = resume
             self._stage_start = self._position_before(stepper.stage)
-        last = []     # lambda, increment and d_lambda of the last committed increment
+        last = []     # u2, increment and d_lambda of the last committed increment
         n_stages = len(program.stages)
 
         def begin(index):
@@ -373,8 +373,11 @@ class Soilbag:
             if writer:
                 writer.write(st.__dict__)
             if fields:
-                last[:] = [lam, len(self.history) - 1, log.rows[-1]["d_lambda"]]
+                # frames are labelled by the platen's u2 (the load parameter is the travel)
+                last[:] = [st.u2, len(self.history) - 1, log.rows[-1]["d_lambda"]]
                 label = self._frame_label(fields_every, fields_at)
+                if label is not None and st.u1 != 0.0:
+                    label = ", ".join(filter(None, [f"u1 = {st.u1 * 100:.2f} cm", label]))
                 if label is not None:
                     written[last[1]] = label
                     fields.write(*last, label)
