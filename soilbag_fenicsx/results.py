@@ -18,6 +18,7 @@ import numpy as np
 from .fem.output import read_pvd
 
 PVD = "fields.pvd"
+EDGE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -69,13 +70,19 @@ class FieldSeries:
 
 def section(grid, x1: float, fields, n: int = 101) -> dict:
     """Profile of ``fields`` (names of point or cell data) of the frame ``grid`` along the
-    vertical line x1 (m) through its current section: {"x2": heights (m), field: values
-    (first component)} at ``n`` points from the bottom to the top, where the line lies
-    inside the section."""
-    y0, y1 = grid.bounds[2], grid.bounds[3]
-    line = grid.sample_over_line((x1, y0, 0.0), (x1, y1, 0.0), resolution=n - 1)
+    material line X1 = ``x1`` (m) of the undeformed section (the vertical line there, moved
+    with the body): {"X2": reference heights (m), "x2": current heights (m), field: values
+    (first component)} at ``n`` points from the bottom to the top of the undeformed
+    section (each end moved inside by EDGE of the height: the cell search can miss a point
+    on the boundary), where the line lies inside it."""
+    reference = grid.copy()
+    reference.points = grid.points - grid.point_data["u"]
+    y0, y1 = reference.bounds[2], reference.bounds[3]
+    y0, y1 = y0 + EDGE * (y1 - y0), y1 - EDGE * (y1 - y0)
+    line = reference.sample_over_line((x1, y0, 0.0), (x1, y1, 0.0), resolution=n - 1)
     inside = np.asarray(line["vtkValidPointMask"]) == 1
-    out = {"x2": np.asarray(line.points[inside, 1])}
+    X2 = np.asarray(line.points[inside, 1])
+    out = {"X2": X2, "x2": X2 + np.asarray(line["u"])[inside, 1]}
     for name in fields:
         values = np.asarray(line[name])
         out[name] = (values if values.ndim == 1 else values[:, 0])[inside]

@@ -21,6 +21,7 @@ from . import analytical
 from .fem.bag import InterlockedBag
 from .fem.stepping import StepSizeError
 from .scenes.soilbag import FIELD_STATES, LIMIT_FRACTION
+from .soilbag_figures import THESIS_FIGURES, title
 
 KEY_RESULTS = "key_results.json"
 THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u2 in m
@@ -31,20 +32,6 @@ THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u
 }
 #: u2 (m) of the thesis band measurements (frictionless bag, strain-rate fields)
 BAND_STATES = (0.002, 0.005, 0.019)
-#: vertical sections for the profiles: name -> x1 (m) in the current configuration. The
-#: thesis text places 0-0 in the middle and 4-4 at the side of the soilbag; the x1 of
-#: 1-1 and 4-4 are this project's choice (the thesis draws them in its Fig. 4.12 only)
-SECTIONS = {"0-0": 0.0, "1-1": 0.10, "4-4": 0.175}
-#: material points of the point histories: name -> (x1, x2) (m) in the undeformed section
-TRACKED_POINTS = {"centre": (0.0, 0.05), "1-1 mid-height": (0.10, 0.05),
-                  "4-4 mid-height": (0.175, 0.05), "4-4 near the bottom": (0.175, 0.02)}
-#: profile quantities: cell or point data name -> (axis label, factor to the drawn unit)
-PROFILE_FIELDS = {"e": ("e", 1.0), "omega": ("omega (rad)", 1.0),
-                  "ddev_rate": ("||d^d|| per u2 (1/m)", 1.0),
-                  "curv_rate": ("|k| per u2 (1/m^2)", 1.0), "s11": ("sigma11 (kPa)", 1e-3),
-                  "s22": ("sigma22 (kPa)", 1e-3), "s12": ("sigma12 (kPa)", 1e-3),
-                  "p": ("p (kPa)", 1e-3)}
-
 
 def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
                    checkpoint=None, resume=None, log=None):
@@ -64,7 +51,8 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     log = log or StepLog()
     t0 = time.perf_counter()
     stop = "reached the final displacement"
-    probe = BandProbe(scene, checkpoint)
+    bag = BagRecord(scene)
+    probe = BandProbe(scene, checkpoint, bag)
     try:
         hist, _ = scene.run(u2_end, control, out_dir=out, fields_every=fields_every,
                             echo=echo, log=log, checkpoint=probe, resume=resume,
@@ -80,15 +68,15 @@ def run_and_report(scene, u2_end, control, out: Path, fields_every=0, echo=None,
     if log.rows and (not probe.states or probe.states[-1][1] != hist[-1].u2):
         probe.measure("end of run", log.rows[-1]["d_lambda"])
     bands = probe.states
-    dist = _gather_distribution(scene)
+    dist = bag.rows[-1][1:] if comm.rank == 0 and bag.rows[-1][1] is not None else None
     sigma_limit = scene.bag.material.sigma_limit
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
         interface = "interlocked" if isinstance(scene.bag, InterlockedBag) else "frictionless"
         _figures(out, hist, scene.sm, interface, sigma_limit)
-        field_pictures(out, f"{interface.capitalize()} soilbag")
-        _bag_distribution(out / "bag_stress_along_circumference.png", dist, scene, interface)
+        field_pictures(out, interface)
+        _bag_figures(out, hist, bag.rows, sigma_limit, scene.sm.H0, interface)
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
                  interface, checkpoint, restarted=resume is not None, log_rows=log.rows)
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
@@ -139,13 +127,14 @@ class BandProbe:
     """Called after each committed increment (as ``checkpoint`` of `Soilbag.run`): the
     shear bands (`shear_bands.measure` on the deviatoric strain rate of that increment)
     at the first increment at or beyond each u2 of BAND_STATES and at the first increment
-    whose largest bag stress reaches sigma_limit, then the wrapped ``checkpoint`` (if
-    any). ``states``: (label, u2 in m, `ShearBands` on rank 0, None elsewhere) in the
-    order measured (collective)."""
+    whose largest bag stress reaches sigma_limit, then `BagRecord.record` of ``bag`` (if
+    any) and the wrapped ``checkpoint`` (if any). ``states``: (label, u2 in m,
+    `ShearBands` on rank 0, None elsewhere) in the order measured (collective)."""
 
-    def __init__(self, scene, checkpoint=None):
+    def __init__(self, scene, checkpoint=None, bag=None):
         self.scene = scene
         self.checkpoint = checkpoint
+        self.bag = bag
         self.states = []
         done = scene.history[-1] if scene.history else None     # a restarted run
         self._pending = [u for u in BAND_STATES if done is None or u > done.u2]
@@ -162,6 +151,8 @@ class BandProbe:
         if not self._limit and st.sigma_bag_max >= limit:
             self._limit = True
             self.measure("sigma_limit", d_lambda)
+        if self.bag is not None:
+            self.bag.record()
         if self.checkpoint is not None:
             self.checkpoint(stepper, log)
 
@@ -183,45 +174,77 @@ class BandProbe:
         self.states.append((label, self.scene.history[-1].u2, result))
 
 
-def _gather_distribution(scene):
-    """sigma_bag along the bag (interlocked) or None (uniform); gathered on rank 0."""
-    if not hasattr(scene.bag, "distribution"):
-        return None
-    x, s = scene.bag.distribution()
-    parts = scene.comm.gather((x, s), root=0)
-    if scene.comm.rank != 0:
-        return None
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+class BagRecord:
+    """sigma_bag along the bag at the start and after each `record` (collective):
+    ``rows`` on rank 0, (u2 in m, x (n, 2) of the bag cells in m, sigma_bag (n,) in Pa),
+    with x and sigma_bag None for a bag of uniform tension (its value is the history's
+    sigma_bag); empty on the other ranks."""
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.rows = []
+        self.record()
+
+    def record(self):
+        """Append the current state (collective)."""
+        scene = self.scene
+        u2 = scene.history[-1].u2 if scene.history else 0.0
+        if not hasattr(scene.bag, "distribution"):
+            if scene.comm.rank == 0:
+                self.rows.append((u2, None, None))
+            return
+        x, s = scene.bag.distribution()
+        parts = scene.comm.gather((x, s), root=0)
+        if scene.comm.rank == 0:
+            self.rows.append((u2, np.concatenate([p[0] for p in parts]),
+                              np.concatenate([p[1] for p in parts])))
 
 
-def _bag_distribution(path, dist, scene, interface):
-    """sigma_bag against the position along the circumference (cf. Figs. 4.13, 4.28),
-    titled by the ``interface``."""
-    import matplotlib
+def bag_states(hist, rows, sigma_limit):
+    """The states of the bag-stress figures from the history ``hist`` (`SoilbagState`
+    rows) and the `BagRecord` rows: [(label, x or None, sigma_bag)] at the first row at
+    or beyond each u2 of FIELD_STATES, where the largest bag stress first reaches
+    sigma_limit (Pa) and at the end, in the order of u2; and the histories at the bag
+    points, (u2 (m), {name: sigma_bag (Pa)}): the bag cells nearest to BAG_POINTS in the
+    first row (one curve "uniform" for a bag of uniform tension)."""
+    from .soilbag_figures import BAG_POINTS
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    last = scene.history[-1]
-    fig, ax = plt.subplots(figsize=(7, 4))
-    if dist is None:
-        ax.axhline(last.sigma_bag / 1e6, color="k", label="frictionless: uniform")
-        ax.set_xlim(-180, 180)
+    if rows[0][1] is None:
+        u2 = np.array([st.u2 for st in hist])
+        sigma = np.array([st.sigma_bag for st in hist])
+        sig_max = np.array([st.sigma_bag_max for st in hist])
+        points = {"uniform": sigma}
+        values = [(None, s) for s in sigma]
     else:
-        x, s = dist
-        H0 = scene.H0
-        angle = np.degrees(np.arctan2(x[:, 1] - H0 / 2, x[:, 0]))
-        order = np.argsort(angle)
-        ax.plot(angle[order], s[order] / 1e6, "k.-", ms=3, label="interlocked")
-    ax.axhline(scene.bag.material.sigma_limit / 1e6, color="r", ls="--", label="sigma_limit")
-    ax.set(xlabel="position angle around the centre (deg; 0 = right side, 90 = top)",
-           ylabel="sigma_bag (MPa)",
-           title=f"{interface.capitalize()} soilbag: bag stress at u2 = {last.u2 * 100:.2f} cm")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+        u2 = np.array([r[0] for r in rows])
+        x0 = rows[0][1]
+        near = {name: int(np.argmin(np.linalg.norm(x0 - X, axis=1)))
+                for name, X in BAG_POINTS.items()}
+        points = {name: np.array([r[2][i] for r in rows]) for name, i in near.items()}
+        sig_max = np.array([r[2].max() for r in rows])
+        values = [(r[1], r[2]) for r in rows]
+    chosen = {}
+    for u in FIELD_STATES:
+        i = np.flatnonzero(u2 >= u * (1 - 1e-9))
+        if i.size:
+            chosen.setdefault(int(i[0]), f"u2 = {u2[i[0]] * 100:.2f} cm")
+    i = first_limit_index(sig_max, sigma_limit)
+    if i is not None:
+        chosen[i] = f"sigma_limit, u2 = {u2[i] * 100:.2f} cm"
+    chosen.setdefault(u2.size - 1, f"end, u2 = {u2[-1] * 100:.2f} cm")
+    states = [(chosen[i], *values[i]) for i in sorted(chosen)]
+    return states, (u2, points)
+
+
+def _bag_figures(out, hist, rows, sigma_limit, H0, interface):
+    """bag_stress_along_circumference.png and bag_stress_at_points.png (`bag_states`)."""
+    from . import soilbag_figures
+
+    states, (u2, points) = bag_states(hist, rows, sigma_limit)
+    soilbag_figures.bag_distribution(out / "bag_stress_along_circumference.png", states,
+                                     sigma_limit, H0, interface)
+    soilbag_figures.bag_point_histories(out / "bag_stress_at_points.png", u2, points,
+                                        sigma_limit, interface)
 
 
 def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
@@ -413,7 +436,8 @@ def _figures(out, hist, sm, interface, sigma_limit):
     for a in ax:
         a.grid(alpha=0.3)
         a.legend()
-    fig.suptitle(f"{interface.capitalize()} soilbag (cf. thesis Fig. 4.14)")
+    fig.suptitle(title(interface, "perimeter and bag stress",
+                       THESIS_FIGURES[interface]["bag"]))
     fig.tight_layout()
     fig.savefig(out / "fig4_14_bag.png", dpi=130)
     plt.close(fig)
@@ -429,7 +453,8 @@ def _figures(out, hist, sm, interface, sigma_limit):
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend()
-    fig.suptitle(f"{interface.capitalize()} soilbag (cf. thesis Fig. 4.15)")
+    fig.suptitle(title(interface, "vertical pressure and volume",
+                       THESIS_FIGURES[interface]["pv_volume"]))
     fig.tight_layout()
     fig.savefig(out / "fig4_15_pv_volume.png", dpi=130)
     plt.close(fig)
@@ -466,15 +491,15 @@ def plot_cells(ax, cells, label, vmin=None, vmax=None, cmap="viridis"):
     return pc
 
 
-def field_pictures(out, title):
+def field_pictures(out, interface):
     """Figures from the field frames of the run in ``out`` (none without fields.pvd),
-    titled ``title``: contour plots fields_<field>.png (`pictures.contour_figure`) of
-    every field of `pictures.FIELDS`, one panel per frame at the thesis u2 states
-    (FIELD_STATES) the run reached, or of its last frame if it reached none;
-    deformed_e.png, the void ratio of the last frame; profiles_<section>.png along
-    SECTIONS at the same frames; point_histories.png of TRACKED_POINTS over all frames.
-    Returns the paths written."""
-    from . import pictures
+    titled by the run's ``interface``: contour plots fields_<field>.png
+    (`pictures.contour_figure`) of every field of `pictures.FIELDS`, one panel per frame at
+    the thesis u2 states (FIELD_STATES) the run reached, or of its last frame if it
+    reached none; deformed_e.png, the void ratio of the last frame; the profiles along the
+    sections at the same frames (`soilbag_figures.profile_figures`); point_histories.png
+    at the tracked elements over all frames. Returns the paths written."""
+    from . import pictures, soilbag_figures
     from .results import PVD, FieldSeries
 
     if not (Path(out) / PVD).is_file():
@@ -487,68 +512,14 @@ def field_pictures(out, title):
     def panel(i):
         return grids[i], f"u2 = {series.frames[i].u2 * 100:.2f} cm"
 
+    figure = THESIS_FIGURES[interface]["contours"]
     paths = [pictures.contour_figure(out / f"fields_{field}.png", [panel(i) for i in chosen],
-                                     field, title)
+                                     field, title(interface, pictures.FIELDS[field][0],
+                                                  figure))
              for field in pictures.FIELDS]
     paths.append(pictures.contour_figure(out / "deformed_e.png", [panel(len(series) - 1)],
-                                         "e", title))
-    paths += [_profiles(out / f"profiles_{name}.png", [panel(i) for i in chosen], name, x1,
-                        title) for name, x1 in SECTIONS.items()]
-    paths.append(_point_histories(out / "point_histories.png", series, title))
+                                         "e", title(interface, "void ratio", figure)))
+    paths += soilbag_figures.profile_figures(out, [panel(i) for i in chosen], interface)
+    paths.append(soilbag_figures.point_histories(out / "point_histories.png", series,
+                                                 interface))
     return paths
-
-
-def _profiles(path, frames, name, x1, title):
-    """PROFILE_FIELDS against x2 along the vertical section ``name`` at x1 (m), one curve
-    per (frame grid, label) of ``frames``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .results import section
-
-    fig, axes = plt.subplots(2, 4, figsize=(13, 6), sharey=True)
-    for (grid, label), style in zip(frames, ("-", "--", ":", "-.", "-")):
-        prof = section(grid, x1, PROFILE_FIELDS)
-        for ax, (field, (axis, factor)) in zip(axes.flat, PROFILE_FIELDS.items()):
-            ax.plot(prof[field] * factor, prof["x2"] * 100, "k" + style, label=label)
-            ax.set_xlabel(axis)
-    for ax in axes.flat:
-        ax.grid(alpha=0.3)
-    for ax in axes[:, 0]:
-        ax.set_ylabel("x2 (cm)")
-    axes.flat[0].legend(fontsize=8)
-    fig.suptitle(f"{title}: section {name} at x1 = {x1 * 100:.1f} cm (cf. thesis Figs. "
-                 "4.16-4.19, 4.30-4.33)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
-
-
-def _point_histories(path, series, title):
-    """e and p against u2 at TRACKED_POINTS (cf. thesis Figs. 4.24, 4.37)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .results import history
-
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-    for name, X in TRACKED_POINTS.items():
-        h = history(series, X, ("e", "p"))
-        label = f"{name} ({X[0] * 100:.1f}, {X[1] * 100:.1f}) cm"
-        ax[0].plot(h["u2"] * 100, h["e"], "o-", ms=3, label=label)
-        ax[1].plot(h["u2"] * 100, h["p"] / 1e3, "o-", ms=3, label=label)
-    ax[0].set(xlabel="u2 (cm)", ylabel="e", title="void ratio")
-    ax[1].set(xlabel="u2 (cm)", ylabel="p (kPa)", title="mean pressure")
-    for a in ax:
-        a.grid(alpha=0.3)
-    ax[0].legend(fontsize=8)
-    fig.suptitle(f"{title}: state at material points (cf. thesis Figs. 4.24, 4.37)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)

@@ -49,10 +49,12 @@ def test_field_series_has_initial_limit_and_final_frames(run):
 
 def test_report_draws_the_contour_plots_profiles_and_histories(run):
     from soilbag_fenicsx.pictures import FIELDS
-    from soilbag_fenicsx.soilbag_report import SECTIONS
+    from soilbag_fenicsx.soilbag_figures import PROFILE_GROUPS
 
-    for name in ([f"fields_{f}.png" for f in FIELDS] + ["deformed_e.png", "point_histories.png"]
-                 + [f"profiles_{s}.png" for s in SECTIONS]):
+    for name in ([f"fields_{f}.png" for f in FIELDS] + ["deformed_e.png", "point_histories.png",
+                                                        "bag_stress_along_circumference.png",
+                                                        "bag_stress_at_points.png"]
+                 + [f"profiles_{s}.png" for s in PROFILE_GROUPS]):
         assert (run / name).stat().st_size > 10_000, name
 
 
@@ -67,16 +69,21 @@ def test_plot_command_draws_the_nearest_frame(run, tmp_path, capsys):
     assert "has no fields.pvd" in capsys.readouterr().err
 
 
-def test_section_profile_reads_the_cells_on_the_line(run):
+def test_section_profile_follows_the_material_line(run):
     from soilbag_fenicsx.results import section
 
     grid = FieldSeries(run).mesh(-1)
     u2 = read_history(run / "history.csv")["u2"][-1]
-    prof = section(grid, 0.05, ["p", "omega"], n=41)
-    assert prof["x2"].size >= 39 and prof["x2"].max() == pytest.approx(0.10 - u2, abs=1e-9)
-    inner = prof["x2"][1:-1]     # at the boundary the two searches may pick other cells
-    cells = [grid.find_containing_cell((0.05, y, 0.0)) for y in inner]
-    np.testing.assert_array_equal(prof["p"][1:-1], grid.cell_data["p"][cells])
+    prof = section(grid, 0.15, ["p", "omega", "u"], n=41)
+    assert prof["x2"].size == 41 and prof["X2"][0] == pytest.approx(0.0, abs=1e-6)
+    assert prof["X2"][-1] == pytest.approx(0.10, abs=1e-6)
+    assert prof["x2"].max() == pytest.approx(0.10 - u2, abs=1e-6)
+    # the line has moved with the body: outward (u1 > 0), to x1 = X1 + u1
+    assert np.all(prof["u"] > 0)
+    inner = slice(1, -1)     # at the boundary the two searches may pick other cells
+    cells = [grid.find_containing_cell((0.15 + u1, x2, 0.0))
+             for u1, x2 in zip(prof["u"][inner], prof["x2"][inner])]
+    np.testing.assert_array_equal(prof["p"][inner], grid.cell_data["p"][cells])
     assert np.ptp(prof["omega"]) > 0                  # point data, interpolated
 
 
