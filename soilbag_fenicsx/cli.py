@@ -7,7 +7,7 @@ element tests of the material card, meshes and reports; see docs/cli.md.
     soilbag analytic [--out DIR]                chapter-4 analytical models
     soilbag element-test TEST --e0 --p0 --strain [--material SCENE.toml] [--out FILE.csv]
     soilbag mesh [--kind] [--h] --out FILE.msh  write a gmsh mesh, print statistics
-    soilbag report DIR [--against DIR2]         DIR/report.md from a run's files
+    soilbag report DIR [--against DIR2]         DIR/report.md and report.html from a run's files
     soilbag plot DIR --field F --at U2          one contour plot of a run's fields
 
 Exit codes (EXIT_CODES): 0 the command reached its end; 1 an internal error; 2 bad input
@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from soilbag_fenicsx import report_html
 from soilbag_fenicsx.checkpoint import CheckpointError
 from soilbag_fenicsx.run_folder import FolderError
 from soilbag_fenicsx.scene_file import (SceneError, band_resolved, load_scene,
@@ -539,8 +540,10 @@ def _history(directory: Path) -> dict:
 
 def build_report(directory: Path, against: Path | None = None) -> Path:
     """Write ``directory/report.md`` from the files of a run: summary, the key results
-    next to the thesis values, the scene, the last history row, the figures. ``against``:
-    a frictionless run directory to compare p_v with (interlocked run). Returns the path."""
+    next to the thesis values, the scene, the last history row, the figures; and
+    ``directory/report.html``, the same as one self-contained page (`report_html`).
+    ``against``: a frictionless run directory to compare p_v with (interlocked run).
+    Returns the path of report.md."""
     from soilbag_fenicsx.soilbag_report import KEY_RESULTS, thesis_table
 
     directory = _run_directory(directory)
@@ -585,12 +588,13 @@ def build_report(directory: Path, against: Path | None = None) -> Path:
         lines += ["## Files", ""] + [f"* [{name}]({name})" for name in others] + [""]
     out = directory / "report.md"
     out.write_text("\n".join(lines))
+    report_html.write(out)
     return out
 
 
 def cmd_report(args) -> int:
     out = build_report(args.dir, args.against)
-    print(f"wrote {out}")
+    print(f"wrote {out} and {out.with_suffix('.html')}")
     return 0
 
 
@@ -679,7 +683,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help=".msh file to write")
     p.set_defaults(func=cmd_mesh)
 
-    p = sub.add_parser("report", help="write DIR/report.md from a run directory")
+    p = sub.add_parser("report", help="write DIR/report.md and DIR/report.html (one "
+                                      "self-contained page) from a run directory")
     p.add_argument("dir", type=Path, help="results folder of a run")
     p.add_argument("--against", type=Path, default=None, metavar="DIR2",
                    help="frictionless run directory: compare p_v with it (interlocked run)")

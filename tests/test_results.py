@@ -148,6 +148,13 @@ def test_curved_cell_contour_has_no_background_holes(run):
     assert _background_samples(grid, straight)[0] > 0
 
 
+def _history(u2, sigma):
+    from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, SoilbagState
+
+    return [SoilbagState(**{**dict.fromkeys(HISTORY_COLUMNS, 1.0), "u2": u, "sigma_bag": s,
+                            "sigma_bag_max": s}) for u, s in zip(u2, sigma)]
+
+
 @pytest.mark.parametrize("interface", ["frictionless", "interlocked"])
 def test_figure_titles_follow_the_interface_and_mark_sigma_limit(tmp_path, monkeypatch,
                                                                   interface):
@@ -155,26 +162,120 @@ def test_figure_titles_follow_the_interface_and_mark_sigma_limit(tmp_path, monke
 
     from soilbag_fenicsx import soilbag_report
     from soilbag_fenicsx.mesh_soilbag import build_mesh
-    from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, SoilbagState
 
     drawn = []
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
                         lambda fig, path, **kw: drawn.append((Path(path).name, fig)))
-    u2 = [0.0, 0.005, 0.010, 0.015]
-    sigma = [0.0, 30e6, 69.99e6, 70e6]       # sigma_limit = 70 MPa reached at 1.0 cm
-    hist = [SoilbagState(**{**dict.fromkeys(HISTORY_COLUMNS, 1.0), "u2": u, "sigma_bag": s,
-                            "sigma_bag_max": s}) for u, s in zip(u2, sigma)]
+    # sigma_limit = 70 MPa reached at 1.0 cm
+    hist = _history([0.0, 0.005, 0.010, 0.015], [0.0, 30e6, 69.99e6, 70e6])
     soilbag_report._figures(tmp_path, hist, build_mesh("rounded", h=0.05), interface, 70e6)
     titles = {name: fig._suptitle.get_text() for name, fig in drawn}
-    assert titles == {"fig4_14_bag.png": f"{interface.capitalize()} soilbag (cf. thesis "
-                                         "Fig. 4.14)",
-                      "fig4_15_pv_volume.png": f"{interface.capitalize()} soilbag (cf. "
-                                               "thesis Fig. 4.15)"}
+    figure = {"frictionless": ("4.14", "4.15"), "interlocked": ("4.27", "4.29")}[interface]
+    name = interface.capitalize()
+    assert titles == {"fig4_14_bag.png": f"{name} soilbag: perimeter and bag stress (cf. "
+                                         f"thesis Fig. {figure[0]})",
+                      "fig4_15_pv_volume.png": f"{name} soilbag: vertical pressure and "
+                                               f"volume (cf. thesis Fig. {figure[1]})"}
     bag_stress = dict(drawn)["fig4_14_bag.png"].axes[1]
     lines = {line.get_label(): line for line in bag_stress.get_lines()}
     assert list(lines["sigma_limit"].get_ydata()) == [70.0, 70.0]
     assert list(lines["reached at u2 = 1.00 cm"].get_xdata()) == [1.0, 1.0]
     assert ("FE max" in lines) == (interface == "interlocked")
+
+
+@pytest.mark.parametrize("interface", ["frictionless", "interlocked"])
+def test_field_figure_titles_follow_the_interface(run, monkeypatch, interface):
+    """Every figure drawn from the fields and of the bag names the interface and that
+    interface's thesis figure, whatever run it is drawn from (the run is frictionless)."""
+    import matplotlib.figure
+
+    from soilbag_fenicsx import pictures, soilbag_figures, soilbag_report
+
+    titles = {}
+
+    def savefig(fig, path, **kw):
+        text = fig._suptitle.get_text() if fig._suptitle else fig.axes[0].get_title()
+        titles[Path(path).name] = text
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    monkeypatch.setattr(pictures, "contour_figure",
+                        lambda path, frames, field, title, **kw: titles.update(
+                            {Path(path).name: title}))
+    soilbag_report.field_pictures(run, interface)
+    rows = [(0.0, np.array([[0.0, 0.1], [0.2, 0.05]]), np.array([1e6, 2e6]))]
+    soilbag_report._bag_figures(run, _history([0.0], [1e6]), rows, 70e6, 0.10, interface)
+    expected = {f"profiles_{stem}.png": fig[interface]
+                for stem, (fig, _) in soilbag_figures.PROFILE_GROUPS.items()}
+    figures = soilbag_figures.THESIS_FIGURES[interface]
+    expected.update({f"fields_{f}.png": figures["contours"] for f in pictures.FIELDS})
+    expected.update({"deformed_e.png": figures["contours"],
+                     "point_histories.png": figures["points"],
+                     "bag_stress_along_circumference.png": figures["distribution"],
+                     "bag_stress_at_points.png": figures["bag_points"]})
+    assert set(titles) == set(expected)
+    other = ({"frictionless", "interlocked"} - {interface}).pop()
+    for name, text in titles.items():
+        assert text.startswith(f"{interface.capitalize()} soilbag: "), name
+        assert text.endswith(f"(cf. thesis Fig. {expected[name]})"), name
+        assert other not in text.lower(), name
+
+
+def test_thesis_positions_lie_inside_the_bag(run):
+    """The sections cross the undeformed section from the bottom to the top, the tracked
+    elements lie inside it and the bag points on its top boundary."""
+    from soilbag_fenicsx.results import section
+    from soilbag_fenicsx.soilbag_figures import BAG_POINTS, SECTIONS, TRACKED_POINTS
+
+    grid = FieldSeries(run).mesh(0)
+    assert list(SECTIONS) == ["0-0", "1-1", "4-4"]
+    assert list(TRACKED_POINTS) == ["EL.A", "EL.B", "EL.C", "EL.D", "EL.E"]
+    assert list(BAG_POINTS) == ["Bag.0", "Bag.3", "Bag.4"]
+    for name, x1 in SECTIONS.items():
+        prof = section(grid, x1, ["e"])
+        assert prof["X2"].size == 101, name
+        assert prof["X2"][0] < 1e-6 and prof["X2"][-1] > 0.10 - 1e-6, name
+    for name, (x1, x2) in TRACKED_POINTS.items():
+        assert 0.0 < x2 < 0.10 and grid.find_containing_cell((x1, x2, 0.0)) >= 0, name
+    for name, (x1, x2) in BAG_POINTS.items():
+        assert grid.find_containing_cell((x1, x2 - 1e-4, 0.0)) >= 0, name
+        assert grid.find_containing_cell((x1, x2 + 1e-4, 0.0)) < 0, name
+
+
+def test_bag_states_at_the_thesis_states_limit_and_end():
+    from soilbag_fenicsx.soilbag_report import bag_states
+
+    u2 = [0.0, 0.0021, 0.006, 0.012, 0.013]
+    hist = _history(u2, [0.0, 1e6, 2e6, 70e6, 70e6])
+    states, (u, points) = bag_states(hist, [(x, None, None) for x in u2], 70e6)
+    assert [s[0] for s in states] == ["u2 = 0.21 cm", "u2 = 0.60 cm",
+                                      "sigma_limit, u2 = 1.20 cm", "end, u2 = 1.30 cm"]
+    assert [s[1] for s in states] == [None] * 4 and states[2][2] == 70e6
+    np.testing.assert_array_equal(points["uniform"], [0.0, 1e6, 2e6, 70e6, 70e6])
+    # a bag with a distribution: the cells nearest to Bag.0 (0, 10 cm), Bag.3, Bag.4
+    x = np.array([[0.0, 0.1], [0.135, 0.1], [0.18, 0.1], [0.2, 0.05]])
+    rows = [(u, x + 0.001 * k, np.array([1.0, 2.0, 3.0, 4.0]) * 1e6 * (k + 1))
+            for k, u in enumerate(u2[:3])]
+    states, (u, points) = bag_states(hist, rows, 70e6)
+    assert [s[0] for s in states] == ["u2 = 0.21 cm", "u2 = 0.60 cm"]   # the end is 0.6 cm
+    np.testing.assert_array_equal(points["Bag.3"], [2e6, 4e6, 6e6])
+    np.testing.assert_array_equal(points["Bag.4"], [3e6, 6e6, 9e6])
+
+
+def test_html_report_is_self_contained_and_holds_every_figure(run):
+    import base64
+    import re
+
+    assert cli.main(["report", str(run)]) == 0
+    md = (run / "report.md").read_text()
+    page = (run / "report.html").read_text()
+    figures = re.findall(r"^!\[[^\]]*\]\(([^)]+)\)$", md, flags=re.M)
+    assert figures == sorted(p.name for p in run.glob("*.png")) and len(figures) >= 19
+    sources = re.findall(r'src="([^"]*)"', page)
+    assert all(s.startswith("data:image/png;base64,") for s in sources)
+    assert not re.search(r"<(link|script)\b", page) and "url(" not in page
+    embedded = [base64.b64decode(s.split(",", 1)[1]) for s in sources]
+    assert embedded == [(run / name).read_bytes() for name in figures]
+    assert "<table>" in page and "Key results against the thesis" in page
 
 
 def test_frame_labels_at_the_thesis_states_and_sigma_limit():
