@@ -62,7 +62,8 @@ from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, Soilbag, step_control
-from soilbag_fenicsx.soilbag_report import gather_cells, history_limit_u2, plot_cells
+from soilbag_fenicsx.pictures import contour_figure, problem_grid
+from soilbag_fenicsx.soilbag_report import history_limit_u2
 
 FIGURES = {"frictionless": ("fig4_40", "fig4_41"), "interlocked": ("fig4_42", "fig4_43")}
 
@@ -140,7 +141,7 @@ def run_case(args, interface, e0, echo=None):
     scene = Soilbag(sm, law, e0=e0, p_init=args.p_init, bag=BagParameters(),
                     interface=interface)
     P = scene.problem
-    snaps = {"initial": gather_cells(scene, P.e_n)}
+    snaps = {"initial": problem_grid(P, {"e": P.e_n})}
     targets = sorted({round(float(t), 9) for t in
                       np.arange(args.every, args.u2 + 1e-12, args.every)}
                      | {round(s, 9) for s in args.snapshots if s <= args.u2})
@@ -171,8 +172,7 @@ def _snapshot(scene):
     _, dev, _ = strain_rate_measures(P.last_increment, 1.0)
     u2 = scene.history[-1].u2
     d_lambda = u2 - scene.history[-2].u2
-    return {"u2": u2, "e": gather_cells(scene, P.e_n),
-            "dev": gather_cells(scene, dev / d_lambda)}
+    return {"u2": u2, "grid": problem_grid(P, {"e": P.e_n, "ddev_rate": dev / d_lambda})}
 
 
 def onset(rows, threshold):
@@ -228,42 +228,34 @@ def figure_distribution(path, dist, drawn):
     plt.close(fig)
 
 
-def figure_initial(path, cells):
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(10, 3.2))
-    plot_cells(ax, cells, "e0")
-    ax.set_title(f"initial random void ratio (cf. Fig. 4.39): {cells[1].min():.4f} - "
-                 f"{cells[1].max():.4f}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+def figure_initial(path, grid):
+    """The initial void ratio (pyvista contour on the curved cells)."""
+    e = grid.cell_data["e"]
+    contour_figure(path, [(grid, "initial")], "e",
+                   f"initial random void ratio (cf. Fig. 4.39): {e.min():.4f} - {e.max():.4f}")
 
 
-def figure_pairs(path, runs, field, label, title):
+def figure_pairs(path, runs, field, title):
     """Rows: the requested u2 reached by either run, and the last converged state;
-    columns: homogeneous, random."""
-    plt = _plt()
+    columns: homogeneous, random; one colour range (``field`` "e": its range,
+    "ddev_rate": the 1st to 99th percentile)."""
     keys = sorted({k for r in runs.values() for k in r["snaps"]
                    if k not in ("initial", "last")}) + ["last"]
-    fig, axes = plt.subplots(len(keys), 2, figsize=(13, 2.6 * len(keys)), squeeze=False)
-    for row, key in zip(axes, keys):
-        present = [runs[c]["snaps"].get(key) for c in ("homogeneous", "random")]
-        vals = np.concatenate([s[field][1] for s in present if s is not None])
-        lo, hi = (np.percentile(vals, [1, 99]) if field == "dev" else (vals.min(), vals.max()))
-        for ax, case, snap in zip(row, ("homogeneous", "random"), present):
+    frames = []
+    for key in keys:
+        for case in ("homogeneous", "random"):
+            snap = runs[case]["snaps"].get(key)
             if snap is None:
-                ax.set_axis_off()
-                ax.set_title(f"{case}: not reached (stopped at u2 = "
-                             f"{runs[case]['history'][-1].u2 * 100:.2f} cm)")
+                frames.append((None, f"{case}: not reached (stopped at u2 = "
+                                     f"{runs[case]['history'][-1].u2 * 100:.2f} cm)"))
                 continue
-            plot_cells(ax, snap[field], label, lo, hi, cmap="viridis" if field == "e"
-                       else "magma")
             which = "last converged, " if key == "last" else ""
-            ax.set_title(f"{case}, {which}u2 = {snap['u2'] * 100:.2f} cm")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+            frames.append((snap["grid"], f"{case}, {which}u2 = {snap['u2'] * 100:.2f} cm"))
+    vals = np.concatenate([g.cell_data[field] for g, _ in frames if g is not None])
+    clim = tuple(np.percentile(vals, [1, 99]) if field == "ddev_rate"
+                 else (vals.min(), vals.max()))
+    contour_figure(path, frames, field, title, width=700, panel_height=260, columns=2,
+                   clim=clim)
 
 
 def figure_localization(path, results, threshold):
@@ -403,16 +395,16 @@ def main(argv=None):
     if not rank0:
         return results
     first = results[args.interfaces[0], "random"]
-    drawn = first["snaps"]["initial"][1]
+    drawn = first["snaps"]["initial"].cell_data["e"]
     figure_distribution(out / "fig4_38_distribution.png", dist, drawn)
     figure_initial(out / "fig4_39_initial_e.png", first["snaps"]["initial"])
     for interface in args.interfaces:
         runs = {c: results[interface, c] for c in ("homogeneous", "random")}
         fe, fd = FIGURES[interface]
-        figure_pairs(out / f"{fe}_e_{interface}.png", runs, "e", "e",
+        figure_pairs(out / f"{fe}_e_{interface}.png", runs, "e",
                      f"{interface}: void ratio, homogeneous vs random (cf. Fig. "
                      f"{fe[3:].replace('_', '.')})")
-        figure_pairs(out / f"{fd}_dev_rate_{interface}.png", runs, "dev", "||d^d|| (1/m)",
+        figure_pairs(out / f"{fd}_dev_rate_{interface}.png", runs, "ddev_rate",
                      f"{interface}: deviatoric strain rate per unit u2 (cf. Fig. "
                      f"{fd[3:].replace('_', '.')})")
     figure_localization(out / "localization.png", results, args.a50_onset)

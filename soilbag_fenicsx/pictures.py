@@ -23,6 +23,7 @@ FIELDS = {
 }
 BACKGROUND = "white"
 SUBDIVISION = 3   # curved edges drawn as 2^3 = 8 straight pieces
+TITLE_HEIGHT = 36  # pixels of the title line above the panels
 
 
 def surface(grid, field):
@@ -36,20 +37,24 @@ def surface(grid, field):
     return surf
 
 
-def draw(plotter, grid, field, text):
+def draw(plotter, grid, field, text, clim=None, size=None):
     """Draw ``field`` of the frame ``grid`` into the active subplot of ``plotter``: the
-    section seen along -x3, filling the subplot left of a vertical colour bar, ``text``
-    in the upper left corner."""
+    section seen along -x3, filling the subplot (``size`` (width, height) in pixels;
+    None: the window divided evenly) left of a vertical colour bar, ``text`` in the upper
+    left corner; ``clim`` the colour range in drawn units (None: the field's)."""
     label = FIELDS[field][0]
-    plotter.add_mesh(surface(grid, field), scalars=field, cmap="viridis",
+    # pyvista shares a colour bar between meshes of the same title: one title per panel
+    plotter.add_mesh(surface(grid, field), scalars=field, cmap="viridis", clim=clim,
                      nan_color="lightgrey",
-                     scalar_bar_args=dict(title=f"{label}\n{text}", vertical=True,
-                                          position_x=0.86, position_y=0.1, width=0.04,
-                                          height=0.8, color="black", title_font_size=12,
-                                          label_font_size=11, fmt="%.3g"))
+                     scalar_bar_args=dict(title=label + " " * len(plotter.scalar_bars),
+                                          vertical=True, position_x=0.86, position_y=0.1,
+                                          width=0.04, height=0.8, color="black",
+                                          title_font_size=12, label_font_size=11,
+                                          fmt="%.3g"))
     plotter.add_text(text, position="upper_left", font_size=9, color="black")
     x0, x1, y0, y1 = (v * 100 for v in grid.bounds[:4])
-    width, height = plotter.window_size[0], plotter.window_size[1] / plotter.shape[0]
+    width, height = size or (plotter.window_size[0] / plotter.shape[1],
+                             plotter.window_size[1] / plotter.shape[0])
     room = 0.8    # of the subplot's width, left of the colour bar
     cx, cy = x0 + (x1 - x0) / (2 * room), (y0 + y1) / 2
     cam = plotter.camera
@@ -58,21 +63,59 @@ def draw(plotter, grid, field, text):
     cam.parallel_scale = 0.55 * max(y1 - y0, (x1 - x0) / room * height / width)
 
 
-def contour_figure(path, frames, field, title, width=1100, panel_height=330):
+def contour_figure(path, frames, field, title, width=1100, panel_height=330, columns=1,
+                   clim=None):
     """PNG ``path`` of ``field`` on the deformed section, one panel per ``frames`` entry
-    (pairs (frame grid, panel text)), ``title`` above the first panel."""
+    (pairs (frame grid, panel text); a grid None leaves the panel empty but for its
+    text), row by row in ``columns`` columns of ``width`` pixels each, below a header
+    of TITLE_HEIGHT pixels with ``title``; ``clim`` the colour range of all panels (None:
+    each its own)."""
     import pyvista
 
-    plotter = pyvista.Plotter(off_screen=True, shape=(len(frames), 1),
-                              window_size=(width, panel_height * len(frames)),
-                              border=False)
+    rows = -(-len(frames) // columns)
+    plotter = pyvista.Plotter(off_screen=True, shape=(rows + 1, columns),
+                              row_weights=[TITLE_HEIGHT / panel_height] + [1] * rows,
+                              groups=[(0, np.s_[:])], border=False,
+                              window_size=(width * columns, panel_height * rows + TITLE_HEIGHT))
     plotter.set_background(BACKGROUND)
-    for i, (grid, text) in enumerate(frames):
-        plotter.subplot(i, 0)
-        draw(plotter, grid, field, text)
     plotter.subplot(0, 0)
     plotter.add_text(title, position="upper_edge", font_size=11, color="black")
+    for i, (grid, text) in enumerate(frames):
+        plotter.subplot(i // columns + 1, i % columns)
+        if grid is None:
+            plotter.add_text(text, position="upper_left", font_size=9, color="black")
+        else:
+            draw(plotter, grid, field, text, clim, size=(width, panel_height))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     plotter.screenshot(str(path))
     plotter.close()
     return Path(path)
+
+
+def problem_grid(problem, cell_values):
+    """The current section of the soil of a live `fem.problem.CosseratProblem` as a grid
+    of its (curved) cells in m, with the cell means of ``cell_values`` (name -> values at
+    the problem's quadrature points, SI) as cell data; the pieces of all ranks on rank 0,
+    None on the others (collective)."""
+    import pyvista
+    from dolfinx import plot
+
+    from .fem.output import cell_averages
+
+    msh = problem.mesh
+    topology, types, x = plot.vtk_mesh(msh, msh.topology.dim, problem.rule.cells)
+    means = {k: cell_averages(problem.rule, v)[:, 0] for k, v in cell_values.items()}
+    parts = msh.comm.gather((topology, types, x, means), root=0)
+    if msh.comm.rank != 0:
+        return None
+    offsets = np.cumsum([0] + [p[2].shape[0] for p in parts[:-1]])
+    cells = []
+    for (top, _, _, _), off in zip(parts, offsets):
+        top = top.reshape(-1, top[0] + 1).copy()
+        top[:, 1:] += off
+        cells.append(top.ravel())
+    grid = pyvista.UnstructuredGrid(np.concatenate(cells), np.concatenate([p[1] for p in parts]),
+                                    np.concatenate([p[2] for p in parts]))
+    for name in cell_values:
+        grid.cell_data[name] = np.concatenate([p[3][name] for p in parts])
+    return grid

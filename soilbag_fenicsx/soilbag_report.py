@@ -460,37 +460,6 @@ def _figures(out, hist, sm, interface, sigma_limit):
     plt.close(fig)
 
 
-def gather_cells(scene, values):
-    """Current cell triangles (m) and cell-mean values of owned-point ``values`` of the
-    soil, gathered on rank 0 ((n_cells, 3, 2), (n_cells,)); None on the other ranks
-    (collective)."""
-    from .fem.output import cell_averages
-
-    P = scene.problem
-    msh = P.mesh
-    x = msh.geometry.x[:, :2]
-    cells = msh.geometry.dofmaps[0][: P.rule.cells.size]
-    parts = msh.comm.gather((x[cells], cell_averages(P.rule, values)[:, 0]), root=0)
-    if msh.comm.rank != 0:
-        return None
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-
-
-def plot_cells(ax, cells, label, vmin=None, vmax=None, cmap="viridis"):
-    """Draw gathered cells (`gather_cells`) on ``ax`` in cm with a colour bar."""
-    from matplotlib.collections import PolyCollection
-
-    tri, vals = cells
-    pc = PolyCollection(tri * 100, array=vals, cmap=cmap, edgecolors="face", linewidths=0.2)
-    pc.set_clim(vmin, vmax)
-    ax.add_collection(pc)
-    ax.autoscale()
-    ax.set_aspect("equal")
-    ax.set(xlabel="x1 (cm)", ylabel="x2 (cm)")
-    ax.figure.colorbar(pc, ax=ax, label=label, shrink=0.8)
-    return pc
-
-
 def field_pictures(out, interface):
     """Figures from the field frames of the run in ``out`` (none without fields.pvd),
     titled by the run's ``interface``: contour plots fields_<field>.png

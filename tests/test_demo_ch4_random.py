@@ -2,6 +2,8 @@
 
 import csv
 import math
+
+import numpy as np
 import sys
 from pathlib import Path
 
@@ -20,10 +22,14 @@ def test_demo_writes_figures_tables_and_one_realization(tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     hom, ran = res["frictionless", "homogeneous"], res["frictionless", "random"]
     # the homogeneous run starts uniform, the random one with the drawn field
-    e_hom, e_ran = hom["snaps"]["initial"][1], ran["snaps"]["initial"][1]
+    e_hom, e_ran = (r["snaps"]["initial"].cell_data["e"] for r in (hom, ran))
     assert e_hom.min() == e_hom.max() == 0.6
     assert 0.57 < e_ran.min() < 0.59 and 0.61 < e_ran.max() < 0.63
     assert [r["u2"] for r in ran["rows"]] == [5e-4, 1e-3]
+    # drawn with pyvista on the curved cells: 6-node triangles (VTK 69), every soil cell
+    last = ran["snaps"]["last"]["grid"]
+    assert set(last.celltypes) == {69} and last.n_cells == e_ran.size
+    assert np.all(np.isfinite(last.cell_data["ddev_rate"]))
     assert all(0 < r["A50"] < 1 for r in ran["rows"])
     rows = list(csv.DictReader((tmp_path / "realizations.csv").open()))
     assert [int(r["seed"]) for r in rows] == [1, 2]
