@@ -25,7 +25,10 @@ Written into ``--out``:
 * ``fig3_5_profiles_e0_d50.png`` (u1/h0 and omega across the height), ``fig3_6_phi_m_e0_d50.png``,
   ``fig3_7_profiles_p0.png``, ``fig3_8_sigma12_phi_m_p0.png``, ``fig3_4_void_ratio.png``
   (e and e_c across the height, the 1D counterpart of the contour plot of Fig. 3.4);
-* 2D: ``fig3_10_strip_void_ratio.png`` (deformed strip, void ratio at the Gauss points)
+* ``profiles_<case>.png``: the state across the layer at the end (u1/h0, omega, e and
+  e_c, shear strain rate, stresses; x1 averages for the strip);
+* 2D: ``fig3_10_strip_void_ratio.png`` and ``fig3_10_strip_rate.png`` (contour plots on
+  the deformed strip of e and of the deviatoric strain rate, pyvista)
   and ``fig3_11_13_strip_profiles.png`` (x1-averaged u1/h0 and omega, phi_m against
   u1B/h0, with the 1D case 1 for reference, and phi_m along the interface at the end,
   Fig. 3.12);
@@ -49,7 +52,9 @@ from pathlib import Path
 import numpy as np
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from soilbag_fenicsx.fem.output import strain_rate_measures
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
+from soilbag_fenicsx.pictures import contour_figure, problem_grid
 from soilbag_fenicsx.scenes.shear_layer import ShearColumn, stratified_e0, thesis_law
 from soilbag_fenicsx.scenes.shear_strip import ShearStrip
 
@@ -131,11 +136,27 @@ def run_case(e0, d50, p0, end, steps_per_h0, element_size, K0, echo=None):
 
 
 def run_strip_case(name, end, steps_per_h0, element_size, width, K0, echo=None):
-    """One 2D case of STUDY_2D (e0 = 0.6 or stratified, d50 = 1 mm, p0 = 100 kPa)."""
+    """One 2D case of STUDY_2D (e0 = 0.6 or stratified, d50 = 1 mm, p0 = 100 kPa), with
+    ``grid``: the final strip for the contour plots (`strip_grid`; rank 0, None
+    elsewhere)."""
     base, e0 = STUDY_2D[name]
     scene = ShearStrip(thesis_law(1e-3), e0, 100e3, b=width, h0=H0,
                        element_size=element_size, K0=K0, base=base)
-    return dict(e0=0.6, d50=1e-3, p0=100e3, **run_scene(scene, end, steps_per_h0, echo))
+    r = run_scene(scene, end, steps_per_h0, echo)
+    return dict(e0=0.6, d50=1e-3, p0=100e3, grid=strip_grid(scene, r["history"]), **r)
+
+
+def strip_grid(scene, history):
+    """The current strip of ``scene`` (a `ShearStrip`) as a pyvista grid on rank 0 (None
+    elsewhere; collective) with the cell means of e and of the deviatoric strain rate of
+    the last increment per unit u1B, ddev_rate (1/m; NaN before the first increment)."""
+    P = scene.problem
+    u1B = history["u1B"]
+    if P.last_increment is None or u1B.size < 2:
+        rate = np.full(P.e_n.shape[0], np.nan)
+    else:
+        rate = strain_rate_measures(P.last_increment, u1B[-1] - u1B[-2])[1]
+    return problem_grid(P, {"e": P.e_n, "ddev_rate": rate})
 
 
 def main(argv=None):
@@ -172,6 +193,8 @@ def main(argv=None):
         _summary(out, results, end, steps, args)
         _figures(out, results)
         _strip_figures(out, results)
+        for key, r in results.items():
+            layer_profiles(out / f"profiles_{_name(key)}.png", r["profile"], _name(key))
         print((out / "summary.md").read_text())
     return results
 
@@ -360,9 +383,10 @@ def _figures(out, results):
 
 
 def _strip_figures(out, results):
-    """Figs. 3.10-3.13 of the 2D cases: deformed strip with the void ratio at the Gauss
-    points (current coordinates: the base has moved by u1B), x1-averaged u1/h0 and omega,
-    phi_m against u1B, the stratified layer next to the homogeneous one."""
+    """Figs. 3.10-3.13 of the 2D cases: contour plots of the void ratio and of the
+    deviatoric strain rate on the deformed strip (current coordinates: the base has moved
+    by u1B), x1-averaged u1/h0 and omega, phi_m against u1B, the stratified layer next to
+    the homogeneous one."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -371,20 +395,14 @@ def _strip_figures(out, results):
     keys = [k for k in results if isinstance(k, str)]
     if not keys:
         return
-    fig, ax = plt.subplots(len(keys), 1, figsize=(9, 3.2 * len(keys)), squeeze=False)
-    for a, k in zip(ax[:, 0], keys):
-        scene = results[k]["scene"]
-        xq, e, _ = scene.fields()
-        sc = a.scatter(xq[:, 0] * 1e3, xq[:, 1] * 1e3, c=e, s=2, cmap="viridis",
-                       vmin=0.6, vmax=max(0.8, float(e.max())))
-        a.set(xlabel="x1 (mm, current)", ylabel="x2 (mm)", aspect="equal",
-              title=f"{k}, u1B/h0 = {results[k]['history']['u1B'][-1] / H0:.2f}")
-        fig.colorbar(sc, ax=a, label="void ratio e", shrink=0.8)
-    fig.suptitle("Fig. 3.10: deformed strip, void ratio at the Gauss points "
-                 "(lightest: e ~ e_c = 0.76 in the thesis)")
-    fig.tight_layout()
-    fig.savefig(out / "fig3_10_strip_void_ratio.png", dpi=130)
-    plt.close(fig)
+    for field, what in (("e", "void ratio (lightest: e ~ e_c = 0.76 in the thesis)"),
+                        ("ddev_rate", "deviatoric strain rate per unit u1B")):
+        frames = [(results[k]["grid"], f"{k}, u1B/h0 = "
+                                       f"{results[k]['history']['u1B'][-1] / H0:.2f}")
+                  for k in keys]
+        contour_figure(out / f"fig3_10_strip_{'void_ratio' if field == 'e' else 'rate'}.png",
+                       frames, field, f"Deformed strip: {what} (cf. thesis Fig. 3.10)",
+                       width=900, panel_height=300)
 
     fig, ax = plt.subplots(1, 4, figsize=(18, 4.5))
     for k in keys:
@@ -415,6 +433,49 @@ def _strip_figures(out, results):
     fig.tight_layout()
     fig.savefig(out / "fig3_11_13_strip_profiles.png", dpi=130)
     plt.close(fig)
+
+
+#: profile panels: axis label -> (function of a `Profile` giving (values (n, k), heights
+#: in m), the names of the k curves)
+PROFILE_PANELS = {
+    "u1 / h0": (lambda p: (p.u1 / H0, p.x2_u), ()),
+    "omega_3^c (rad)": (lambda p: (p.omega, p.x2_w), ()),
+    "void ratio": (lambda p: (np.column_stack([p.e, p.e_c]), p.x2_q),
+                   ("e", "e_c (Eq. 2.41)")),
+    "|d12 + d21| per u1B (1/m)": (lambda p: (p.rate, p.x2_q), ()),
+    "normal stress (kPa)": (lambda p: (p.S[:, :2] / 1e3, p.x2_q), ("sigma11", "sigma22")),
+    "shear stress (kPa)": (lambda p: (p.S[:, 3:5] / 1e3, p.x2_q), ("sigma12", "sigma21")),
+    "mu32 (Pa m)": (lambda p: (p.S[:, 6], p.x2_q), ()),
+}
+
+
+def layer_profiles(path, profile, name):
+    """The state across the layer (a `shear_layer.Profile`, x1 means for the strip):
+    each panel of PROFILE_PANELS against x2 (mm), titled by the case ``name`` and u1B."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PROFILE_PANELS), figsize=(2.6 * len(PROFILE_PANELS), 4.2),
+                             sharey=True)
+    for ax, (label, (get, names)) in zip(axes, PROFILE_PANELS.items()):
+        values, x2 = get(profile)
+        lines = ax.plot(values, x2 * 1e3, lw=1.2)
+        for line, curve in zip(lines, names):
+            line.set_label(curve)
+        if names:
+            ax.legend(fontsize=7)
+        ax.set_xlabel(label, fontsize=8)
+        ax.locator_params(axis="x", nbins=3)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("x2 (mm)")
+    fig.suptitle(f"{name}: state across the layer at u1B/h0 = {profile.u1B / H0:.2f} "
+                 "(cf. thesis Figs. 3.5, 3.11)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
 
 
 def _label(k, tag):

@@ -238,14 +238,6 @@ class ShearStrip(ShearLayer):
         return Profile(self.u1B, self.height, x_u, u[:, 0], u[:, 1], x_w, w, x_q, vals[:, 0],
                        S, vals[:, 8], self._e_c(S))
 
-    def fields(self):
-        """Current (x1, x2) of all quadrature points (n, 2; m), their void ratio and shear
-        strain rate of the last increment (1/m), gathered on every rank (figures)."""
-        P = self.problem
-        xq = P.rule.evaluate(self._xq_expr)
-        g = [np.concatenate(self.comm.allgather(a)) for a in (xq, P.e_n, self._rate)]
-        return tuple(g)
-
     def base_phi_m(self):
         """(x1 on the initial mesh (m), phi_m = arctan(sigma12/sigma22) in degrees) at the
         lowest row of Gauss points, sorted by x1: the fluctuation along the interface of
