@@ -22,9 +22,9 @@ FLAT_HALF_WIDTH = 0.18
 #: sections 0-0 ... 4-4 equally spaced from the middle (0-0) to the side (4-4) over the
 #: flat half width; the thesis draws 0-0, 1-1 and 4-4. Name -> X1 (m) of the material line
 SECTIONS = {f"{k}-{k}": k * FLAT_HALF_WIDTH / 4 for k in (0, 1, 4)}
-#: tracked elements: name -> (X1, X2) (m). EL.A, EL.B, EL.C at mid-height of 1-1, 0-0
+#: tracked elements: name -> (X1, X2) (m). EL.A, EL.B, EL.C at mid-height of 0-0, 1-1
 #: and 4-4; EL.D, EL.E near the bottom and the top of 1-1
-TRACKED_POINTS = {"EL.A": (SECTIONS["1-1"], 0.05), "EL.B": (0.0, 0.05),
+TRACKED_POINTS = {"EL.A": (0.0, 0.05), "EL.B": (SECTIONS["1-1"], 0.05),
                   "EL.C": (SECTIONS["4-4"], 0.05), "EL.D": (SECTIONS["1-1"], 0.01),
                   "EL.E": (SECTIONS["1-1"], 0.09)}
 #: bag points at the top ends of the sections 0-0, 3-3 and 4-4: name -> (X1, X2) (m)
@@ -52,7 +52,7 @@ THESIS_FIGURES = {
     "interlocked": dict(bag="4.27", pv_volume="4.29", distribution="4.28", points="4.37",
                         bag_points="4.27(b)", contours="4.34-4.36"),
 }
-#: line styles of the states, as the thesis: solid, long dashed, short dashed, ...
+#: line styles of the states, as the thesis: solid, long dashed, short dashed, then more
 STYLES = ("-", (0, (8, 3)), (0, (3, 2)), "-.", ":")
 
 

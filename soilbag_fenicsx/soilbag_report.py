@@ -460,35 +460,49 @@ def _figures(out, hist, sm, interface, sigma_limit):
     plt.close(fig)
 
 
+#: frame labels of the profiles: the thesis draws them at u2 = 0.2, 0.5 cm and where
+#: sigma_bag reaches sigma_limit (1.9 cm frictionless, 1.4 cm interlocked)
+PROFILE_STATES = ("u2 = 0.2 cm", "u2 = 0.5 cm", "sigma_limit")
+
+
 def field_pictures(out, interface):
     """Figures from the field frames of the run in ``out`` (none without fields.pvd),
     titled by the run's ``interface``: contour plots fields_<field>.png
     (`pictures.contour_figure`) of every field of `pictures.FIELDS`, one panel per frame at
-    the thesis u2 states (FIELD_STATES) the run reached, or of its last frame if it
-    reached none; deformed_e.png, the void ratio of the last frame; the profiles along the
-    sections at the same frames (`soilbag_figures.profile_figures`); point_histories.png
-    at the tracked elements over all frames. Returns the paths written."""
+    the thesis u2 states (FIELD_STATES) the run reached; deformed_e.png, the void ratio
+    of the last frame; the profiles along the sections
+    (`soilbag_figures.profile_figures`) at the frames of PROFILE_STATES;
+    point_histories.png at the tracked elements over all frames. A run that reached
+    none of the states is drawn at its last frame. Returns the paths written."""
     from . import pictures, soilbag_figures
     from .results import PVD, FieldSeries
 
     if not (Path(out) / PVD).is_file():
         return []
     series = FieldSeries(out)
-    chosen = [i for i in (series.labelled(f"u2 = {u * 100:.1f} cm") for u in FIELD_STATES)
-              if i is not None] or [len(series) - 1]
-    grids = {i: series.mesh(i) for i in {*chosen, len(series) - 1}}
+    last = len(series) - 1
+
+    def frames(labels):
+        found = [series.labelled(label) for label in labels]
+        return sorted({i for i in found if i is not None}) or [last]
+
+    contours = frames(f"u2 = {u * 100:.1f} cm" for u in FIELD_STATES)
+    profiles = frames(PROFILE_STATES)
+    grids = {i: series.mesh(i) for i in {*contours, *profiles, last}}
 
     def panel(i):
-        return grids[i], f"u2 = {series.frames[i].u2 * 100:.2f} cm"
+        frame = series.frames[i]
+        limit = " (sigma_limit)" if "sigma_limit" in frame.labels else ""
+        return grids[i], f"u2 = {frame.u2 * 100:.2f} cm{limit}"
 
     figure = THESIS_FIGURES[interface]["contours"]
-    paths = [pictures.contour_figure(out / f"fields_{field}.png", [panel(i) for i in chosen],
+    paths = [pictures.contour_figure(out / f"fields_{field}.png", [panel(i) for i in contours],
                                      field, title(interface, pictures.FIELDS[field][0],
                                                   figure))
              for field in pictures.FIELDS]
-    paths.append(pictures.contour_figure(out / "deformed_e.png", [panel(len(series) - 1)],
-                                         "e", title(interface, "void ratio", figure)))
-    paths += soilbag_figures.profile_figures(out, [panel(i) for i in chosen], interface)
+    paths.append(pictures.contour_figure(out / "deformed_e.png", [panel(last)], "e",
+                                         title(interface, "void ratio", figure)))
+    paths += soilbag_figures.profile_figures(out, [panel(i) for i in profiles], interface)
     paths.append(soilbag_figures.point_histories(out / "point_histories.png", series,
                                                  interface))
     return paths
