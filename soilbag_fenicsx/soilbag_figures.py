@@ -137,7 +137,7 @@ def bag_distribution(path, states, sigma_limit, H0, interface):
     frictionless bag, sigma_bag (Pa): array or the uniform value), sigma_limit (Pa)
     dashed, the angles of BAG_POINTS dotted."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 4.2))
+    fig, ax = plt.subplots(figsize=(8, 4.8))
     for (label, x, sigma), style in zip(states, STYLES):
         if x is None:
             ax.plot([-180, 180], [sigma / 1e6] * 2, color="k", ls=style,
@@ -155,7 +155,7 @@ def bag_distribution(path, states, sigma_limit, H0, interface):
     ax.set_title(title(interface, "bag stress along the circumference",
                        THESIS_FIGURES[interface]["distribution"]), fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3)
     fig.tight_layout()
     return _save(fig, path)
 

@@ -209,10 +209,10 @@ def bag_states(hist, rows, sigma_limit):
     first row (one curve "uniform" for a bag of uniform tension)."""
     from .soilbag_figures import BAG_POINTS
 
+    by_u2 = {st.u2: st.sigma_bag_max for st in hist}
     if rows[0][1] is None:
         u2 = np.array([st.u2 for st in hist])
         sigma = np.array([st.sigma_bag for st in hist])
-        sig_max = np.array([st.sigma_bag_max for st in hist])
         points = {"uniform": sigma}
         values = [(None, s) for s in sigma]
     else:
@@ -221,8 +221,8 @@ def bag_states(hist, rows, sigma_limit):
         near = {name: int(np.argmin(np.linalg.norm(x0 - X, axis=1)))
                 for name, X in BAG_POINTS.items()}
         points = {name: np.array([r[2][i] for r in rows]) for name, i in near.items()}
-        sig_max = np.array([r[2].max() for r in rows])
         values = [(r[1], r[2]) for r in rows]
+    sig_max = np.array([by_u2[u] for u in u2])
     chosen = {}
     for u in FIELD_STATES:
         i = np.flatnonzero(u2 >= u * (1 - 1e-9))

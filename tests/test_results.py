@@ -252,8 +252,9 @@ def test_bag_states_at_the_thesis_states_limit_and_end():
     assert [s[1] for s in states] == [None] * 4 and states[2][2] == 70e6
     np.testing.assert_array_equal(points["uniform"], [0.0, 1e6, 2e6, 70e6, 70e6])
     # a bag with a distribution: the cells nearest to Bag.0 (0, 10 cm), Bag.3, Bag.4
+    # (the limit is that of the history's sigma_bag_max, not of the rows' largest value)
     x = np.array([[0.0, 0.1], [0.135, 0.1], [0.18, 0.1], [0.2, 0.05]])
-    rows = [(u, x + 0.001 * k, np.array([1.0, 2.0, 3.0, 4.0]) * 1e6 * (k + 1))
+    rows = [(u, x + 0.001 * k, np.array([1.0, 2.0, 3.0, 80.0]) * 1e6 * (k + 1))
             for k, u in enumerate(u2[:3])]
     states, (u, points) = bag_states(hist, rows, 70e6)
     assert [s[0] for s in states] == ["u2 = 0.21 cm", "u2 = 0.60 cm"]   # the end is 0.6 cm
