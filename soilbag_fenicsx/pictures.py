@@ -47,7 +47,7 @@ def draw(plotter, grid, field, text, clim=None, size=None):
     plotter.add_mesh(surface(grid, field), scalars=field, cmap="viridis", clim=clim,
                      nan_color="lightgrey",
                      scalar_bar_args=dict(title=label + " " * len(plotter.scalar_bars),
-                                          vertical=True, position_x=0.86, position_y=0.1,
+                                          vertical=True, position_x=0.8, position_y=0.1,
                                           width=0.04, height=0.8, color="black",
                                           title_font_size=12, label_font_size=11,
                                           fmt="%.3g"))
@@ -55,7 +55,7 @@ def draw(plotter, grid, field, text, clim=None, size=None):
     x0, x1, y0, y1 = (v * 100 for v in grid.bounds[:4])
     width, height = size or (plotter.window_size[0] / plotter.shape[1],
                              plotter.window_size[1] / plotter.shape[0])
-    room = 0.8    # of the subplot's width, left of the colour bar
+    room = 0.74   # of the subplot's width, left of the colour bar
     cx, cy = x0 + (x1 - x0) / (2 * room), (y0 + y1) / 2
     cam = plotter.camera
     cam.focal_point, cam.position, cam.up = (cx, cy, 0.0), (cx, cy, 1.0), (0.0, 1.0, 0.0)

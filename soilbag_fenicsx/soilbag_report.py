@@ -237,10 +237,15 @@ def bag_states(hist, rows, sigma_limit):
 
 
 def _bag_figures(out, hist, rows, sigma_limit, H0, interface):
-    """bag_stress_along_circumference.png and bag_stress_at_points.png (`bag_states`)."""
+    """bag_stress_along_circumference.png, bag_stress_at_points.png and its data
+    bag_stress_at_points.csv (u2 in m, sigma_bag in Pa; `bag_states`)."""
     from . import soilbag_figures
 
     states, (u2, points) = bag_states(hist, rows, sigma_limit)
+    with (out / "bag_stress_at_points.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["u2", *points])
+        w.writerows(zip(u2, *points.values()))
     soilbag_figures.bag_distribution(out / "bag_stress_along_circumference.png", states,
                                      sigma_limit, H0, interface)
     soilbag_figures.bag_point_histories(out / "bag_stress_at_points.png", u2, points,

@@ -51,6 +51,10 @@ def test_report_draws_the_contour_plots_profiles_and_histories(run):
     from soilbag_fenicsx.pictures import FIELDS
     from soilbag_fenicsx.soilbag_figures import PROFILE_GROUPS
 
+    bag = read_history(run / "bag_stress_at_points.csv")       # the uniform bag: its history
+    hist = read_history(run / "history.csv")
+    np.testing.assert_array_equal(bag["u2"], hist["u2"])
+    np.testing.assert_array_equal(bag["uniform"], hist["sigma_bag"])
     for name in ([f"fields_{f}.png" for f in FIELDS] + ["deformed_e.png", "point_histories.png",
                                                         "bag_stress_along_circumference.png",
                                                         "bag_stress_at_points.png"]
