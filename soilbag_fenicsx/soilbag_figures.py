@@ -45,20 +45,25 @@ PROFILE_GROUPS = {
                             {"s12": ("sigma12 (kPa)", 1e-3), "s21": ("sigma21 (kPa)", 1e-3),
                              "m31": ("mu31 (Pa m)", 1.0), "m32": ("mu32 (Pa m)", 1.0)}),
 }
-#: thesis figures of the other pictures, by interface
+#: thesis figures of the other pictures, by interface; "fields": of the contour plots
+#: (a field without a thesis figure has none), "deformed": of the deformed section
 THESIS_FIGURES = {
     "frictionless": dict(bag="4.14", pv_volume="4.15", distribution="4.13", points="4.24",
-                         bag_points="4.14(b)", contours="4.20-4.23"),
+                         bag_points="4.14(b)", deformed="4.20",
+                         fields={"e": "4.21", "dvol_rate": "4.22", "ddev_rate": "4.23"}),
     "interlocked": dict(bag="4.27", pv_volume="4.29", distribution="4.28", points="4.37",
-                        bag_points="4.27(b)", contours="4.34-4.36"),
+                        bag_points="4.27(b)", deformed="4.34",
+                        fields={"e": "4.35", "ddev_rate": "4.36"}),
 }
 #: line styles of the states, as the thesis: solid, long dashed, short dashed, then more
 STYLES = ("-", (0, (8, 3)), (0, (3, 2)), "-.", ":")
 
 
-def title(interface: str, what: str, figure: str) -> str:
-    """Figure title: the run's interface, what is drawn and the thesis figure."""
-    return f"{interface.capitalize()} soilbag: {what} (cf. thesis Fig. {figure})"
+def title(interface: str, what: str, figure: str | None) -> str:
+    """Figure title: the run's interface, what is drawn and the thesis figure (None:
+    none)."""
+    cf = "" if figure is None else f" (cf. thesis Fig. {figure})"
+    return f"{interface.capitalize()} soilbag: {what}{cf}"
 
 
 def _plt():

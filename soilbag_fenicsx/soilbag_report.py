@@ -1,12 +1,12 @@
 """Run a soilbag scene to its end and write its results folder (shared by the demos
-and the command line): history.csv and log.csv, the figures (cf. thesis Figs. 4.13-4.16,
-4.28) with the analytical models, the contour plots of the field frames
-(`field_pictures`), the shear bands measured
+and the command line): history.csv and log.csv, the figures of the history against the
+analytical models, the figures of the field frames (`field_pictures`) and of the bag
+stress (`BagRecord`; both drawn by `soilbag_fenicsx.soilbag_figures`, at the thesis
+positions and titled by the run's interface), the shear bands measured
 (`soilbag_fenicsx.shear_bands`) on the deviatoric strain rate of the last increment at the
 thesis states u2 = 0.2, 0.5 and 1.9 cm, where sigma_bag first reaches sigma_limit and at
 the end of the run, and summary.txt (u2 at sigma_limit against the thesis FE value of the
-run's interface).
-"""
+run's interface)."""
 
 from __future__ import annotations
 
@@ -500,13 +500,14 @@ def field_pictures(out, interface):
         limit = " (sigma_limit)" if "sigma_limit" in frame.labels else ""
         return grids[i], f"u2 = {frame.u2 * 100:.2f} cm{limit}"
 
-    figure = THESIS_FIGURES[interface]["contours"]
+    figures = THESIS_FIGURES[interface]
     paths = [pictures.contour_figure(out / f"fields_{field}.png", [panel(i) for i in contours],
                                      field, title(interface, pictures.FIELDS[field][0],
-                                                  figure))
+                                                  figures["fields"].get(field)))
              for field in pictures.FIELDS]
     paths.append(pictures.contour_figure(out / "deformed_e.png", [panel(last)], "e",
-                                         title(interface, "void ratio", figure)))
+                                         title(interface, "void ratio on the deformed section",
+                                               figures["deformed"])))
     paths += soilbag_figures.profile_figures(out, [panel(i) for i in profiles], interface)
     paths.append(soilbag_figures.point_histories(out / "point_histories.png", series,
                                                  interface))

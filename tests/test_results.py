@@ -211,16 +211,18 @@ def test_field_figure_titles_follow_the_interface(run, monkeypatch, interface):
     expected = {f"profiles_{stem}.png": fig[interface]
                 for stem, (fig, _) in soilbag_figures.PROFILE_GROUPS.items()}
     figures = soilbag_figures.THESIS_FIGURES[interface]
-    expected.update({f"fields_{f}.png": figures["contours"] for f in pictures.FIELDS})
-    expected.update({"deformed_e.png": figures["contours"],
+    expected.update({f"fields_{f}.png": figures["fields"].get(f) for f in pictures.FIELDS})
+    expected.update({"deformed_e.png": figures["deformed"],
                      "point_histories.png": figures["points"],
                      "bag_stress_along_circumference.png": figures["distribution"],
                      "bag_stress_at_points.png": figures["bag_points"]})
     assert set(titles) == set(expected)
     other = ({"frictionless", "interlocked"} - {interface}).pop()
+    assert expected["fields_e.png"] == {"frictionless": "4.21", "interlocked": "4.35"}[interface]
     for name, text in titles.items():
         assert text.startswith(f"{interface.capitalize()} soilbag: "), name
-        assert text.endswith(f"(cf. thesis Fig. {expected[name]})"), name
+        assert (text.endswith(f"(cf. thesis Fig. {expected[name]})") if expected[name]
+                else "thesis" not in text), name
         assert other not in text.lower(), name
 
 
