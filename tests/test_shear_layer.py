@@ -419,7 +419,8 @@ def test_demo_quick_writes_tables_and_figures(tmp_path):
     name = demo.case_name(0.6, 1e-3, 100e3)
     for f in ("summary.csv", "summary.md", f"history_{name}.csv", f"profile_{name}.csv",
               "fig3_5_profiles_e0_d50.png", "fig3_6_phi_m_e0_d50.png",
-              "fig3_7_profiles_p0.png", "fig3_8_sigma12_phi_m_p0.png", "fig3_4_void_ratio.png"):
+              "fig3_7_profiles_p0.png", "fig3_8_sigma12_phi_m_p0.png", "fig3_4_void_ratio.png",
+              f"profiles_{name}.png"):
         assert (tmp_path / f).stat().st_size > 0, f
     r = results[(0.6, 1e-3, 100e3)]
     assert r["stop"].startswith("reached")
