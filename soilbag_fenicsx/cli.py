@@ -601,6 +601,7 @@ def cmd_report(args) -> int:
 def cmd_plot(args) -> int:
     from soilbag_fenicsx import pictures
     from soilbag_fenicsx.results import PVD, FieldSeries
+    from soilbag_fenicsx.soilbag_figures import THESIS_FIGURES, title
 
     directory = _run_directory(args.dir)
     if not (directory / PVD).is_file():
@@ -612,7 +613,8 @@ def cmd_plot(args) -> int:
         if (directory / "scene.toml").is_file() else load_scene(None)["bag"]["interface"]
     out = args.out or directory / f"plot_{args.field}_u2_{u2 * 100:.2f}cm.png"
     pictures.contour_figure(out, [(series.mesh(i), f"u2 = {u2 * 100:.2f} cm")], args.field,
-                            f"{interface.capitalize()} soilbag")
+                            title(interface, pictures.FIELDS[args.field][0],
+                                  THESIS_FIGURES[interface]["fields"].get(args.field)))
     print(f"wrote {out} (frame {i + 1} of {len(series)}: u2 = {u2 * 100:.3f} cm, nearest to "
           f"{args.at * 100:.3f} cm)")
     return OK
