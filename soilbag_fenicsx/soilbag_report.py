@@ -206,7 +206,7 @@ def bag_states(hist, rows, sigma_limit):
     or beyond each u2 of FIELD_STATES, where the largest bag stress first reaches
     sigma_limit (Pa) and at the end, in the order of u2; and the histories at the bag
     points, (u2 (m), {name: sigma_bag (Pa)}): the bag cells nearest to BAG_POINTS in the
-    first row (one curve "uniform" for a bag of uniform tension)."""
+    first row (the start of the run; on a restart, the restart state) (one curve "uniform" for a bag of uniform tension)."""
     from .soilbag_figures import BAG_POINTS
 
     by_u2 = {st.u2: st.sigma_bag_max for st in hist}
