@@ -23,9 +23,9 @@ STYLE = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0
 
 def _inline(text: str) -> str:
     """Escaped text with inline code and links."""
-    out = html.escape(text, quote=False)
+    out = html.escape(text)
     out = _CODE.sub(r"<code>\1</code>", out)
-    return _LINK.sub(lambda m: f'<a href="{html.escape(m[2])}">{m[1]}</a>', out)
+    return _LINK.sub(r'<a href="\2">\1</a>', out)
 
 
 def _image(alt: str, name: str, directory: Path) -> str:
