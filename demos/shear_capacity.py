@@ -58,6 +58,9 @@ def run_case(out: Path, scene: dict) -> dict:
     with (out / "history.csv").open(newline="") as f:
         hist = list(csv.DictReader(f))
     cap = capacity(hist, scene["bag"]["sigma_limit"])
+    if cap is None:
+        raise RuntimeError(f"{out}: the run stopped before its shear stage (see "
+                           f"{out / 'console.log'})")
     return dict(F_v_target=scene["loading"]["stages"][0]["F_v"], F_v=cap.F_v, F_h=cap.F_h,
                 ratio=cap.ratio, u1=cap.u1, mode=cap.mode, u1_end=float(hist[-1]["u1"]))
 

@@ -487,11 +487,17 @@ def _figures(out, hist, sm, interface, sigma_limit):
 PROFILE_STATES = ("u2 = 0.2 cm", "u2 = 0.5 cm", "sigma_limit")
 
 
+def _shear_label(labels) -> str:
+    """The "u1 = ... cm" label of a field frame of a shear stage ("" for none)."""
+    return next((label for label in labels if label.startswith("u1 = ")), "")
+
+
 def field_pictures(out, interface):
     """Figures from the field frames of the run in ``out`` (none without fields.pvd),
     titled by the run's ``interface``: contour plots fields_<field>.png
     (`pictures.contour_figure`) of every field of `pictures.FIELDS`, one panel per frame at
-    the thesis u2 states (FIELD_STATES) the run reached; deformed_e.png, the void ratio
+    the thesis u2 states (FIELD_STATES) the run reached (a run sheared on top: at the
+    first, middle and last frame of the shear); deformed_e.png, the void ratio
     of the last frame; the profiles along the sections
     (`soilbag_figures.profile_figures`) at the frames of PROFILE_STATES;
     point_histories.png at the tracked elements over all frames. A run that reached
@@ -509,15 +515,22 @@ def field_pictures(out, interface):
         return sorted({i for i in found if i is not None}) or [last]
 
     contours = frames(f"u2 = {u * 100:.1f} cm" for u in FIELD_STATES)
+    sheared = [i for i, f in enumerate(series.frames) if _shear_label(f.labels)]
+    if sheared:
+        # a shear load on top: the first, the middle and the last frame of the shear
+        contours = sorted({sheared[0], sheared[len(sheared) // 2], sheared[-1]})
     profiles = frames(PROFILE_STATES)
     grids = {i: series.mesh(i) for i in {*contours, *profiles, last}}
 
     def panel(i):
         frame = series.frames[i]
         limit = " (sigma_limit)" if "sigma_limit" in frame.labels else ""
-        return grids[i], f"u2 = {frame.u2 * 100:.2f} cm{limit}"
+        shear = _shear_label(frame.labels)
+        return grids[i], f"u2 = {frame.u2 * 100:.2f} cm{limit}" + (f", {shear}" if shear
+                                                                    else "")
 
-    figures = THESIS_FIGURES[interface]
+    # the thesis has no pictures of a soilbag sheared on top
+    figures = {"fields": {}, "deformed": None} if sheared else THESIS_FIGURES[interface]
     paths = [pictures.contour_figure(out / f"fields_{field}.png", [panel(i) for i in contours],
                                      field, title(interface, pictures.FIELDS[field][0],
                                                   figures["fields"].get(field)))

@@ -119,3 +119,15 @@ def test_a_stage_that_moves_nothing_is_refused():
 def test_platen_options_are_checked():
     with pytest.raises(ValueError, match="need contact='penalty'"):
         RigidPlatens(None, [], None, 0.1, contact="vi", friction="rough")
+
+
+def test_rough_platens_do_not_slip():
+    """Regression: the rest state stored the rough platens' stick anchors at 0 instead of
+    at the points' own x1, so the flats started with a friction stress k x1 and the
+    equilibration failed."""
+    hist = _run("rough", u1=0.002)
+    sheared = [st for st in hist if st.stage == 1]
+    assert all(st.sliding_top == 0.0 and st.sliding_bottom == 0.0 for st in hist)
+    F_h = [st.F_h for st in sheared]
+    assert all(b > a for a, b in zip(F_h, F_h[1:]))     # stiffening, no slip
+    assert sheared[-1].F_h_bottom == pytest.approx(-sheared[-1].F_h, rel=1e-4)

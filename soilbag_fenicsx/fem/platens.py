@@ -171,7 +171,11 @@ class RigidPlatens(Coupling):
                 (self.anchor_top, fem.Expression(s_top - self._tau_top / self._kt, points)),
                 (self.anchor_bottom,
                  fem.Expression(s_bottom - self._tau_bottom / self._kt, points))]
-            self._update_anchors()       # at rest, out of contact: a = s, no friction
+            # at rest no friction is stored: a = s (with du = 0)
+            for anchor, s_rest in ((self.anchor_top, x[0] - self._U1),
+                                   (self.anchor_bottom, x[0])):
+                anchor.interpolate(fem.Expression(s_rest, points))
+                anchor.x.scatter_forward()
         self._force_forms = None
 
     def _friction(self, s, anchor, p, gap):

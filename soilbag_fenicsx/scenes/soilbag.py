@@ -348,6 +348,7 @@ class Soilbag:
             stepper = resume
             self._stage_start = self._position_before(stepper.stage)
         last = []     # u2, increment and d_lambda of the last committed increment
+        frame_u1 = [""]  # its "u1 = ..." frame label in a shear stage
         n_stages = len(program.stages)
 
         def begin(index):
@@ -375,9 +376,10 @@ class Soilbag:
             if fields:
                 # frames are labelled by the platen's u2 (the load parameter is the travel)
                 last[:] = [st.u2, len(self.history) - 1, log.rows[-1]["d_lambda"]]
+                frame_u1[0] = f"u1 = {st.u1 * 100:.2f} cm" if st.u1 != 0.0 else ""
                 label = self._frame_label(fields_every, fields_at)
-                if label is not None and st.u1 != 0.0:
-                    label = ", ".join(filter(None, [f"u1 = {st.u1 * 100:.2f} cm", label]))
+                if label is not None:
+                    label = ", ".join(filter(None, [frame_u1[0], label]))
                 if label is not None:
                     written[last[1]] = label
                     fields.write(*last, label)
@@ -400,7 +402,8 @@ class Soilbag:
 
         def final_frame():
             if fields and last:
-                fields.write(*last, ", ".join(filter(None, [written.get(last[1]), "final"])))
+                labels = [written.get(last[1], frame_u1[0]), "final"]
+                fields.write(*last, ", ".join(filter(None, labels)))
 
         try:
             try:
