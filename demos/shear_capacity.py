@@ -12,7 +12,9 @@ through the fill.
 Outputs in ``--out`` (default results/shear_capacity): one `soilbag run` folder per case
 (history, fields, pictures of e and of the deviatoric strain rate, summary), and
 capacity.csv, capacity_envelope.png (peak F_h against F_v, with the sliding bounds) and
-Fh_u1.png (the F_h-u1 curves of all cases).
+Fh_u1.png (the F_h-u1 curves of all cases). A run that stops before its u1 (the step
+below the minimum) gives its peak so far, marked as stopped; a case whose folder has a
+summary.txt is read, not run again.
 
 Run:  python demos/shear_capacity.py [--h 0.01] [--fv 25e3 50e3 100e3 200e3]
                                      [--u1 0.03] [--angle 30] [--out DIR]
@@ -61,8 +63,10 @@ def run_case(out: Path, scene: dict) -> dict:
     if cap is None:
         raise RuntimeError(f"{out}: the run stopped before its shear stage (see "
                            f"{out / 'console.log'})")
+    run_line = done.read_text().splitlines()[0] if done.is_file() else "run: stopped"
     return dict(F_v_target=scene["loading"]["stages"][0]["F_v"], F_v=cap.F_v, F_h=cap.F_h,
-                ratio=cap.ratio, u1=cap.u1, mode=cap.mode, u1_end=float(hist[-1]["u1"]))
+                ratio=cap.ratio, u1=cap.u1, mode=cap.mode, u1_end=float(hist[-1]["u1"]),
+                completed=run_line.startswith("run: completed"))
 
 
 def figures(out: Path, rows: list[dict], cases: dict, angle: float) -> None:
@@ -81,8 +85,9 @@ def figures(out: Path, rows: list[dict], cases: dict, angle: float) -> None:
         label = f"delta_p = {angle:g} deg" if friction == "coulomb" else "rough platens"
         ax.plot([r["F_v"] / 1e3 for r in sel], [r["F_h"] / 1e3 for r in sel], color + "-",
                 label=label)
-        for r in sel:
-            ax.plot(r["F_v"] / 1e3, r["F_h"] / 1e3, color + marks[r["mode"]], ms=7)
+        for r in sel:     # hollow: the run stopped before its u1 (a peak so far)
+            ax.plot(r["F_v"] / 1e3, r["F_h"] / 1e3, color + marks[r["mode"]], ms=7,
+                    mfc=color if r["completed"] else "none")
     fv = max(r["F_v"] for r in rows) / 1e3
     ax.plot([0, fv], [0, fv * math.tan(math.radians(angle))], "b:", lw=1,
             label=f"F_h = tan({angle:g} deg) F_v")
@@ -137,9 +142,11 @@ def main(argv=None):
             w.writerows(rows)
         figures(args.out, rows, cases, args.angle)
         for r in rows:
+            end = ("reached u1" if r["completed"]
+                   else f"stopped at u1 = {r['u1_end'] * 100:.2f} cm")
             print(f"{r['case']}: F_v = {r['F_v'] / 1e3:.1f} kN/m, peak F_h = "
                   f"{r['F_h'] / 1e3:.2f} kN/m (F_h/F_v = {r['ratio']:.3f}) at u1 = "
-                  f"{r['u1'] * 100:.2f} cm: {r['mode']}")
+                  f"{r['u1'] * 100:.2f} cm: {r['mode']}; {end}")
     return rows
 
 
