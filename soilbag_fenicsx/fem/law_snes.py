@@ -12,7 +12,8 @@ A subclass provides, before `_attach_snes` is called: ``mesh``, ``law``, ``rule`
 Functions), ``_kin_expr`` (the [dE, dW] Expression), ``dw`` (increment Function),
 ``u``/``omega`` with ``_u_map``/``_w_map``, ``micropolar``, ``large``, ``bcs`` and the
 methods ``prepare(lam0, dlam)`` and ``_move_mesh()``. Hooks: ``_before_assembly()`` (per
-iterate) and ``_before_solve(lam0, dlam)`` (per increment).
+iterate), ``_after_residual(x, b)`` and ``_after_jacobian(A)`` (per assembly) and
+``_before_solve(lam0, dlam)`` (per increment).
 """
 
 from __future__ import annotations
@@ -305,6 +306,13 @@ class QuadratureLawProblem:
     def _before_solve(self, lam0, dlam):
         """Hook per increment, just before SNES starts (e.g. VI bounds)."""
 
+    def _after_residual(self, x, b):
+        """Hook per residual, after its assembly at the iterate x (e.g. the active set of
+        the bounds)."""
+
+    def _after_jacobian(self, A):
+        """Hook per Jacobian, after its assembly (e.g. the rows of the active bounds)."""
+
     def _jacobian_expected(self, snes) -> bool:
         """Whether SNES will ask for the Jacobian at the iterate whose residual is about to
         be evaluated: not at its last iteration, and not if the residual norm extrapolated
@@ -333,6 +341,7 @@ class QuadratureLawProblem:
         self._before_assembly()
         t0 = time.perf_counter()
         assemble_residual(snes, x, b, **ctx)
+        self._after_residual(x, b)
         self.timers["residual"] += time.perf_counter() - t0
 
     def _evaluated_at(self, x) -> bool:
@@ -352,6 +361,7 @@ class QuadratureLawProblem:
             self._evaluate_law(x, tangent=True)
         t0 = time.perf_counter()
         assemble_jacobian(snes, x, A, P, **ctx)
+        self._after_jacobian(A)
         self.timers["jacobian"] += time.perf_counter() - t0
 
     # ----- one increment -----------------------------------------------------------------

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import ufl
 from dolfinx import fem
 from petsc4py import PETSc
@@ -28,8 +29,27 @@ from petsc4py import PETSc
 from .kinematics import (WEAK_FORM_COMPONENTS, follower_pressure_work,
                          generalized_strain_increment, stress_vector_work)
 from .law_snes import (DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, geometry_degree,
-                       nonlinear_problem)
+                       nonlinear_problem, weak_callback)
 from .quadrature import QuadratureRule, boundary_measure
+
+#: How the VI bounds of `CosseratProblem.bounds` are solved:
+#: "active_set": Newton (newtonls) on the full system, the active bounds as identity rows
+#:     and columns of the one Jacobian matrix (fixed sparsity pattern: MUMPS does its
+#:     symbolic analysis once per run), the step projected onto the bounds; the active set
+#:     and the projection are those of vinewtonrsls, so the iterates are the same;
+#: "vinewtonrsls": PETSc's reduced-space VI solver (a new reduced matrix, and hence a new
+#:     MUMPS analysis, at every Newton iteration);
+#: "vinewtonssls": PETSc's semismooth VI solver (full system, Fischer-Burmeister).
+BOUND_SOLVERS = ("active_set", "vinewtonrsls", "vinewtonssls")
+#: A bound counts as active within this distance (m) if the residual pushes against it:
+#: the default of PETSc's VI solvers (``snes_vi_zero_tolerance``), so that "active_set"
+#: takes the active sets of vinewtonrsls.
+VI_ZERO_TOLERANCE = 1.0e-8
+#: Bounds of this size or larger (m) are no bounds. The PETSc VI solvers get them as
+#: +-PETSc.INFINITY: with a finite 1e300 the Fischer-Burmeister function of vinewtonssls
+#: is not finite.
+UNBOUNDED = 1.0e300
+
 
 @dataclass
 class Pressure:
@@ -50,7 +70,9 @@ class CosseratProblem(QuadratureLawProblem):
               Lagrange degrees of u and omega, and the one quadrature degree
     large     updated Lagrangian with mesh motion (True) or small strain (False)
 
-    ``bounds(lam0, dlam)`` (set after construction) gives the VI bounds of an increment;
+    ``bounds(lam0, dlam)`` (set after construction) gives the VI bounds of an increment,
+    solved as ``bound_solver`` says (one of `BOUND_SOLVERS`; set it before the first
+    increment);
     ``absolute_tolerance()`` the SNES absolute residual tolerance of the next increment
     (e.g. relative to the current load level); None keeps the option value.
     """
@@ -70,6 +92,10 @@ class CosseratProblem(QuadratureLawProblem):
         self.pressures: list[Pressure] = []
         self.couplings = []
         self.bounds = None
+        self.bound_solver = "active_set"
+        self._active_set = False
+        self._bounded = None
+        self._active_rows = None
         self.absolute_tolerance = None
         self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
         self.prefix = prefix
@@ -108,8 +134,13 @@ class CosseratProblem(QuadratureLawProblem):
         unknowns = self.unknowns
         self._dirichlet = [fem.dirichletbc(bc.value, bc.dofs, bc.space) for bc in self.bcs]
         options = dict(self.petsc_options)
-        if self.bounds is not None and options["snes_type"] == "newtonls":
-            options["snes_type"] = "vinewtonrsls"
+        if self.bound_solver not in BOUND_SOLVERS:
+            raise ValueError(f"bound_solver must be one of {BOUND_SOLVERS}, got "
+                             f"{self.bound_solver!r}")
+        active_set = self.bounds is not None and options["snes_type"] == "newtonls"
+        if active_set and self.bound_solver != "active_set":
+            options["snes_type"] = self.bound_solver
+            active_set = False
         if extra_F:
             Fs = [F] + extra_F
             J = [[ufl.derivative(Fi, uj, ufl.TrialFunction(uj.function_space))
@@ -125,6 +156,13 @@ class CosseratProblem(QuadratureLawProblem):
             self._attach_snes(problem, self.dw)
         self._lower = problem.x.duplicate()
         self._upper = problem.x.duplicate()
+        self._bounded = None
+        self._active_set = active_set
+        if active_set:
+            # zeroed rows and columns keep their entries: the pattern, and with it the
+            # MUMPS analysis, stays the same for every active set
+            problem.A.setOption(PETSc.Mat.Option.KEEP_NONZERO_PATTERN, True)
+            problem.solver.setLineSearchPreCheck(weak_callback(self._project_step))
 
     @property
     def w_owned_size(self) -> int:
@@ -156,17 +194,56 @@ class CosseratProblem(QuadratureLawProblem):
             c.prepare(self, lam0, dlam)
 
     def _set_bounds(self, lam0, dlam):
-        """Variable bounds of the VI solver; ``self.bounds(lam0, dlam)`` gives (lower,
-        upper) for the owned W entries, the other blocks stay unbounded."""
-        lo, hi = self.bounds(lam0, dlam)
+        """Variable bounds of an increment; ``self.bounds(lam0, dlam)`` gives (lower,
+        upper) for the owned W entries (m or rad), the other blocks stay unbounded.
+        "active_set": the bounded entries and their bounds are kept and the start of
+        Newton is projected onto them; otherwise they go to the PETSc VI solver."""
+        lo, hi = (np.asarray(b, dtype=float) for b in self.bounds(lam0, dlam))
+        problem = self._snes_problem
+        if self._active_set:
+            idx = np.flatnonzero((lo > -UNBOUNDED) | (hi < UNBOUNDED)).astype(PETSc.IntType)
+            start = problem.x.getOwnershipRange()[0]
+            self._bounded = (idx, lo[idx], hi[idx], idx + start)
+            x = problem.x.getArray()
+            x[idx] = np.clip(x[idx], lo[idx], hi[idx])
+            return
         nw = self.w_owned_size
         big = PETSc.INFINITY
         for vec, part in ((self._lower, lo), (self._upper, hi)):
             arr = vec.getArray()
             arr[:] = -big if vec is self._lower else big
-            arr[:nw] = part
+            arr[:nw] = np.where(np.abs(part) >= UNBOUNDED, np.sign(part) * big, part)
             vec.setArray(arr)
-        self._snes_problem.solver.setVariableBounds(self._lower, self._upper)
+        problem.solver.setVariableBounds(self._lower, self._upper)
+
+    def _project_step(self, x, y):
+        """Line-search pre-check of "active_set": the step y is changed so that the next
+        iterate x - y is projected onto the bounds (as vinewtonrsls projects its)."""
+        idx, lo, hi, _ = self._bounded
+        xa, ya = x.getArray(readonly=True), y.getArray()
+        ya[idx] = xa[idx] - np.clip(xa[idx] - ya[idx], lo, hi)
+
+    def _after_residual(self, x, b):
+        """"active_set": the active bounds of the iterate x, with the rule of vinewtonrsls
+        (at a bound within `VI_ZERO_TOLERANCE` with the residual pushing against it); their
+        residual entries are zeroed, so the Newton step leaves them at the bound and the
+        residual norm is that of the inactive entries (the norm vinewtonrsls tests)."""
+        if not self._active_set or self._bounded is None:
+            return
+        idx, lo, hi, rows = self._bounded
+        xa, f = x.getArray(readonly=True)[idx], b.getArray()
+        fa = f[idx]
+        active = (((xa <= lo + VI_ZERO_TOLERANCE) & (fa > 0.0))
+                  | ((xa >= hi - VI_ZERO_TOLERANCE) & (fa < 0.0)))
+        f[idx[active]] = 0.0
+        self._active_rows = rows[active]
+
+    def _after_jacobian(self, A):
+        """"active_set": the rows and columns of the active bounds become identity rows
+        and columns (entries kept as zeros: same pattern). Zeroing the columns too changes
+        no step (the step is zero there) and leaves MUMPS a clean pivot."""
+        if self._active_set and self._active_rows is not None:
+            A.zeroRowsColumns(self._active_rows, diag=1.0)
 
     def residual_at_solution(self):
         """Owned W entries of the residual at the current solution, assembled without
