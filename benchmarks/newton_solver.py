@@ -20,9 +20,14 @@ PCSetUp + KSPSolve), the law and assembly seconds of the step log, and the resul
 largest tensile contact reaction (N/m). Ratios are against the first variant of the same
 round. The busy cores of the machine besides this process are sampled over each run.
 
+Under ``mpirun -n R`` the scene is distributed and the CPU seconds are those of the
+slowest rank, part by part; the wall time includes the waiting of the ranks for each
+other.
+
 Run: ``NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/newton_solver.py --h 0.005
---variants active_set vinewtonrsls --rounds 2``
-Output: ``--out`` (default results/benchmarks/newton_solver/): runs.csv.
+--variants active_set vinewtonrsls --rounds 2`` (``.venv/bin/mpirun -n 2`` in front for
+2 ranks)
+Output: ``--out`` (default results/benchmarks/newton_solver/): runs_np<R>.csv.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):   # one thread per proc
 sys.path.insert(0, str(Path(__file__).parent))
 import soilbag_fenicsx  # noqa: E402,F401  (MPI before dolfinx)
 from fem_block import cpu_busy_seconds, git_state  # noqa: E402
+from mpi4py import MPI  # noqa: E402
 from petsc4py import PETSc  # noqa: E402
 from soilbag_cases import Case, Result, warm_up  # noqa: E402
 
@@ -116,19 +122,24 @@ def run_variant(variant: str, h: float, u2: float) -> dict:
     if ordering:
         P.petsc_options["mat_mumps_icntl_7"] = int(ordering)
     L_yield = scene.bag.L_free * (1.0 + case.bag.sigma_limit / case.bag.E)
+    comm = scene.comm
     SPLIT.reset()
+    comm.barrier()
     e0, busy0, t0, c0 = _events(), cpu_busy_seconds(), time.perf_counter(), time.process_time()
     _, log = scene.run(u2, case.control)
+    comm.barrier()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     busy = (cpu_busy_seconds() - busy0) / wall
+    # under MPI: the CPU seconds of the slowest rank, part by part
+    cpu, law, assembly, linear = (comm.allreduce(v, op=MPI.MAX) for v in
+                                  (cpu, SPLIT.law, SPLIT.assembly, SPLIT.linear))
     e1 = _events()
     ev = {k: (e1[k]["count"] - e0[k]["count"], e1[k]["time"] - e0[k]["time"]) for k in EVENTS}
     res = Result(case, list(scene.history), log.rows, wall, 0.0, L_yield, 0, "", "")
     rows = log.rows
     return dict(
-        variant=variant, wall=round(wall, 2), cpu=round(cpu, 2),
-        cpu_law=round(SPLIT.law, 2), cpu_assembly=round(SPLIT.assembly, 2),
-        cpu_linear=round(SPLIT.linear, 2),
+        variant=variant, ranks=comm.size, wall=round(wall, 2), cpu=round(cpu, 2),
+        cpu_law=round(law, 2), cpu_assembly=round(assembly, 2), cpu_linear=round(linear, 2),
         linear=round(ev["PCSetUp"][1] + ev["KSPSolve"][1], 2),
         analysis_count=ev["MatLUFactorSym"][0], analysis=round(ev["MatLUFactorSym"][1], 2),
         numeric_count=ev["MatLUFactorNum"][0], numeric=round(ev["MatLUFactorNum"][1], 2),
@@ -138,7 +149,7 @@ def run_variant(variant: str, h: float, u2: float) -> dict:
         F_v_1cm=res.value_at(0.01, "F_v"), F_v_2cm=res.value_at(0.02, "F_v"),
         u2_sigma_limit=res.u2_at_sigma_limit(),
         contact_tension=max(s.contact_tension for s in res.history),
-        other_busy_cores=round(max(busy - 1.0, 0.0), 2))
+        other_busy_cores=round(max(busy - comm.size, 0.0), 2))
 
 
 def main(argv=None):
@@ -149,7 +160,8 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results/benchmarks/newton_solver")
     args = ap.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    if MPI.COMM_WORLD.rank == 0:
+        args.out.mkdir(parents=True, exist_ok=True)
     PETSc.Log.begin()
     SPLIT.install()
     warm_up()
@@ -162,12 +174,14 @@ def main(argv=None):
             for k in ("cpu", "cpu_linear", "cpu_law", "wall", "linear", "numeric"):
                 row[f"{k}_ratio"] = round(row[k] / first[k], 3) if first[k] else math.nan
             rows.append(row)
-            print(", ".join(f"{k} {v}" for k, v in row.items()), flush=True)
-    with open(args.out / "runs.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=[*rows[0], "commit"])
-        w.writeheader()
-        for r in rows:
-            w.writerow(dict(r, commit=git_state()))
+            if MPI.COMM_WORLD.rank == 0:
+                print(", ".join(f"{k} {v}" for k, v in row.items()), flush=True)
+    if MPI.COMM_WORLD.rank == 0:
+        with open(args.out / f"runs_np{MPI.COMM_WORLD.size}.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=[*rows[0], "commit"])
+            w.writeheader()
+            for r in rows:
+                w.writerow(dict(r, commit=git_state()))
     return rows
 
 

@@ -39,11 +39,13 @@ DEFAULT_PETSC_OPTIONS = {
     "pc_type": "lu",
     "pc_factor_mat_solver_type": "mumps",
     "mat_mumps_icntl_14": 200,   # extra MUMPS workspace (VI reduced systems, dense bag rows)
-    # AMD ordering: the VI solver factorizes a new reduced matrix at every Newton iteration,
-    # so the analysis is redone each time, and METIS (MUMPS' automatic choice from about
-    # h = 0.5 cm on) costs 5x AMD in the analysis for the same numeric factorization time:
-    # soilbag h = 0.5 cm, linear solve 0.62x, run 0.85x, identical increments (BENCHMARKS.md);
-    # at h = 1 cm the automatic choice is AMF, as fast as AMD.
+    # AMD ordering. With vinewtonrsls every Newton iteration factorizes a new reduced
+    # matrix, so the analysis is redone each time, and METIS (MUMPS' automatic choice from
+    # about h = 0.5 cm on) costs 5x AMD in it for the same numeric factorization time:
+    # soilbag h = 0.5 cm, linear solve 0.62x with AMD. With the default full-matrix contact
+    # (`problem.BOUND_SOLVERS`) the analysis is done once per run; METIS then gave 0.91-0.95x
+    # the linear solve CPU time of AMD at h = 0.5 cm, within the scatter of the shared
+    # machine (BENCHMARKS.md), so AMD stays.
     "mat_mumps_icntl_7": 0,
 }
 
