@@ -9,6 +9,7 @@ element tests of the material card, meshes and reports; see docs/cli.md.
     soilbag mesh [--kind] [--h] --out FILE.msh  write a gmsh mesh, print statistics
     soilbag report DIR [--against DIR2]         DIR/report.md from a run's files
     soilbag plot DIR --field F --at U2          one contour plot of a run's fields
+    soilbag warmup [SCENE.toml]                 compile kernels and forms once (a tiny run)
 
 Exit codes (EXIT_CODES): 0 the command reached its end; 1 an internal error; 2 bad input
 (one line naming the problem); 3 a run or element test that stopped short (its results
@@ -614,6 +615,41 @@ def cmd_plot(args) -> int:
     return OK
 
 
+#: The tiny run of `soilbag warmup`: element size and platen travel (m). The forms do not
+#: depend on the element size nor the kernels on the state, so 1 mm on a 4 cm mesh
+#: compiles what a run of the same scene compiles.
+WARMUP_H, WARMUP_U2 = 0.04, 1.0e-3
+
+
+def cmd_warmup(args) -> int:
+    """Compile the Numba kernels into their on-disk cache and the FFCx forms and field
+    expressions of a scene (default: the frictionless thesis soilbag) by running it on a
+    4 cm mesh over 1 mm, history and fields written to a temporary folder; a later run of
+    that scene then starts without compiling (README: what the first run costs). Prints
+    the seconds and the two caches as one JSON line."""
+    import tempfile
+
+    import numba
+    from dolfinx import jit
+
+    from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
+
+    if _mpi_size() > 1:     # the caches are per machine: one process fills them
+        raise CliError("warmup runs on one rank (no mpirun)")
+    scene = load_scene(args.scene)
+    scene["geometry"]["h"] = max(scene["geometry"]["h"], WARMUP_H)
+    t0 = time.perf_counter()
+    run = build_soilbag(scene, _comm())
+    with tempfile.TemporaryDirectory(prefix="soilbag-warmup-") as tmp:
+        run.scene.run(min(run.u2_end, WARMUP_U2), run.control, out_dir=tmp, fields_every=1,
+                      echo=print if args.verbose else None)
+    print(json.dumps({"scene": str(args.scene or "defaults"),
+                      "seconds": round(time.perf_counter() - t0, 1),
+                      "numba_cache": str(numba.config.CACHE_DIR),
+                      "ffcx_cache": str(jit.get_options()["cache_dir"])}))
+    return OK
+
+
 # ---------------------------------------------------------------------------------------
 # parser and entry point
 # ---------------------------------------------------------------------------------------
@@ -694,6 +730,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None,
                    help="PNG file (default DIR/plot_<field>_u2_<u2>cm.png)")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("warmup", help="compile the Numba kernels and the FFCx forms of a "
+                                      "scene once, by a tiny run (4 cm mesh, 1 mm)")
+    p.add_argument("scene", nargs="?", type=Path, default=None,
+                   help="scene file (TOML) whose forms to compile; default: the "
+                        "frictionless thesis soilbag")
+    p.add_argument("--verbose", action="store_true",
+                   help="print the progress of the tiny run")
+    p.set_defaults(func=cmd_warmup)
     return ap
 
 
