@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import gc
 import math
 import os
 import sys
@@ -112,6 +113,15 @@ class CpuSplit:
 SPLIT = CpuSplit()
 
 
+def _collect() -> None:
+    """Free the unreferenced objects of a finished run on every rank at the same point:
+    their PETSc objects are destroyed collectively, and a garbage collection at a
+    different moment on each rank (inside the next run's collectives) deadlocked 2-rank
+    runs."""
+    gc.collect()
+    MPI.COMM_WORLD.barrier()
+
+
 def run_variant(variant: str, h: float, u2: float) -> dict:
     """One run of ``variant`` (see the module docstring); returns its table row."""
     solver, _, ordering = variant.partition(":")
@@ -137,6 +147,8 @@ def run_variant(variant: str, h: float, u2: float) -> dict:
     ev = {k: (e1[k]["count"] - e0[k]["count"], e1[k]["time"] - e0[k]["time"]) for k in EVENTS}
     res = Result(case, list(scene.history), log.rows, wall, 0.0, L_yield, 0, "", "")
     rows = log.rows
+    del scene, P
+    _collect()
     return dict(
         variant=variant, ranks=comm.size, wall=round(wall, 2), cpu=round(cpu, 2),
         cpu_law=round(law, 2), cpu_assembly=round(assembly, 2), cpu_linear=round(linear, 2),
@@ -165,6 +177,7 @@ def main(argv=None):
     PETSc.Log.begin()
     SPLIT.install()
     warm_up()
+    _collect()
     rows = []
     for rnd in range(args.rounds):
         first = None
