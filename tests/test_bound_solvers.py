@@ -45,6 +45,24 @@ def test_active_set_takes_the_iterates_of_vinewtonrsls_with_one_analysis():
     assert analyses_a == 1
 
 
+def test_active_set_with_the_multiplier_blocks_of_the_interlocked_bag():
+    """The rotation-tie multiplier blocks have no diagonal entries (zeroing the active
+    columns as well failed there, PETSc error 73): the same increments and forces as
+    vinewtonrsls."""
+    out = {}
+    for solver in ("active_set", "vinewtonrsls"):
+        sm = build_mesh("rounded", h=0.02, geometry_degree=2)
+        scene = Soilbag(sm, HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0)),
+                        p_init=1e4, interface="interlocked", rotation_tie="lagrange")
+        scene.problem.bound_solver = solver
+        hist, log = scene.run(5e-4, StepControl(2.5e-4, 1e-6, 2.5e-4))
+        out[solver] = ([r["iterations"] for r in log.rows], hist[-1])
+    (its_a, a), (its_r, r) = out["active_set"], out["vinewtonrsls"]
+    assert its_a == its_r
+    for key in ("F_v", "F_v_bottom", "T"):
+        assert getattr(a, key) == pytest.approx(getattr(r, key), rel=1e-9), key
+
+
 def test_unknown_bound_solver_is_rejected():
     sm = build_mesh("rounded", h=0.04)
     scene = Soilbag(sm, HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0)))

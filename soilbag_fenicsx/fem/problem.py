@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import ufl
 from dolfinx import fem
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from .kinematics import (WEAK_FORM_COMPONENTS, follower_pressure_work,
@@ -33,10 +34,10 @@ from .law_snes import (DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, geometry_deg
 from .quadrature import QuadratureRule, boundary_measure
 
 #: How the VI bounds of `CosseratProblem.bounds` are solved:
-#: "active_set": Newton (newtonls) on the full system, the active bounds as identity rows
-#:     and columns of the one Jacobian matrix (fixed sparsity pattern: MUMPS does its
-#:     symbolic analysis once per run), the step projected onto the bounds; the active set
-#:     and the projection are those of vinewtonrsls, so the iterates are the same;
+#: "active_set": Newton (newtonls) on the full system, the active bounds as diagonal rows
+#:     of the one Jacobian matrix (fixed sparsity pattern: MUMPS does its symbolic
+#:     analysis once per run), the step projected onto the bounds; the active set and the
+#:     projection are those of vinewtonrsls, so the iterates are the same;
 #: "vinewtonrsls": PETSc's reduced-space VI solver (a new reduced matrix, and hence a new
 #:     MUMPS analysis, at every Newton iteration);
 #: "vinewtonssls": PETSc's semismooth VI solver (full system, Fischer-Burmeister).
@@ -95,6 +96,7 @@ class CosseratProblem(QuadratureLawProblem):
         self.bound_solver = "active_set"
         self._active_set = False
         self._bounded = None
+        self._diagonal = None
         self._active_rows = None
         self.absolute_tolerance = None
         self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
@@ -157,10 +159,11 @@ class CosseratProblem(QuadratureLawProblem):
         self._lower = problem.x.duplicate()
         self._upper = problem.x.duplicate()
         self._bounded = None
+        self._diagonal = None
         self._active_set = active_set
         if active_set:
-            # zeroed rows and columns keep their entries: the pattern, and with it the
-            # MUMPS analysis, stays the same for every active set
+            # zeroed rows keep their entries: the pattern, and with it the MUMPS
+            # analysis, stays the same for every active set
             problem.A.setOption(PETSc.Mat.Option.KEEP_NONZERO_PATTERN, True)
             problem.solver.setLineSearchPreCheck(weak_callback(self._project_step))
 
@@ -239,11 +242,21 @@ class CosseratProblem(QuadratureLawProblem):
         self._active_rows = rows[active]
 
     def _after_jacobian(self, A):
-        """"active_set": the rows and columns of the active bounds become identity rows
-        and columns (entries kept as zeros: same pattern). Zeroing the columns too changes
-        no step (the step is zero there) and leaves MUMPS a clean pivot."""
-        if self._active_set and self._active_rows is not None:
-            A.zeroRowsColumns(self._active_rows, diag=1.0)
+        """"active_set": the rows of the active bounds become diagonal rows (entries kept
+        as zeros: same pattern). Their residual is zero, so the step is zero there and
+        their columns add nothing to the other rows: the system is that of vinewtonrsls.
+        The diagonal is the largest diagonal entry of the bounded rows (N/m per m), so it
+        is an acceptable MUMPS pivot next to the columns' entries. (MatZeroRowsColumns,
+        which clears the columns as well, needs a diagonal entry in every row, and the
+        multiplier blocks of the interlocked bag have none.)"""
+        if not (self._active_set and self._active_rows is not None):
+            return
+        if self._diagonal is None:
+            self._diagonal = A.createVecLeft()
+        A.getDiagonal(self._diagonal)
+        d = np.abs(self._diagonal.getArray(readonly=True)[self._bounded[0]])
+        scale = self.mesh.comm.allreduce(d.max(initial=0.0), op=MPI.MAX)
+        A.zeroRows(self._active_rows, diag=scale if scale > 0.0 else 1.0)
 
     def residual_at_solution(self):
         """Owned W entries of the residual at the current solution, assembled without
