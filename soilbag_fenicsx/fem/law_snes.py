@@ -12,7 +12,8 @@ A subclass provides, before `_attach_snes` is called: ``mesh``, ``law``, ``rule`
 Functions), ``_kin_expr`` (the [dE, dW] Expression), ``dw`` (increment Function),
 ``u``/``omega`` with ``_u_map``/``_w_map``, ``micropolar``, ``large``, ``bcs`` and the
 methods ``prepare(lam0, dlam)`` and ``_move_mesh()``. Hooks: ``_before_assembly()`` (per
-iterate) and ``_before_solve(lam0, dlam)`` (per increment).
+iterate), ``_after_residual(x, b)`` and ``_after_jacobian(A)`` (per assembly) and
+``_before_solve(lam0, dlam)`` (per increment).
 """
 
 from __future__ import annotations
@@ -38,11 +39,13 @@ DEFAULT_PETSC_OPTIONS = {
     "pc_type": "lu",
     "pc_factor_mat_solver_type": "mumps",
     "mat_mumps_icntl_14": 200,   # extra MUMPS workspace (VI reduced systems, dense bag rows)
-    # AMD ordering: the VI solver factorizes a new reduced matrix at every Newton iteration,
-    # so the analysis is redone each time, and METIS (MUMPS' automatic choice from about
-    # h = 0.5 cm on) costs 5x AMD in the analysis for the same numeric factorization time:
-    # soilbag h = 0.5 cm, linear solve 0.62x, run 0.85x, identical increments (BENCHMARKS.md);
-    # at h = 1 cm the automatic choice is AMF, as fast as AMD.
+    # AMD ordering. With vinewtonrsls every Newton iteration factorizes a new reduced
+    # matrix, so the analysis is redone each time, and METIS (MUMPS' automatic choice from
+    # about h = 0.5 cm on) costs 5x AMD in it for the same numeric factorization time:
+    # soilbag h = 0.5 cm, linear solve 0.62x with AMD. With the default full-matrix contact
+    # (`problem.BOUND_SOLVERS`) the analysis is done once per run; METIS then gave 0.91-0.95x
+    # the linear solve CPU time of AMD at h = 0.5 cm, within the scatter of the shared
+    # machine (BENCHMARKS.md), so AMD stays.
     "mat_mumps_icntl_7": 0,
 }
 
@@ -305,6 +308,13 @@ class QuadratureLawProblem:
     def _before_solve(self, lam0, dlam):
         """Hook per increment, just before SNES starts (e.g. VI bounds)."""
 
+    def _after_residual(self, x, b):
+        """Hook per residual, after its assembly at the iterate x (e.g. the active set of
+        the bounds)."""
+
+    def _after_jacobian(self, A):
+        """Hook per Jacobian, after its assembly (e.g. the rows of the active bounds)."""
+
     def _jacobian_expected(self, snes) -> bool:
         """Whether SNES will ask for the Jacobian at the iterate whose residual is about to
         be evaluated: not at its last iteration, and not if the residual norm extrapolated
@@ -333,6 +343,7 @@ class QuadratureLawProblem:
         self._before_assembly()
         t0 = time.perf_counter()
         assemble_residual(snes, x, b, **ctx)
+        self._after_residual(x, b)
         self.timers["residual"] += time.perf_counter() - t0
 
     def _evaluated_at(self, x) -> bool:
@@ -352,6 +363,7 @@ class QuadratureLawProblem:
             self._evaluate_law(x, tangent=True)
         t0 = time.perf_counter()
         assemble_jacobian(snes, x, A, P, **ctx)
+        self._after_jacobian(A)
         self.timers["jacobian"] += time.perf_counter() - t0
 
     # ----- one increment -----------------------------------------------------------------
