@@ -17,7 +17,7 @@ below the minimum) gives its peak so far, marked as stopped; a case whose folder
 summary.txt is read, not run again.
 
 Run:  python demos/shear_capacity.py [--h 0.01] [--fv 25e3 50e3 100e3 200e3]
-                                     [--u1 0.03] [--angle 30] [--out DIR]
+                                     [--u1 0.03] [--angles 30 60] [--no-rough] [--out DIR]
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def run_case(out: Path, scene: dict) -> dict:
                 completed=run_line.startswith("run: completed"))
 
 
-def figures(out: Path, rows: list[dict], cases: dict, angle: float) -> None:
+def figures(out: Path, rows: list[dict], cases: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -78,25 +78,28 @@ def figures(out: Path, rows: list[dict], cases: dict, angle: float) -> None:
     fig, ax = plt.subplots(figsize=(6, 4.5))
     marks = {"sliding at the platens": "o", "bag at its strength": "s",
              "through the fill": "^", "not reached": "x"}
-    for friction, color in (("coulomb", "b"), ("rough", "k")):
-        sel = sorted((r for r in rows if r["friction"] == friction), key=lambda r: r["F_v"])
-        if not sel:
-            continue
-        label = f"delta_p = {angle:g} deg" if friction == "coulomb" else "rough platens"
+    colors = iter("bgrmck")
+    fv = max(r["F_v"] for r in rows) / 1e3
+    for kind in dict.fromkeys(r["platens"] for r in rows):
+        sel = sorted((r for r in rows if r["platens"] == kind), key=lambda r: r["F_v"])
+        color = next(colors)
+        rough = kind == "rough"
+        label = "rough platens" if rough else f"delta_p = {sel[0]['angle']:g} deg"
         ax.plot([r["F_v"] / 1e3 for r in sel], [r["F_h"] / 1e3 for r in sel], color + "-",
                 label=label)
         for r in sel:     # hollow: the run stopped before its u1 (a peak so far)
             ax.plot(r["F_v"] / 1e3, r["F_h"] / 1e3, color + marks[r["mode"]], ms=7,
                     mfc=color if r["completed"] else "none")
-    fv = max(r["F_v"] for r in rows) / 1e3
-    ax.plot([0, fv], [0, fv * math.tan(math.radians(angle))], "b:", lw=1,
-            label=f"F_h = tan({angle:g} deg) F_v")
+        if not rough:
+            ax.plot([0, fv], [0, fv * math.tan(math.radians(sel[0]["angle"]))], color + ":",
+                    lw=1, label=f"F_h = tan({sel[0]['angle']:g} deg) F_v")
     for mode, m in marks.items():
         ax.plot([], [], "k" + m, ls="none", label=mode)
+    ax.plot([], [], "ko", mfc="none", ls="none", label="run stopped (peak so far)")
     ax.set(xlabel="held F_v (kN/m)", ylabel="peak F_h (kN/m)",
            title="Interlocked soilbag: horizontal capacity")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "capacity_envelope.png", dpi=130)
     plt.close(fig)
@@ -121,26 +124,28 @@ def main(argv=None):
     ap.add_argument("--fv", type=float, nargs="+", default=[25e3, 50e3, 100e3, 200e3],
                     help="held vertical forces (N/m)")
     ap.add_argument("--u1", type=float, default=0.03, help="shear travel (m)")
-    ap.add_argument("--angle", type=float, default=30.0,
-                    help="Coulomb friction angle of the platens (degrees)")
-    ap.add_argument("--frictions", nargs="+", default=["coulomb", "rough"],
-                    choices=["coulomb", "rough"])
+    ap.add_argument("--angles", type=float, nargs="*", default=[30.0, 60.0],
+                    help="Coulomb friction angles of the platens (degrees)")
+    ap.add_argument("--no-rough", action="store_true", help="leave out rough platens")
     ap.add_argument("--out", type=Path, default=Path("results/shear_capacity"))
     args = ap.parse_args(argv)
     rows, cases = [], {}
-    for friction in args.frictions:
+    platens = [("coulomb", a) for a in args.angles] + ([] if args.no_rough
+                                                      else [("rough", 0.0)])
+    for friction, angle in platens:
         for F_v in args.fv:
-            name = f"{friction}_Fv{F_v / 1e3:g}k"
+            kind = f"coulomb{angle:g}" if friction == "coulomb" else friction
+            name = f"{kind}_Fv{F_v / 1e3:g}k"
             folder = args.out / name
-            row = run_case(folder, case_scene(F_v, friction, args.angle, args.h, args.u1))
-            rows.append(dict(case=name, friction=friction, **row))
+            row = run_case(folder, case_scene(F_v, friction, angle, args.h, args.u1))
+            rows.append(dict(case=name, platens=kind, angle=angle, **row))
             cases[name] = folder
     if MPI.COMM_WORLD.rank == 0:
         with (args.out / "capacity.csv").open("w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
-        figures(args.out, rows, cases, args.angle)
+        figures(args.out, rows, cases)
         for r in rows:
             end = ("reached u1" if r["completed"]
                    else f"stopped at u1 = {r['u1_end'] * 100:.2f} cm")
