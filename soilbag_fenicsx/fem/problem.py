@@ -95,6 +95,7 @@ class CosseratProblem(QuadratureLawProblem):
         self.bounds = None
         self.bound_solver = "active_set"
         self._active_set = False
+        self._in_solve = False
         self._bounded = None
         self._diagonal = None
         self._active_rows = None
@@ -219,6 +220,16 @@ class CosseratProblem(QuadratureLawProblem):
             vec.setArray(arr)
         problem.solver.setVariableBounds(self._lower, self._upper)
 
+    def _snes_solve(self, problem):
+        """Newton; the active-set rows of "active_set" exist only within it, so that the
+        SNES callbacks called outside (e.g. a finite-difference check of the Jacobian)
+        give the residual and Jacobian of the equations."""
+        self._in_solve = True
+        try:
+            return super()._snes_solve(problem)
+        finally:
+            self._in_solve = False
+
     def _project_step(self, x, y):
         """Line-search pre-check of "active_set": the step y is changed so that the next
         iterate x - y is projected onto the bounds (as vinewtonrsls projects its)."""
@@ -231,7 +242,7 @@ class CosseratProblem(QuadratureLawProblem):
         (at a bound within `VI_ZERO_TOLERANCE` with the residual pushing against it); their
         residual entries are zeroed, so the Newton step leaves them at the bound and the
         residual norm is that of the inactive entries (the norm vinewtonrsls tests)."""
-        if not self._active_set or self._bounded is None:
+        if not (self._active_set and self._in_solve and self._bounded is not None):
             return
         idx, lo, hi, rows = self._bounded
         xa, f = x.getArray(readonly=True)[idx], b.getArray()
@@ -249,7 +260,7 @@ class CosseratProblem(QuadratureLawProblem):
         is an acceptable MUMPS pivot next to the columns' entries. (MatZeroRowsColumns,
         which clears the columns as well, needs a diagonal entry in every row, and the
         multiplier blocks of the interlocked bag have none.)"""
-        if not (self._active_set and self._active_rows is not None):
+        if not (self._active_set and self._in_solve and self._active_rows is not None):
             return
         if self._diagonal is None:
             self._diagonal = A.createVecLeft()
