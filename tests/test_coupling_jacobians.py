@@ -42,12 +42,7 @@ def _hypoplastic_scene(**kw):
                          IntegratorSettings(polar=True))
     sm = build_mesh("rounded", h=0.04, geometry_degree=2)
     kw.setdefault("bag", BagParameters(sigma_limit=SIGMA_LIMIT))
-    scene = Soilbag(sm, law, p_init=1e4, confinement_release=None, **kw)
-    # the assembled operator is compared: the default active-set contact replaces the
-    # rows of the active bounds after the assembly (vinewtonrsls reduces the system
-    # inside SNES instead)
-    scene.problem.bound_solver = "vinewtonrsls"
-    return scene
+    return Soilbag(sm, law, p_init=1e4, confinement_release=None, **kw)
 
 
 def _fluid_scene():
@@ -57,7 +52,6 @@ def _fluid_scene():
     scene = Soilbag(sm, law, p_init=100.0, initial="pretensioned",
                     bag=BagParameters(update_section=False))
     IncompressibleFill(scene.problem)
-    scene.problem.bound_solver = "vinewtonrsls"     # as in _hypoplastic_scene
     return scene
 
 
