@@ -8,8 +8,8 @@ global unknown of the Newton system with the equation F_top(u2) = F_v.
 
 Normal contact, by ``contact``:
 
-* ``"vi"``: variable bounds of the SNES VI solver (vinewtonrsls) on the vertical
-  displacement increment of the boundary dofs (exact, no penetration); the reactions are
+* ``"vi"``: variable bounds on the vertical displacement increment of the boundary dofs
+  (exact, no penetration; solved as `CosseratProblem.bound_solver` says); the reactions are
   the residual entries of the dofs at a bound. Frictionless only, displacement control only.
 * ``"penalty"``: the penetrations of the end configuration
   g_top = x2 + du2 - (H0 - u2),  g_bottom = -(x2 + du2)  (m, > 0 penetrating)

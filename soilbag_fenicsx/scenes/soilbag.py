@@ -11,8 +11,8 @@ Composition (each part only where this scene needs it):
   rotation);
 * platens: `fem.platens.RigidPlatens`, bottom at x2 = 0 and top at x2 = H0 - u2,
   displaced sideways by u1; every boundary node, the flats included, is a unilateral
-  contact candidate of both, by variable bounds of the SNES VI solver (``contact="vi"``,
-  exact, frictionless) or by a penalty on the penetration (``contact="penalty"``,
+  contact candidate of both, by variable bounds on du2 (``contact="vi"``, exact,
+  frictionless; solved as `CosseratProblem.bound_solver` says) or by a penalty on the penetration (``contact="penalty"``,
   stiffness ``contact_penalty`` in Pa/m), which also allows Coulomb or rough platens
   (``platen_friction``, ``platen_friction_angle``) and stages that hold the vertical
   force (``force_control``); the largest tensile contact reaction is recorded
