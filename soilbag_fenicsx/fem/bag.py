@@ -180,22 +180,112 @@ class UniformTensionBag(Coupling):
                     sigma_bag_min=sigma, sigma_bag_max=sigma)
 
 
+class BoundaryTruss:
+    """The bag as a truss along the soil boundary with a tension T(s) varying along it
+    (the interlocked and the frictional bag). Its stretch against the stress-free initial
+    bag follows from the original coordinates X0 carried by the boundary nodes (a Function
+    of the geometry degree; the mesh moves, X0 stays material):
+
+        lambda = |t_b| / |grad_n X0 tau_n|,   eps = lambda - 1,
+        T = sigma_bag(eps, eps_p) t,  t = t0 / lambda (incompressible) or t0,
+
+    with t_b the current bag tangent per unit length of the boundary on x_n (``|t_b|`` is
+    ``_stretch_n``, set by the subclass before `_init_truss`); the bag's virtual work is
+    int_Gamma_n T d|t_b| ds_n. The plastic strain eps_p is kept per boundary cell (DG0; a
+    cell with two bag facets shares one value) and updated from the facet mean of eps
+    after each converged increment (`_commit_plastic_strain`).
+    """
+
+    def _init_reference(self, msh):
+        """X0 and the unit tangent ``_tau`` of the boundary on x_n (call first)."""
+        # the original coordinates on the geometry's nodes: grad X0 is then exact on
+        # curved (quadratic) cells too
+        V1 = fem.functionspace(msh, ("Lagrange", geometry_degree(msh), (2,)))
+        self.X0 = fem.Function(V1, name="X0")
+        self.X0.interpolate(lambda x: x[:2])
+        n = ufl.FacetNormal(msh)
+        self._tau = ufl.as_vector([-n[1], n[0]])
+
+    def _init_truss(self, msh):
+        """Stretch, strain, plastic strain and the forms of the bag state (after
+        ``_stretch_n`` is set)."""
+        D0 = fem.functionspace(msh, ("DG", 0))
+        self.eps_p = fem.Function(D0, name="bag_eps_p")
+        self._test0 = ufl.TestFunction(D0)
+        g0 = ufl.dot(ufl.grad(self.X0), self._tau)
+        self._ref = ufl.sqrt(ufl.dot(g0, g0))                             # |grad X0 tau_n|
+        self.stretch = self._stretch_n / self._ref
+        self.strain = self.stretch - 1.0
+        self._eps_form = fem.form(self.strain * self._test0 * self.ds)
+        self._len_form = fem.form(self._test0 * self.ds)
+        self._L_form = fem.form(self._stretch_n * self.ds)
+        self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * self.ds)))
+
+    def tension(self):
+        """UFL tension T(s) (N/m) of the current iterate."""
+        stretch = self.stretch
+        sig = self.material.stress(stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value)
+        return sig * self.material.thickness(stretch, 1.0)
+
+    def _commit_plastic_strain(self):
+        """eps_p from the facet-mean bag strain of the converged increment."""
+        eps = fem.assemble_vector(self._eps_form)
+        length = fem.assemble_vector(self._len_form)
+        for v in (eps, length):
+            v.scatter_reverse(la_insert_add())
+        arr = self.eps_p.x.array
+        has = length.array > 0
+        mean = np.zeros_like(arr)
+        mean[has] = eps.array[has] / length.array[has]
+        arr[has] = np.maximum(arr[has], mean[has] - self.material.sigma_limit / self.material.E)
+        self.eps_p.x.scatter_forward()
+
+    def _facet_means(self, expr):
+        """Facet means of a UFL expression per boundary cell (DG0 over the bag facets)."""
+        num = fem.assemble_vector(fem.form(expr * self._test0 * self.ds))
+        den = fem.assemble_vector(self._len_form)
+        for v in (num, den):
+            v.scatter_reverse(la_insert_add())
+        has = den.array > 0
+        n_owned = self.eps_p.function_space.dofmap.index_map.size_local
+        has[n_owned:] = False
+        return num.array[has] / den.array[has], np.flatnonzero(has)
+
+    def distribution(self):
+        """(x1, x2 of the boundary cells, sigma_bag) along the bag, owned part (Pa)."""
+        sig = self.tension() / self.material.thickness(self.stretch, 1.0)
+        values, cells = self._facet_means(sig)
+        from dolfinx import mesh as dmesh
+
+        msh = self.eps_p.function_space.mesh
+        x = dmesh.compute_midpoints(msh, msh.topology.dim, cells.astype(np.int32))[:, :2]
+        return x, values
+
+    def _truss_state(self) -> dict:
+        """L, dL/L0, T and sigma_bag (mean over the length, min, max) and T_max / T_limit
+        of the current increment iterate (evaluate before the mesh moves)."""
+        L = self.comm.allreduce(fem.assemble_scalar(self._L_form))
+        T_int = self.comm.allreduce(fem.assemble_scalar(fem.form(self.tension() * self.ds)))
+        sig = self.tension() / self.material.thickness(self.stretch, 1.0)
+        s_int = self.comm.allreduce(fem.assemble_scalar(fem.form(sig * self.ds)))
+        T_cells, _ = self._facet_means(self.tension())
+        s_cells, _ = self._facet_means(sig)
+        big = 1e300
+        T_max = self.comm.allreduce(T_cells.max() if T_cells.size else -big, op=_mpi_max())
+        s_min = self.comm.allreduce(s_cells.min() if s_cells.size else big, op=_mpi_min())
+        s_max = self.comm.allreduce(s_cells.max() if s_cells.size else -big, op=_mpi_max())
+        return dict(L=L, dL_over_L0=L / self.L0 - 1.0, T=T_int / self.L0,
+                    T_over_T_limit=T_max / self.material.T_limit, sigma_bag=s_int / self.L0,
+                    sigma_bag_min=s_min, sigma_bag_max=s_max)
+
+
 ROTATION_TIES = ("penalty", "lagrange")
 
 
-class InterlockedBag(Coupling):
+class InterlockedBag(BoundaryTruss, Coupling):
     """Interlocked interface: the bag shares the soil's boundary nodes (thesis 4.2.3).
 
-    The bag is a truss along the soil boundary whose tension T(s) varies along it. Its
-    stretch against the stress-free initial bag follows from the original coordinates X0
-    carried by the nodes (a Function of the geometry degree; the mesh moves, X0 stays material):
-
-        lambda = |F tau_n| / |grad_n X0 tau_n|,   eps = lambda - 1,
-        T = sigma_bag(eps, eps_p) t,  t = t0 / lambda (incompressible) or t0,
-
-    and the bag's virtual work is int_Gamma_n T d|F tau_n| ds_n. The plastic strain eps_p is
-    kept per boundary cell (DG0; a cell with two bag facets shares one value) and updated
-    from the facet mean of eps after each converged increment.
+    The bag is a `BoundaryTruss` whose tangent is the soil's, t_b = F tau_n.
 
     The Cosserat rotation increment of the soil at the boundary is tied to the rotation
     increment of the bag tangent, mismatch m = d omega - d theta with
@@ -233,33 +323,17 @@ class InterlockedBag(Coupling):
         self.rotation_tie = rotation_tie
         msh = problem.mesh
         self.comm = msh.comm
-        # the original coordinates on the geometry's nodes: grad X0 is then exact on
-        # curved (quadratic) cells too
-        V1 = fem.functionspace(msh, ("Lagrange", geometry_degree(msh), (2,)))
-        self.X0 = fem.Function(V1, name="X0")
-        self.X0.interpolate(lambda x: x[:2])
-        D0 = fem.functionspace(msh, ("DG", 0))
-        self.eps_p = fem.Function(D0, name="bag_eps_p")
-        self._test0 = ufl.TestFunction(D0)
-        n = ufl.FacetNormal(msh)
-        self._tau = ufl.as_vector([-n[1], n[0]])
+        self._init_reference(msh)
         du = problem.du
         self._F = ufl.Identity(2) + ufl.grad(du) if problem.large else ufl.Identity(2)
         Ft = ufl.dot(self._F, self._tau)
         self._stretch_n = ufl.sqrt(ufl.dot(Ft, Ft))                      # |F tau_n|
-        g0 = ufl.dot(ufl.grad(self.X0), self._tau)
-        self._ref = ufl.sqrt(ufl.dot(g0, g0))                             # |grad X0 tau_n|
-        self.stretch = self._stretch_n / self._ref
-        self.strain = self.stretch - 1.0
+        self._init_truss(msh)
         self._dtheta = ufl.atan2(self._tau[0] * Ft[1] - self._tau[1] * Ft[0],
                                  ufl.dot(self._tau, Ft))
         k = rotation_penalty if rotation_penalty is not None else 1e2 * bag.E * bag.t
         self._k = fem.Constant(msh, PETSc.ScalarType(k))
         self._mismatch = problem.domega - self._dtheta
-        self._eps_form = fem.form(self.strain * self._test0 * ds)
-        self._len_form = fem.form(self._test0 * ds)
-        self._L_form = fem.form(self._stretch_n * ds)
-        self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ds)))
         P1 = fem.functionspace(msh, ("Lagrange", 1))
         q = ufl.TestFunction(P1)
         self._node_forms = (fem.form(self._mismatch * q * ds), fem.form(q * ds))
@@ -302,12 +376,6 @@ class InterlockedBag(Coupling):
         """Set the last `state` from ``state["scalars"]`` (eps_p is loaded in place)."""
         self._last = dict(state["scalars"])
 
-    def tension(self):
-        """UFL tension T(s) (N/m) of the current iterate."""
-        stretch = self.stretch
-        sig = self.material.stress(stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value)
-        return sig * self.material.thickness(stretch, 1.0)
-
     def residuals(self, problem):
         """W residual: bag work plus the tie  int_Gamma mu dm[v] ds, mu = k m (penalty)
         or the multiplier; with the multiplier also its residual k int_Gamma eta m ds."""
@@ -331,37 +399,7 @@ class InterlockedBag(Coupling):
         self._last = self._measure()
         if self.moment is not None:
             self.moment_n.x.array[self._moment_dofs] = self.moment.x.array
-        eps = fem.assemble_vector(self._eps_form)
-        length = fem.assemble_vector(self._len_form)
-        for v in (eps, length):
-            v.scatter_reverse(la_insert_add())
-        arr = self.eps_p.x.array
-        has = length.array > 0
-        mean = np.zeros_like(arr)
-        mean[has] = eps.array[has] / length.array[has]
-        arr[has] = np.maximum(arr[has], mean[has] - self.material.sigma_limit / self.material.E)
-        self.eps_p.x.scatter_forward()
-
-    def _facet_means(self, expr):
-        """Facet means of a UFL expression per boundary cell (DG0 over the bag facets)."""
-        num = fem.assemble_vector(fem.form(expr * self._test0 * self.ds))
-        den = fem.assemble_vector(self._len_form)
-        for v in (num, den):
-            v.scatter_reverse(la_insert_add())
-        has = den.array > 0
-        n_owned = self.eps_p.function_space.dofmap.index_map.size_local
-        has[n_owned:] = False
-        return num.array[has] / den.array[has], np.flatnonzero(has)
-
-    def distribution(self):
-        """(x1, x2 of the boundary cells, sigma_bag) along the bag, owned part (Pa)."""
-        sig = self.tension() / self.material.thickness(self.stretch, 1.0)
-        values, cells = self._facet_means(sig)
-        from dolfinx import mesh as dmesh
-
-        msh = self.eps_p.function_space.mesh
-        x = dmesh.compute_midpoints(msh, msh.topology.dim, cells.astype(np.int32))[:, :2]
-        return x, values
+        self._commit_plastic_strain()
 
     def state(self) -> dict:
         """Bag quantities after the last commit (SI): L, dL/L0, T and sigma_bag (mean
@@ -389,19 +427,7 @@ class InterlockedBag(Coupling):
 
     def _measure(self) -> dict:
         """`state` of the current increment iterate (evaluate before the mesh moves)."""
-        L = self.comm.allreduce(fem.assemble_scalar(self._L_form))
-        T_int = self.comm.allreduce(fem.assemble_scalar(fem.form(self.tension() * self.ds)))
-        sig = self.tension() / self.material.thickness(self.stretch, 1.0)
-        s_int = self.comm.allreduce(fem.assemble_scalar(fem.form(sig * self.ds)))
-        T_cells, _ = self._facet_means(self.tension())
-        s_cells, _ = self._facet_means(sig)
-        big = 1e300
-        T_max = self.comm.allreduce(T_cells.max() if T_cells.size else -big, op=_mpi_max())
-        s_min = self.comm.allreduce(s_cells.min() if s_cells.size else big, op=_mpi_min())
-        s_max = self.comm.allreduce(s_cells.max() if s_cells.size else -big, op=_mpi_max())
-        return dict(L=L, dL_over_L0=L / self.L0 - 1.0, T=T_int / self.L0,
-                    T_over_T_limit=T_max / self.material.T_limit, sigma_bag=s_int / self.L0,
-                    sigma_bag_min=s_min, sigma_bag_max=s_max, **self.tie_mismatch())
+        return dict(self._truss_state(), **self.tie_mismatch())
 
 
 def _measure_facets(ds, msh):

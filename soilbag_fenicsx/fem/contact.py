@@ -53,6 +53,11 @@ class PenaltyPlatens(Coupling):
         self._force_forms = None
         problem.add_coupling(self)
 
+    @property
+    def pressure(self):
+        """UFL contact pressure k <g_top> + k <g_bottom> of the current iterate (Pa)."""
+        return self._p_top + self._p_bottom
+
     def residuals(self, problem):
         return (self._p_top - self._p_bottom) * problem.v[1] * self.ds, []
 

@@ -22,10 +22,14 @@ class Coupling:
 
     unknowns      Functions of the coupling's own unknowns (block rows after W)
     entity_maps   `dolfinx.mesh.EntityMap` of unknowns on a submesh, for the forms
+    dirichlet     `fem.DirichletBC` on the coupling's own unknowns (e.g. the dofs of a
+                  parent-mesh field off the boundary where it lives); the coupling keeps
+                  its unknowns at their values (in `prepare`)
     """
 
     unknowns: tuple = ()
     entity_maps: tuple = ()
+    dirichlet: tuple = ()
 
     def residuals(self, problem):
         """(term added to the residual of W, or None; list with one residual form per

@@ -235,15 +235,15 @@ class QuadratureLawProblem:
         self._snes_problem = None
         self._geometry_map = None
 
-    def _attach_snes(self, problem, u_ctx):
-        """Route the SNES callbacks of ``problem`` through the law evaluation."""
+    def _attach_snes(self, problem, u_ctx, bcs=None):
+        """Route the SNES callbacks of ``problem`` through the law evaluation; ``bcs``
+        all Dirichlet conditions of ``problem`` (default: those of the field)."""
         snes = problem.solver
-        fctx = {"u": u_ctx, "residual": problem.F, "jacobian": problem.J,
-                "bcs": self._dirichlet}
+        bcs = self._dirichlet if bcs is None else bcs
+        fctx = {"u": u_ctx, "residual": problem.F, "jacobian": problem.J, "bcs": bcs}
         if (blocks := problem.b.getAttr("_blocks")) is not None:
             fctx["_blocks"] = blocks
-        jctx = {"u": u_ctx, "jacobian": problem.J, "preconditioner": None,
-                "bcs": self._dirichlet}
+        jctx = {"u": u_ctx, "jacobian": problem.J, "preconditioner": None, "bcs": bcs}
         self._u_ctx = u_ctx
         snes.setFunction(weak_callback(self._residual), problem.b, kargs=fctx)
         snes.setJacobian(weak_callback(self._jacobian), problem.A, None, kargs=jctx)

@@ -116,9 +116,10 @@ class CosseratProblem(QuadratureLawProblem):
                   for uj in unknowns] for Fi in Fs]
             J[0][0] = J[0][0] + self._J_material
             entity_maps = [m for c in self.couplings for m in c.entity_maps]
-            problem = nonlinear_problem(Fs, unknowns, J, self._dirichlet, self.prefix, options,
+            bcs = self._dirichlet + [bc for c in self.couplings for bc in c.dirichlet]
+            problem = nonlinear_problem(Fs, unknowns, J, bcs, self.prefix, options,
                                         kind="mpi", entity_maps=entity_maps)
-            self._attach_snes(problem, unknowns)
+            self._attach_snes(problem, unknowns, bcs)
         else:
             J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
             problem = nonlinear_problem(F, self.dw, J, self._dirichlet, self.prefix, options)

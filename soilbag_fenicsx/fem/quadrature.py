@@ -23,6 +23,17 @@ from dolfinx import fem
 BOUNDARY_QUADRATURE_DEGREE = 4
 
 
+#: The nodal rule of the frictional interface: Gauss-Lobatto with 3 points per facet at
+#: the P2 nodes (facet coordinates 0, 1/2, 1; Simpson weights 1/6, 2/3, 1/6), so that a
+#: history kept at the nodes is exact at the points and a P2 multiplier ties nodes.
+NODAL_BOUNDARY_RULE = {"quadrature_rule": "GLL", "quadrature_degree": 3}
+
+
+def nodal_boundary_measure(ds):
+    """The ``ds`` Measure with the nodal Gauss-Lobatto rule `NODAL_BOUNDARY_RULE`."""
+    return ds.reconstruct(metadata=dict(NODAL_BOUNDARY_RULE))
+
+
 def boundary_measure(ds, degree: int = BOUNDARY_QUADRATURE_DEGREE):
     """The ``ds`` Measure (same facets and subdomain data) with the explicit quadrature
     degree shared by a coupling's residual and Jacobian."""

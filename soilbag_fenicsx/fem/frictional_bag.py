@@ -1,0 +1,331 @@
+"""Frictional soil-bag interface: the bag slides on the soil with Coulomb friction.
+
+Between the two interfaces of the thesis (section 4.2: frictionless, interlocked) the bag
+carries its own displacement. Its nodes are material points of the bag that start on the
+soil's boundary nodes (node to node); the unknown is their displacement relative to the
+soil, G = x_b - x_s (m, P2 on the boundary nodes), so that on the mesh x_n of the last
+converged state
+
+    x_b = x_n + du + G_n + dG,     t_b = F tau_n + grad(G_n + dG) tau_n
+
+(t_b the bag tangent per unit boundary length on x_n, F = I + grad du of the soil, G_n
+committed, dG the increment). The bag is the elastic-ideally plastic truss of
+`BoundaryTruss` (thesis Eq. 4.8-4.10 with the thickness update t = t0/lambda) on that
+tangent. With t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and
+outward normal, the gap and the relative tangential displacement are
+
+    g_N = G . n,    g_T = G . t      (m).
+
+Normal contact: bilateral, g_N = 0 by a multiplier p (Pa, the pressure of the soil on
+the bag, positive in compression), no separation. The bag is in tension around a soil
+in compression, so p >= 0 is expected; its smallest value is recorded (``p_n_min``).
+
+Friction (Coulomb, thesis conclusion 5 asks for it): the normal pressure on the interface
+is p_n = p + p_ext, with p_ext the external pressures that reach the soil through the
+zero-thickness bag (the platens, the confinement; `add_normal_pressure`). A regularised
+stick stiffness k_t (Pa/m) and the exact return map at the nodes (Simo & Laursen 1992,
+Wriggers 2006 ch. 5):
+
+    tau_trial = k_t (g_T - s_n),   f = |tau_trial| - tan(delta) <p_n>
+    stick (f < 0): tau = tau_trial
+    slip:          tau = tan(delta) <p_n> sign(tau_trial)
+    commit:        s_{n+1} = g_T - tau / k_t
+
+with s the committed slip (m), kept per facet at the 3 Gauss-Lobatto points
+(`quadrature.NODAL_BOUNDARY_RULE`, the P2 nodes) in a DG2 field of the bag's facet
+submesh: the history is exact at the points where the return map is evaluated, and every
+form of this coupling uses that one rule in its residual and its Jacobian (the UFL
+derivative of the return map is its consistent tangent). In stick the elastic slip is
+tau / k_t; k_t = ``stick_stiffness`` (default 1e11 Pa/m: 1.5 um at 150 kPa). delta = 90
+degrees is full stick (no slip criterion).
+
+Cosserat rotation at the interface: in stick the grains at the boundary move with the bag
+(interlocked, thesis 4.2.3), so the rotation increment of the soil is tied to that of the
+bag tangent, m = d omega - d theta_b = 0, by the penalty energy k_w/2 m^2 (k_w =
+``rotation_penalty``, N/m, default 100 E t as for `InterlockedBag`); in slip the grains
+slide along the bag, which resists no rotation, so the couple stress vanishes
+(mu . n = 0, as for the frictionless bag). The tie is switched per node by the stick
+indicator of the return map. Both limits are then exact: delta = 0 slips everywhere
+(frictionless: uniform tension, free rotation), full stick is the interlocked bag with
+the penalty rotation tie.
+
+The virtual work of the coupling (residual of the soil field W and of dG):
+
+    int_Gamma_n [ T d|t_b| - p dg_N + tau dg_T + chi k_w m dm ] ds_n,
+
+and of the multiplier k_t int eta g_N ds_n (k_t only scales its rows to forces).
+Relative slips stay small against the element size in the soilbag (node to node: the bag
+node is tied to the tangent line of its soil node, not searched along the boundary).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx import mesh as dmesh
+from petsc4py import PETSc
+
+from .bag import BoundaryTruss, _measure_facets, _mpi_max, _mpi_min, la_insert_add
+from .coupling import Coupling
+from .quadrature import nodal_boundary_measure
+
+DEFAULT_STICK_STIFFNESS = 1.0e11   # Pa/m
+
+
+class FrictionalBag(BoundaryTruss, Coupling):
+    """Coupling of a frictional bag to a `CosseratProblem` (see module docstring).
+
+    ds               Measure of the bag facets
+    bag              BagParameters (kept as ``material``)
+    friction_angle   interface friction angle delta (degrees, 0..90; 90 = full stick)
+    pin_vertices     vertices where the tangential relative displacement G_1 is
+                     prescribed (the bottom centre of the soilbag: the sliding of the
+                     bag around the soil is a zero-energy mode for delta = 0; zero there
+                     by symmetry), increment ``pin_rate`` * d_lambda (m)
+    stick_stiffness  k_t (Pa/m), rotation_penalty k_w (N/m)
+    """
+
+    def __init__(self, problem, ds, bag, friction_angle, *, pin_vertices=None, pin_rate=0.0,
+                 stick_stiffness=DEFAULT_STICK_STIFFNESS, rotation_penalty=None):
+        if not problem.large:
+            raise ValueError("the frictional bag is an updated-Lagrangian coupling: it "
+                             "needs large=True")
+        if not 0.0 <= friction_angle <= 90.0:
+            raise ValueError(f"friction_angle must be in [0, 90] degrees, got "
+                             f"{friction_angle!r}")
+        if not stick_stiffness > 0:
+            raise ValueError(f"stick_stiffness must be > 0 (Pa/m), got {stick_stiffness}")
+        if problem.Vu.ufl_element().embedded_superdegree != 2:
+            raise ValueError("the frictional bag's nodal rule needs a P2 displacement")
+        self.material = bag
+        self.friction_angle = float(friction_angle)
+        self.full_stick = self.friction_angle == 90.0
+        self.ds = nodal_boundary_measure(ds)
+        msh = problem.mesh
+        self.comm = msh.comm
+        self._init_reference(msh)
+        facets = _measure_facets(self.ds, msh)
+        self._init_unknowns(problem, facets, pin_vertices, pin_rate)
+        self._init_history(msh, facets)
+        self._k_t = fem.Constant(msh, PETSc.ScalarType(stick_stiffness))
+        k_w = rotation_penalty if rotation_penalty is not None else 1e2 * bag.E * bag.t
+        self._k_w = fem.Constant(msh, PETSc.ScalarType(k_w))
+        self._p_ext = []
+        self._friction = None
+        self._kinematics(problem)
+        self._init_truss(msh)
+        self._last = None
+        problem.add_coupling(self)
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _init_unknowns(self, problem, facets, pin_vertices, pin_rate):
+        """dG (P2 vector) and p (P2) on the parent mesh, every dof off the bag facets held
+        at zero, and the pin of G_1."""
+        msh = problem.mesh
+        Vg = fem.functionspace(msh, problem.Vu.ufl_element())
+        Vp = fem.functionspace(msh, ("Lagrange", 2))
+        self.dG = fem.Function(Vg, name="bag_dG")
+        self.G_n = fem.Function(Vg, name="bag_G")
+        self.p = fem.Function(Vp, name="bag_normal_pressure")
+        self.p_n = fem.Function(Vp, name="bag_normal_pressure_n")
+        self.unknowns = [self.dG, self.p]
+        bcs = []
+        for V in (Vg, Vp):
+            on = fem.locate_dofs_topological(V, 1, facets)
+            im = V.dofmap.index_map
+            off = np.setdiff1d(np.arange(im.size_local + im.num_ghosts, dtype=np.int32), on)
+            zero = np.zeros(V.dofmap.index_map_bs, dtype=PETSc.ScalarType)
+            bcs.append(fem.dirichletbc(zero if zero.size > 1 else zero[0], off, V))
+        self._pin_rate = pin_rate
+        self._pin_value = fem.Constant(msh, PETSc.ScalarType(0.0))
+        if pin_vertices is not None:
+            pin = fem.locate_dofs_topological(Vg.sub(0), 0, pin_vertices)
+            bcs.insert(1, fem.dirichletbc(self._pin_value, pin, Vg.sub(0)))
+        self.dirichlet = bcs
+        self._G_bcs = bcs[:-1]
+
+    def _init_history(self, msh, facets):
+        """The committed slip and the interface fields per facet point: DG2 on the bag's
+        facet submesh (values at the Gauss-Lobatto points of each facet)."""
+        sub, entity_map, _, _ = dmesh.create_submesh(msh, 1, facets)
+        self.entity_maps = [entity_map]
+        D = fem.functionspace(sub, ("DG", 2))
+        self.slip_n = fem.Function(D, name="bag_committed_slip")       # s_n (m)
+        self.fields = {name: fem.Function(D, name=name) for name in (
+            "bag_relative_tangential_displacement",    # g_T (m)
+            "bag_friction_stress",                     # tau (Pa)
+            "bag_interface_pressure",                  # p_n (Pa)
+            "bag_stick")}                              # 1 stick, 0 slip
+        psi = ufl.TestFunction(D)
+        self._psi = psi
+        self._point_weight = fem.assemble_vector(fem.form(psi * self.ds,
+                                                          entity_maps=self.entity_maps))
+        self._point_weight.scatter_reverse(la_insert_add())
+        self._sub_facets = facets
+
+    def _kinematics(self, problem):
+        du = problem.du
+        tau = self._tau
+        F = ufl.Identity(2) + ufl.grad(du)
+        Ft = ufl.dot(F, tau)
+        t = Ft / ufl.sqrt(ufl.dot(Ft, Ft))
+        n = ufl.as_vector([t[1], -t[0]])
+        G = self.G_n + self.dG
+        t_bn = tau + ufl.dot(ufl.grad(self.G_n), tau)
+        t_b = Ft + ufl.dot(ufl.grad(G), tau)
+        self._stretch_n = ufl.sqrt(ufl.dot(t_b, t_b))
+        self.g_N = ufl.dot(G, n)
+        self.g_T = ufl.dot(G, t)
+        self._dtheta = ufl.atan2(t_bn[0] * t_b[1] - t_bn[1] * t_b[0], ufl.dot(t_bn, t_b))
+        self._domega = problem.domega if problem.micropolar else None
+
+    def add_normal_pressure(self, pressure) -> None:
+        """An external pressure (UFL, Pa) on the soil boundary that acts through the bag
+        and so presses it onto the soil (a platen, the confinement): part of p_n."""
+        if self._friction is not None:
+            raise RuntimeError("add_normal_pressure after the forms were built")
+        self._p_ext.append(pressure)
+
+    def interface_pressure(self):
+        """UFL p_n = p + p_ext (Pa)."""
+        return self.p + sum(self._p_ext)
+
+    def _return_map(self):
+        """(friction stress tau in Pa, stick indicator chi) of the current iterate."""
+        trial = self._k_t * (self.g_T - self.slip_n)
+        if self.full_stick:
+            return trial, 1.0
+        limit = math.tan(math.radians(self.friction_angle)) * ufl.max_value(
+            self.interface_pressure(), 0.0)
+        stick = ufl.lt(abs(trial), limit)
+        return (ufl.conditional(stick, trial, limit * ufl.sign(trial)),
+                ufl.conditional(stick, 1.0, 0.0))
+
+    # -- coupling protocol ---------------------------------------------------------------------
+    def residuals(self, problem):
+        """Virtual work (module docstring) with the test functions of W and of dG; the
+        multiplier residual k_t int eta g_N ds."""
+        self._friction, self._chi = self._return_map()
+        T = self.tension()
+
+        def work(w, v):
+            out = (T * ufl.derivative(self._stretch_n, w, v)
+                   - self.p * ufl.derivative(self.g_N, w, v)
+                   + self._friction * ufl.derivative(self.g_T, w, v))
+            if self._domega is not None:
+                m = self._domega - self._dtheta
+                out = out + self._chi * self._k_w * m * ufl.derivative(m, w, v)
+            return out
+
+        vG = ufl.TestFunction(self.dG.function_space)
+        q = ufl.TestFunction(self.p.function_space)
+        F_W = work(problem.dw, ufl.TestFunction(problem.W)) * self.ds
+        F_G = work(self.dG, vG) * self.ds
+        F_p = self._k_t * q * self.g_N * self.ds
+        # a zero-valued volume term: it gives the dG and p blocks the sparsity of the
+        # whole mesh, so that the rows held off the bag facets get their unit diagonal
+        zero = fem.Constant(problem.mesh, PETSc.ScalarType(0.0))
+        dx0 = ufl.dx(domain=problem.mesh, metadata={"quadrature_degree": 0})
+        F_G = F_G + zero * ufl.inner(self.dG, vG) * dx0
+        F_p = F_p + zero * self.p * q * dx0
+        return F_W, [F_G, F_p]
+
+    def prepare(self, problem, lam0, dlam):
+        """Start the increment (or its retry) from dG = 0 (the bag moves with the soil's
+        guess) and the committed pressure; set the pin."""
+        self._pin_value.value = self._pin_rate * dlam
+        self.dG.x.array[:] = 0.0
+        for bc in self._G_bcs:
+            bc.set(self.dG.x.array)
+        self.p.x.array[:] = self.p_n.x.array
+
+    def commit(self, problem):
+        """Record the state, then the new committed slip at the points, G and p."""
+        self._last = self._measure()
+        self._point_values()
+        g_T = self.fields["bag_relative_tangential_displacement"].x.array
+        tau = self.fields["bag_friction_stress"].x.array
+        self.slip_n.x.array[:] = g_T - tau / float(self._k_t.value)
+        self.G_n.x.array[:] += self.dG.x.array
+        self.p_n.x.array[:] = self.p.x.array
+        self._commit_plastic_strain()
+
+    # -- quantities ------------------------------------------------------------------------------
+    def _point_values(self):
+        """The interface fields at the Gauss-Lobatto points of the current iterate
+        (exact: the DG2 test functions are the Lagrange basis at those points)."""
+        exprs = {"bag_relative_tangential_displacement": self.g_T,
+                 "bag_friction_stress": self._friction,
+                 "bag_interface_pressure": self.interface_pressure(),
+                 "bag_stick": self._chi + 0.0 * self.g_T}
+        w = self._point_weight.array
+        for name, expr in exprs.items():
+            vec = fem.assemble_vector(fem.form(expr * self._psi * self.ds,
+                                               entity_maps=self.entity_maps))
+            vec.scatter_reverse(la_insert_add())
+            f = self.fields[name]
+            f.x.array[:] = vec.array / w
+            f.x.scatter_forward()
+
+    def interface_state(self) -> dict:
+        """Extremes of the interface fields of the current iterate (SI): the largest
+        relative tangential displacement |g_T| and slip |s| (m), the largest friction
+        stress and its largest mobilisation |tau| / (tan(delta) p_n), the smallest and
+        largest interface pressure p_n (Pa), the stick fraction of the points."""
+        self._point_values()
+        owned = self.slip_n.function_space.dofmap.index_map.size_local * 3
+        f = {k: v.x.array[:owned] for k, v in self.fields.items()}
+        s = f["bag_relative_tangential_displacement"] - f["bag_friction_stress"] / float(
+            self._k_t.value)
+        mu = math.tan(math.radians(self.friction_angle))
+        pn = f["bag_interface_pressure"]
+        mob = np.abs(f["bag_friction_stress"]) / np.maximum(mu * pn, 1e-300) if mu > 0 else 0 * pn
+        if self.full_stick:
+            mob = 0.0 * pn
+
+        def red(a, op, empty):
+            return self.comm.allreduce(op(a) if a.size else empty,
+                                       op=_mpi_max() if op is np.max else _mpi_min())
+
+        n_points = self.comm.allreduce(pn.size)
+        return dict(
+            slip_max=red(np.abs(s), np.max, 0.0),
+            g_T_max=red(np.abs(f["bag_relative_tangential_displacement"]), np.max, 0.0),
+            friction_max=red(np.abs(f["bag_friction_stress"]), np.max, 0.0),
+            mobilisation_max=red(mob, np.max, 0.0),
+            p_n_min=red(pn, np.min, 1e300), p_n_max=red(pn, np.max, -1e300),
+            stick_fraction=self.comm.allreduce(f["bag_stick"].sum()) / max(n_points, 1))
+
+    def interface_distribution(self):
+        """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m, tau in Pa,
+        p_n in Pa, stick 0/1), one row per facet point (call before the mesh moves)."""
+        self._point_values()
+        owned = self.slip_n.function_space.dofmap.index_map.size_local * 3
+        # the submesh geometry is the initial one: the points' x_n from the parent's
+        X = self._current_point_coordinates()[:owned]
+        cols = [self.fields[k].x.array[:owned] for k in (
+            "bag_relative_tangential_displacement", "bag_friction_stress",
+            "bag_interface_pressure", "bag_stick")]
+        return np.column_stack([X[:, 0], X[:, 1], *cols])
+
+    def _current_point_coordinates(self):
+        """x_n at the DG2 dofs of the submesh (the parent mesh's current coordinates)."""
+        X = ufl.SpatialCoordinate(self.X0.function_space.mesh)
+        out = []
+        for i in range(2):
+            vec = fem.assemble_vector(fem.form(X[i] * self._psi * self.ds,
+                                               entity_maps=self.entity_maps))
+            vec.scatter_reverse(la_insert_add())
+            out.append(vec.array / self._point_weight.array)
+        return np.column_stack(out)
+
+    def _measure(self) -> dict:
+        return dict(self._truss_state(), **self.interface_state())
+
+    def state(self) -> dict:
+        """Bag quantities after the last commit (SI): those of `BoundaryTruss` and of
+        `interface_state`."""
+        return self._last if self._last is not None else self._measure()
