@@ -24,8 +24,16 @@ def block_sizes(problem) -> list[int]:
 
 
 def dirichlet_dofs(problem) -> np.ndarray:
-    """Owned W entries with a Dirichlet condition."""
+    """Owned entries of the (serial) block vector with a Dirichlet condition: those of W
+    and those a coupling holds on its own unknowns (`Coupling.dirichlet`)."""
     dofs = [bc.dof_indices()[0][: bc.dof_indices()[1]] for bc in problem._dirichlet]
+    offsets = np.concatenate([[0], np.cumsum(block_sizes(problem))])
+    for c in problem.couplings:
+        for bc in c.dirichlet:
+            block = next(i for i, u in enumerate(problem.unknowns)
+                         if u.function_space._cpp_object.contains(bc.function_space))
+            local = bc.dof_indices()[0][: bc.dof_indices()[1]]
+            dofs.append(offsets[block] + local)
     return np.unique(np.concatenate(dofs)) if dofs else np.zeros(0, dtype=np.int32)
 
 

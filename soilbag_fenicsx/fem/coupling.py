@@ -10,7 +10,9 @@ rule of the soil), ``problem.large`` and ``problem.micropolar``.
 
 The problem calls, in this order: `residuals` once when it compiles its forms; per
 increment (and per retry of one) `prepare`; per Newton iterate, before assembly,
-`update_iterate`; after a converged increment, before the mesh moves, `commit`.
+`update_iterate`; after Newton converged, `accept` (a False from any coupling solves the
+increment again, see `CosseratProblem.solve_increment`); after a converged increment,
+before the mesh moves, `commit`.
 """
 
 from __future__ import annotations
@@ -41,6 +43,12 @@ class Coupling:
 
     def update_iterate(self, problem) -> None:
         """Per Newton iterate, after the law and before the assembly."""
+
+    def accept(self, problem) -> bool:
+        """After Newton converged: False if the coupling changed an active set of its own
+        (e.g. stick and slip points), so that the increment must be solved again from the
+        current iterate (the next `prepare` of it keeps that iterate)."""
+        return True
 
     def commit(self, problem) -> None:
         """After a converged increment, before the mesh moves."""

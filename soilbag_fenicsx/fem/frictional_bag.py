@@ -11,7 +11,7 @@ converged state
 (t_b the bag tangent per unit boundary length on x_n, F = I + grad du of the soil, G_n
 committed, dG the increment). The bag is the elastic-ideally plastic truss of
 `BoundaryTruss` (thesis Eq. 4.8-4.10 with the thickness update t = t0/lambda) on that
-tangent. With t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and
+tangent, with a small stiffness in compression (`COMPRESSION_STIFFNESS`). With t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and
 outward normal, the gap and the relative tangential displacement are
 
     g_N = G . n,    g_T = G . t      (m).
@@ -41,8 +41,13 @@ degrees is full stick (no slip criterion).
 
 Cosserat rotation at the interface: in stick the grains at the boundary move with the bag
 (interlocked, thesis 4.2.3), so the rotation increment of the soil is tied to that of the
-bag tangent, m = d omega - d theta_b = 0, by the penalty energy k_w/2 m^2 (k_w =
-``rotation_penalty``, N/m, default 100 E t as for `InterlockedBag`); in slip the grains
+bag tangent, m = d omega - d theta = 0, by the penalty energy k_w/2 m^2 (k_w =
+``rotation_penalty``, N/m, default 100 E t as for `InterlockedBag`). The bag tangent
+rotates with the soil's boundary in stick (up to the gradient of the elastic slip), and
+d theta is taken as the rotation of F tau_n, exactly as in `InterlockedBag`: a tie on the
+rotation of t_b itself acts on the bag's own transverse motion, and the tie's moment then
+reaches the soil as normal pressures of +-30 kPa on single nodes (measured, h = 2 cm,
+u2 = 0.3 mm), where Newton failed. In slip the grains
 slide along the bag, which resists no rotation, so the couple stress vanishes
 (mu . n = 0, as for the frictionless bag). The tie is switched per node by the stick
 indicator of the return map. Both limits are then exact: delta = 0 slips everywhere
@@ -73,6 +78,19 @@ from .coupling import Coupling
 from .quadrature import nodal_boundary_measure
 
 DEFAULT_STICK_STIFFNESS = 1.0e11   # Pa/m
+#: stiffness of the bag in compression, a fraction of E: a slack bag (the truss law has
+#: no compression stiffness) that slips has no tangential stiffness at all, so for
+#: delta = 0 the Newton matrix is singular at the stress-free start, where the whole bag
+#: is slack (measured, h = 2 cm); a slip-branch stiffness instead (1e-6 .. 1e-3 k_t) left
+#: Newton in two-cycles between slack and taut points. At a compressive strain of 1e-3
+#: the added stress is 0.5 kPa (T = -0.16 N/m against T_limit = 21000 N/m).
+COMPRESSION_STIFFNESS = 1.0e-3
+#: the return map's check of an active set (`FrictionalBag.accept`) accepts a stick point
+#: up to |tau_trial| = limit + tol and a slip point down to tau_trial sign = limit - tol,
+#: tol = 1e-3 max(limit, tan(delta) 1 kPa): without it the set cycled between two states
+#: at the points of an advancing slip front even at 1 um steps (h = 2 cm, u2 = 0.29 mm)
+ACTIVE_SET_TOLERANCE = 1.0e-2
+ACTIVE_SET_PRESSURE = 1.0e3     # Pa
 
 
 class FrictionalBag(BoundaryTruss, Coupling):
@@ -126,26 +144,19 @@ class FrictionalBag(BoundaryTruss, Coupling):
         at zero, and the pin of G_1."""
         msh = problem.mesh
         Vg = fem.functionspace(msh, problem.Vu.ufl_element())
-        Vp = fem.functionspace(msh, ("Lagrange", 2))
         self.dG = fem.Function(Vg, name="bag_dG")
         self.G_n = fem.Function(Vg, name="bag_G")
-        self.p = fem.Function(Vp, name="bag_normal_pressure")
-        self.p_n = fem.Function(Vp, name="bag_normal_pressure_n")
-        self.unknowns = [self.dG, self.p]
-        bcs = []
-        for V in (Vg, Vp):
-            on = fem.locate_dofs_topological(V, 1, facets)
-            im = V.dofmap.index_map
-            off = np.setdiff1d(np.arange(im.size_local + im.num_ghosts, dtype=np.int32), on)
-            zero = np.zeros(V.dofmap.index_map_bs, dtype=PETSc.ScalarType)
-            bcs.append(fem.dirichletbc(zero if zero.size > 1 else zero[0], off, V))
+        self.unknowns = [self.dG]
+        on = fem.locate_dofs_topological(Vg, 1, facets)
+        im = Vg.dofmap.index_map
+        off = np.setdiff1d(np.arange(im.size_local + im.num_ghosts, dtype=np.int32), on)
+        bcs = [fem.dirichletbc(np.zeros(2, dtype=PETSc.ScalarType), off, Vg)]
         self._pin_rate = pin_rate
         self._pin_value = fem.Constant(msh, PETSc.ScalarType(0.0))
         if pin_vertices is not None:
             pin = fem.locate_dofs_topological(Vg.sub(0), 0, pin_vertices)
-            bcs.insert(1, fem.dirichletbc(self._pin_value, pin, Vg.sub(0)))
+            bcs.append(fem.dirichletbc(self._pin_value, pin, Vg.sub(0)))
         self.dirichlet = bcs
-        self._G_bcs = bcs[:-1]
 
     def _init_history(self, msh, facets):
         """The committed slip and the interface fields per facet point: DG2 on the bag's
@@ -154,6 +165,12 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.entity_maps = [entity_map]
         D = fem.functionspace(sub, ("DG", 2))
         self.slip_n = fem.Function(D, name="bag_committed_slip")       # s_n (m)
+        # the active set of the return map: 1 stick / 0 slip, and the slip direction
+        self.stick_set = fem.Function(D, name="bag_stick_set")
+        self.slip_sign = fem.Function(D, name="bag_slip_sign")
+        self.stick_set.x.array[:] = 1.0
+        self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
+        self._resolving = False
         self.fields = {name: fem.Function(D, name=name) for name in (
             "bag_relative_tangential_displacement",    # g_T (m)
             "bag_friction_stress",                     # tau (Pa)
@@ -174,12 +191,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         t = Ft / ufl.sqrt(ufl.dot(Ft, Ft))
         n = ufl.as_vector([t[1], -t[0]])
         G = self.G_n + self.dG
-        t_bn = tau + ufl.dot(ufl.grad(self.G_n), tau)
         t_b = Ft + ufl.dot(ufl.grad(G), tau)
         self._stretch_n = ufl.sqrt(ufl.dot(t_b, t_b))
         self.g_N = ufl.dot(G, n)
         self.g_T = ufl.dot(G, t)
-        self._dtheta = ufl.atan2(t_bn[0] * t_b[1] - t_bn[1] * t_b[0], ufl.dot(t_bn, t_b))
+        self._dtheta = ufl.atan2(tau[0] * Ft[1] - tau[1] * Ft[0], ufl.dot(tau, Ft))
         self._domega = problem.domega if problem.micropolar else None
 
     def add_normal_pressure(self, pressure) -> None:
@@ -193,16 +209,34 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """UFL p_n = p + p_ext (Pa)."""
         return self.p + sum(self._p_ext)
 
+    @property
+    def p(self):
+        """UFL pressure of the soil on the bag from the normal tie, -k_n g_N (Pa)."""
+        return -self._k_t * self.g_N
+
     def _return_map(self):
-        """(friction stress tau in Pa, stick indicator chi) of the current iterate."""
+        """(friction stress tau in Pa, stick indicator chi) of the current iterate on the
+        current active set (`accept` checks it against the return map)."""
         trial = self._k_t * (self.g_T - self.slip_n)
         if self.full_stick:
             return trial, 1.0
-        limit = math.tan(math.radians(self.friction_angle)) * ufl.max_value(
+        chi = self.stick_set
+        return chi * trial + (1.0 - chi) * self._limit() * self.slip_sign, chi
+
+    def _limit(self):
+        """tan(delta) <p_n> (Pa)."""
+        return math.tan(math.radians(self.friction_angle)) * ufl.max_value(
             self.interface_pressure(), 0.0)
-        stick = ufl.lt(abs(trial), limit)
-        return (ufl.conditional(stick, trial, limit * ufl.sign(trial)),
-                ufl.conditional(stick, 1.0, 0.0))
+
+    def tension(self):
+        """UFL tension (N/m): the truss law of `BoundaryTruss` plus the small compression
+        stiffness `COMPRESSION_STIFFNESS` E t0 min(eps - eps_p, 0) of a slack bag."""
+        # min(x, 0) written as x - max(x, 0): at the stress-free start (x = 0 exactly)
+        # its derivative is then 1, not 0 as from min_value (no stiffness at all there)
+        x = self.strain - self.eps_p
+        slack = x - ufl.max_value(x, 0.0)
+        return (BoundaryTruss.tension(self)
+                + COMPRESSION_STIFFNESS * self.material.E * self.material.t * slack)
 
     # -- coupling protocol ---------------------------------------------------------------------
     def residuals(self, problem):
@@ -221,26 +255,65 @@ class FrictionalBag(BoundaryTruss, Coupling):
             return out
 
         vG = ufl.TestFunction(self.dG.function_space)
-        q = ufl.TestFunction(self.p.function_space)
         F_W = work(problem.dw, ufl.TestFunction(problem.W)) * self.ds
         F_G = work(self.dG, vG) * self.ds
-        F_p = self._k_t * q * self.g_N * self.ds
-        # a zero-valued volume term: it gives the dG and p blocks the sparsity of the
-        # whole mesh, so that the rows held off the bag facets get their unit diagonal
+        # a zero-valued volume term: it gives the dG block the sparsity of the whole
+        # mesh, so that the rows held off the bag facets get their unit diagonal
         zero = fem.Constant(problem.mesh, PETSc.ScalarType(0.0))
         dx0 = ufl.dx(domain=problem.mesh, metadata={"quadrature_degree": 0})
         F_G = F_G + zero * ufl.inner(self.dG, vG) * dx0
-        F_p = F_p + zero * self.p * q * dx0
-        return F_W, [F_G, F_p]
+        return F_W, [F_G]
+
+    def accept(self, problem) -> bool:
+        """The return map at the points of a converged iterate against its active set:
+        a stick point with |tau_trial| >= tan(delta) <p_n> slips (in the direction of
+        tau_trial), a slip point whose tau_trial no longer exceeds the limit in its slip
+        direction sticks. True if no point changed (the increment satisfies Coulomb's
+        law exactly at the points); else the set is updated and the increment must be
+        solved again, from the current iterate (collective)."""
+        if self.full_stick:
+            return True
+        trial = self._points(self._k_t * (self.g_T - self.slip_n))
+        limit = self._points(self._limit())
+        stick = self.stick_set.x.array
+        sign = self.slip_sign.x.array
+        tol = ACTIVE_SET_TOLERANCE * np.maximum(limit, math.tan(math.radians(
+            self.friction_angle)) * ACTIVE_SET_PRESSURE)
+        # a slip point sticks again when its trial stress falls below the limit in its
+        # slip direction (reversal included), unless the limit vanishes (p_n <= 0: it
+        # slips freely whatever the direction)
+        new_stick = np.where(stick > 0.5, np.abs(trial) <= limit + tol,
+                             (trial * sign < limit - tol) & (limit > tol))
+        new_sign = np.where(new_stick, 0.0, np.sign(trial))
+        owned = self.slip_n.function_space.dofmap.index_map.size_local
+        changed = int(np.sum((new_stick != (stick > 0.5))[:owned]))
+        if self.comm.allreduce(changed) == 0:
+            return True
+        stick[:] = new_stick
+        sign[:] = new_sign
+        self._resolving = True
+        return False
+
+    def _points(self, expr):
+        """Values of a UFL expression at the Gauss-Lobatto points (DG2 dof layout)."""
+        vec = fem.assemble_vector(fem.form(expr * self._psi * self.ds,
+                                           entity_maps=self.entity_maps))
+        vec.scatter_reverse(la_insert_add())
+        return vec.array / self._point_weight.array
 
     def prepare(self, problem, lam0, dlam):
-        """Start the increment (or its retry) from dG = 0 (the bag moves with the soil's
-        guess) and the committed pressure; set the pin."""
+        """Start the increment (or its retry after a cut-back) from dG = 0 (the bag moves
+        with the soil's guess) on the committed active set; a new pass of `accept` keeps
+        the iterate and the updated set. Set the pin."""
         self._pin_value.value = self._pin_rate * dlam
+        if self._resolving:
+            self._resolving = False
+            return
+        self.stick_set.x.array[:], self.slip_sign.x.array[:] = (
+            a.copy() for a in self._committed_set)
         self.dG.x.array[:] = 0.0
-        for bc in self._G_bcs:
+        for bc in self.dirichlet:
             bc.set(self.dG.x.array)
-        self.p.x.array[:] = self.p_n.x.array
 
     def commit(self, problem):
         """Record the state, then the new committed slip at the points, G and p."""
@@ -250,7 +323,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         tau = self.fields["bag_friction_stress"].x.array
         self.slip_n.x.array[:] = g_T - tau / float(self._k_t.value)
         self.G_n.x.array[:] += self.dG.x.array
-        self.p_n.x.array[:] = self.p.x.array
+        self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
         self._commit_plastic_strain()
 
     # -- quantities ------------------------------------------------------------------------------
@@ -261,13 +334,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
                  "bag_friction_stress": self._friction,
                  "bag_interface_pressure": self.interface_pressure(),
                  "bag_stick": self._chi + 0.0 * self.g_T}
-        w = self._point_weight.array
         for name, expr in exprs.items():
-            vec = fem.assemble_vector(fem.form(expr * self._psi * self.ds,
-                                               entity_maps=self.entity_maps))
-            vec.scatter_reverse(la_insert_add())
             f = self.fields[name]
-            f.x.array[:] = vec.array / w
+            f.x.array[:] = self._points(expr)
             f.x.scatter_forward()
 
     def interface_state(self) -> dict:
@@ -276,7 +345,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         stress and its largest mobilisation |tau| / (tan(delta) p_n), the smallest and
         largest interface pressure p_n (Pa), the stick fraction of the points."""
         self._point_values()
-        owned = self.slip_n.function_space.dofmap.index_map.size_local * 3
+        owned = self.slip_n.function_space.dofmap.index_map.size_local
         f = {k: v.x.array[:owned] for k, v in self.fields.items()}
         s = f["bag_relative_tangential_displacement"] - f["bag_friction_stress"] / float(
             self._k_t.value)
@@ -297,13 +366,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
             friction_max=red(np.abs(f["bag_friction_stress"]), np.max, 0.0),
             mobilisation_max=red(mob, np.max, 0.0),
             p_n_min=red(pn, np.min, 1e300), p_n_max=red(pn, np.max, -1e300),
-            stick_fraction=self.comm.allreduce(f["bag_stick"].sum()) / max(n_points, 1))
+            stick_fraction=self.comm.allreduce(int(np.sum(f["bag_stick"] > 0.5))) / max(n_points, 1))
 
     def interface_distribution(self):
         """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m, tau in Pa,
         p_n in Pa, stick 0/1), one row per facet point (call before the mesh moves)."""
         self._point_values()
-        owned = self.slip_n.function_space.dofmap.index_map.size_local * 3
+        owned = self.slip_n.function_space.dofmap.index_map.size_local
         # the submesh geometry is the initial one: the points' x_n from the parent's
         X = self._current_point_coordinates()[:owned]
         cols = [self.fields[k].x.array[:owned] for k in (
@@ -314,13 +383,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def _current_point_coordinates(self):
         """x_n at the DG2 dofs of the submesh (the parent mesh's current coordinates)."""
         X = ufl.SpatialCoordinate(self.X0.function_space.mesh)
-        out = []
-        for i in range(2):
-            vec = fem.assemble_vector(fem.form(X[i] * self._psi * self.ds,
-                                               entity_maps=self.entity_maps))
-            vec.scatter_reverse(la_insert_add())
-            out.append(vec.array / self._point_weight.array)
-        return np.column_stack(out)
+        return np.column_stack([self._points(X[i]) for i in range(2)])
 
     def _measure(self) -> dict:
         return dict(self._truss_state(), **self.interface_state())

@@ -31,6 +31,10 @@ from .law_snes import (DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, geometry_deg
                        nonlinear_problem)
 from .quadrature import QuadratureRule, boundary_measure
 
+#: passes of one increment over a coupling's active set (see `solve_increment`)
+MAX_ACTIVE_SET_PASSES = 12
+
+
 @dataclass
 class Pressure:
     """Follower pressure p(lambda) (Pa, positive in compression) on facets ``ds``."""
@@ -155,6 +159,30 @@ class CosseratProblem(QuadratureLawProblem):
             load.constant.value = load.p(lam0 + dlam)
         for c in self.couplings:
             c.prepare(self, lam0, dlam)
+
+    def solve_increment(self, lam0: float, dlam: float, guess=None):
+        """Solve the increment (`QuadratureLawProblem.solve_increment`) until every
+        coupling accepts the converged iterate (`Coupling.accept`), at most
+        ``MAX_ACTIVE_SET_PASSES`` times, each pass from the iterate of the last; the record
+        sums the passes (``passes`` counts them)."""
+        rec = super().solve_increment(lam0, dlam, guess)
+        passes = 1
+        while rec.converged and not all([c.accept(self) for c in self.couplings]):
+            if passes == MAX_ACTIVE_SET_PASSES:
+                rec.converged = False
+                rec.message = f"active set not settled after {passes} passes"
+                break
+            again = super().solve_increment(lam0, dlam, self.dw.x.array.copy())
+            passes += 1
+            rec.converged, rec.reason, rec.message = again.converged, again.reason, again.message
+            rec.iterations += again.iterations
+            rec.residuals += again.residuals
+            rec.seconds += again.seconds
+            for k, v in again.timers.items():
+                rec.timers[k] += v
+            rec.points_below_e_d_far = again.points_below_e_d_far
+        rec.passes = passes
+        return rec
 
     def _set_bounds(self, lam0, dlam):
         """Variable bounds of the VI solver; ``self.bounds(lam0, dlam)`` gives (lower,

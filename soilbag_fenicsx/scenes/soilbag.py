@@ -8,7 +8,9 @@ Composition (each part only where this scene needs it):
 * bag: `UniformTensionBag` (frictionless interface: one uniform tension, Lagrange
   multiplier or lagged penalty coupling, zero couple stress on the boundary) or
   `InterlockedBag` (the bag shares the boundary nodes, its rotation tied to the Cosserat
-  rotation);
+  rotation) or `FrictionalBag` (Coulomb friction with angle ``friction_angle``; the
+  interface pressure includes the platen and confinement pressures, so it needs the
+  penalty platens);
 * platens: rigid and frictionless, bottom at x2 = 0 and top at x2 = H0 - u2; every
   boundary node, the flats included, is a unilateral contact candidate of both, by
   variable bounds of the SNES VI solver (vinewtonrsls) on its vertical displacement
@@ -57,6 +59,7 @@ from dolfinx import fem
 
 from ..fem.bag import InterlockedBag, UniformTensionBag
 from ..fem.contact import PenaltyPlatens
+from ..fem.frictional_bag import DEFAULT_STICK_STIFFNESS, FrictionalBag
 from ..fem.output import FieldWriter, HistoryWriter
 from ..fem.parallel import global_max, global_min, global_sum
 from ..fem.problem import CosseratProblem
@@ -84,7 +87,10 @@ FIELD_STATES = (0.002, 0.005, 0.010, 0.019)
 HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top",
                    "contact_bottom", "contact_tension", "L", "dL_over_L0", "T",
                    "T_over_T_limit", "sigma_bag", "sigma_bag_min", "sigma_bag_max",
-                   "dV_over_V0", "iterations", "seconds")
+                   "dV_over_V0", "iterations", "seconds", "slip_max", "friction_max",
+                   "p_n_min", "stick_fraction")
+#: the interface columns of a frictional bag (NaN for the other interfaces)
+INTERFACE_COLUMNS = HISTORY_COLUMNS[-4:]
 
 
 @dataclass
@@ -109,6 +115,10 @@ class SoilbagState:
     dV_over_V0: float
     iterations: int
     seconds: float
+    slip_max: float = math.nan        # frictional bag: largest committed slip |s| (m),
+    friction_max: float = math.nan    # largest friction stress |tau| (Pa),
+    p_n_min: float = math.nan         # smallest interface pressure (Pa),
+    stick_fraction: float = math.nan  # fraction of the interface points in stick
 
 
 class Soilbag:
@@ -120,6 +130,9 @@ class Soilbag:
                 `soilbag_fenicsx.fem.random_field.RandomVoidRatio`) and isotropic
                 pressure (Pa)
     bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty" (frictionless)
+    friction_angle
+                frictional bag: the interface friction angle delta (degrees, 90 = full
+                stick), see `FrictionalBag`; needs ``contact="penalty"``
     rotation_penalty, rotation_tie
                 interlocked bag: the tie of the Cosserat rotation to the bag rotation,
                 "lagrange" (default: a multiplier on the bag facets) or "penalty"
@@ -138,7 +151,8 @@ class Soilbag:
 
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e4, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
-                 rotation_penalty=None, rotation_tie=None,
+                 rotation_penalty=None, rotation_tie=None, friction_angle=None,
+                 stick_stiffness=DEFAULT_STICK_STIFFNESS,
                  confinement_release=DEFAULT_CONFINEMENT_RELEASE,
                  contact="vi", contact_penalty=1.0e12, residual_tolerance=1.0e-6,
                  large=True, u_degree=2, w_degree=1, quad_degree=2, petsc_options=None):
@@ -201,9 +215,23 @@ class Soilbag:
                                  "'confined'")
             self.bag = InterlockedBag(P, sm.ds("bag"), bag, rotation_penalty,
                                       rotation_tie or "lagrange")
+        elif interface == "frictional":
+            if T0 or rotation_tie is not None or friction_angle is None or contact != "penalty":
+                raise ValueError("the frictional bag starts stress free (initial='confined'), "
+                                 "has a penalty rotation tie in stick (no rotation_tie), "
+                                 "needs friction_angle and contact='penalty' (the platen "
+                                 "pressure presses the bag onto the soil)")
+            self.bag = FrictionalBag(P, sm.ds("bag"), bag, friction_angle,
+                                     pin_vertices=sm.vertex_tags.find(sm.tags["bottom_centre"]),
+                                     rotation_penalty=rotation_penalty,
+                                     stick_stiffness=stick_stiffness)
+            for load in P.pressures:
+                self.bag.add_normal_pressure(load.constant)
         else:
-            raise ValueError(f"interface must be 'frictionless' or 'interlocked', got "
-                             f"{interface!r}")
+            raise ValueError(f"interface must be 'frictionless', 'interlocked' or "
+                             f"'frictional', got {interface!r}")
+        if friction_angle is not None and interface != "frictional":
+            raise ValueError("friction_angle needs interface='frictional'")
         U1, U2 = P.u_space(0), P.u_space(1)
         # every boundary point is a unilateral contact candidate of both platens, the
         # flats included: the soil may lift off anywhere, and a contact reaction is never
@@ -224,6 +252,8 @@ class Soilbag:
         elif contact == "penalty":
             self.platens = PenaltyPlatens(P, sm.ds("bag"), lambda lam: self.H0 - lam,
                                           contact_penalty)
+            if interface == "frictional":
+                self.bag.add_normal_pressure(self.platens.pressure)
         else:
             raise ValueError(f"contact must be 'vi' or 'penalty', got {contact!r}")
         self.V0 = sm.area()
@@ -315,7 +345,7 @@ class Soilbag:
             T=b["T"], T_over_T_limit=b["T_over_T_limit"], sigma_bag=b["sigma_bag"],
             sigma_bag_min=b["sigma_bag_min"], sigma_bag_max=b["sigma_bag_max"],
             dV_over_V0=self.sm.area() / self.V0 - 1.0, iterations=rec.iterations,
-            seconds=rec.seconds)
+            seconds=rec.seconds, **{k: b[k] for k in INTERFACE_COLUMNS if k in b})
         self.history.append(st)
         return st
 

@@ -1,0 +1,141 @@
+"""The frictional soil-bag interface (`fem.frictional_bag.FrictionalBag`).
+
+* Closed form: an elastic truss strip of length l pressed by a pressure p0 onto a rigid
+  block; its left end is held while the block slides by Delta under it. Friction
+  drags the strip: slipping over 0 < s < s* from the held end (T = mu p0 (s* - s)),
+  stuck beyond, where it moves with the block (T = 0). The strip's stretch over the
+  slip zone takes up Delta = mu p0 s*^2 / (2 E t), so the held end carries
+  R = mu p0 min(s*, l): below mu p0 l the strip beyond s* does not slip, and once s*
+  reaches l the whole strip slips and R = tan(delta) x the normal force p0 l.
+* The assembled block Jacobian against central differences of the assembled residual,
+  each block against its own norm, in stick (delta = 90 degrees) and with stick and
+  slip points (delta = 20 degrees).
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import ufl
+
+import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+import dolfinx.fem.petsc  # noqa: F401
+from dolfinx import fem
+from dolfinx import mesh as dmesh
+from mpi4py import MPI
+
+from soilbag_fenicsx.fem.frictional_bag import FrictionalBag
+from soilbag_fenicsx.fem.problem import CosseratProblem
+from soilbag_fenicsx.fem.stepping import StepControl
+from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSettings,
+                                      LinearCosseratElastic)
+from soilbag_fenicsx.material.truss import BagParameters
+from soilbag_fenicsx.mesh_soilbag import build_mesh
+from soilbag_fenicsx.scenes.soilbag import Soilbag
+from block_jacobian import assembled_and_fd, block_errors, block_sizes, dirichlet_dofs
+
+ELL, HEIGHT, P0, DELTA = 0.1, 0.02, 1.0e5, 30.0     # m, m, Pa, degrees
+
+
+def _strip(n_cells):
+    """Rigid block (every dof prescribed: du1 = d_lambda) under a strip on its top."""
+    msh = dmesh.create_rectangle(MPI.COMM_WORLD, [[0, 0], [ELL, HEIGHT]], [n_cells, 2])
+    law = LinearCosseratElastic(lam=1e7, G=1e7, Gc=1e7, B=1.0, micropolar=False)
+    P = CosseratProblem(msh, law, lambda x: np.zeros((x.shape[0], 7)), 0.6)
+    top = dmesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[1], HEIGHT))
+    tags = dmesh.meshtags(msh, 1, top, np.full(top.size, 1, dtype=np.int32))
+    ds = ufl.Measure("ds", domain=msh, subdomain_data=tags)(1)
+    for i, rate in ((0, 1.0), (1, 0.0)):
+        U = P.u_space(i)
+        V, _ = U.collapse()
+        dofs = fem.locate_dofs_geometrical((U, V), lambda x: np.full(x.shape[1], True))
+        P.add_bc(U, dofs[0], rate=rate)
+    end = dmesh.locate_entities_boundary(
+        msh, 0, lambda x: np.isclose(x[0], 0.0) & np.isclose(x[1], HEIGHT))
+    # the held end: G1 = -(block displacement), the strip's end stays in place
+    bag = FrictionalBag(P, ds, BagParameters(sigma_limit=1e9, update_section=False), DELTA,
+                        pin_vertices=end, pin_rate=-1.0)
+    bag.add_normal_pressure(fem.Constant(msh, P0))
+    return P, bag
+
+
+def _held_end_force(bag):
+    """|int tau ds| (N/m): the friction resultant on the strip, equal to the reaction at
+    its held end (the strip's only other load)."""
+    form = fem.form(bag._friction * bag.ds, entity_maps=bag.entity_maps)
+    return abs(fem.assemble_scalar(form))
+
+
+def test_strip_pulled_over_a_rigid_block():
+    P, bag = _strip(20)
+    Et, mu = bag.material.E * bag.material.t, math.tan(math.radians(DELTA))
+    lam = 0.0
+    seen = set()
+    for dlam in (2e-4, 3e-4, 5e-4, 1e-3, 1e-3):
+        rec = P.solve_increment(lam, dlam)
+        assert rec.converged, rec.message
+        lam += dlam
+        s_star = math.sqrt(2 * Et * lam / (mu * P0))
+        R, R_exact = _held_end_force(bag), mu * P0 * min(s_star, ELL)
+        X = bag.interface_distribution()
+        x, g_T, tau, stick = X[:, 0], X[:, 2], X[:, 3], X[:, 5]
+        if s_star < ELL:            # partly stuck: the strip beyond s* does not slip
+            seen.add("partial")
+            assert R == pytest.approx(R_exact, rel=5e-3)
+            beyond = x > s_star + ELL / 20      # one cell off the front
+            assert beyond.any() and np.all(stick[beyond] == 1)
+            # the stuck part moves with the block: its g_T is the elastic slip tau / k_t
+            assert np.abs(g_T[beyond]).max() <= 1.01 * np.abs(tau).max() / 1e11
+            assert R < mu * P0 * ELL * (1 - 1e-3)
+        else:                       # whole strip slipping: tan(delta) x normal force
+            seen.add("full")
+            assert R == pytest.approx(mu * P0 * ELL, rel=1e-9)
+            assert np.all(stick == 0)
+            assert np.abs(tau) == pytest.approx(np.full(tau.size, mu * P0), rel=1e-9)
+        P.commit()
+    assert seen == {"partial", "full"}
+
+
+RTOL = 1e-6
+W_STEP = 1e-9
+
+
+def _soilbag(delta, stick_stiffness=1e11):
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
+                         IntegratorSettings(polar=True))
+    sm = build_mesh("rounded", h=0.04, geometry_degree=2)
+    return Soilbag(sm, law, p_init=1e4, confinement_release=None, interface="frictional",
+                   friction_angle=delta, contact="penalty", stick_stiffness=stick_stiffness,
+                   bag=BagParameters(sigma_limit=1e6))
+
+
+def _compare(scene, u2, dlam=1e-5, seed=0):
+    """Block errors at the committed state of a run to u2 plus the predictor of the next
+    increment and a small random perturbation (a state off equilibrium: every term of the
+    residual is nonzero there), and the interface state."""
+    scene.run(u2, StepControl(2.5e-4, 1e-6, 2.5e-4))
+    P = scene.problem
+    lam0 = scene.history[-1].u2
+    P.prepare(lam0, dlam)
+    P.dw.x.array[:] = scene._predictor(lam0, dlam)
+    for bc in P._dirichlet:
+        bc.set(P.dw.x.array)
+    snes, x, _, _ = P.snes_objects
+    fem.petsc.assign(P.unknowns, x)
+    x0 = x.getArray().copy()
+    sizes = block_sizes(P)
+    names = ["W"] + [u.name for u in P.unknowns[1:]]
+    fixed = dirichlet_dofs(P)
+    rng = np.random.default_rng(seed)
+    noise = 1e-8 * rng.standard_normal(x0.size)
+    noise[sizes[0]:] *= 1e-2             # the bag's relative displacement: 1e-10 m
+    # not on the boundary u2: the penalty platens' kink <g> sits within 1e-8 m of the
+    # contact edge nodes (measured: 2 % on a few rows, also without the bag)
+    noise[scene._contact_w] = 0.0
+    noise[fixed] = 0.0
+    x0 += noise
+    steps = np.full(x0.size, W_STEP)
+    steps[sizes[0]:] = 1e-11
+    J, Jfd = assembled_and_fd(P, x0, steps)
+    return block_errors(J, Jfd, sizes, names, skip=fixed), scene.bag.interface_state()
