@@ -8,8 +8,9 @@ u2_end = 2.5 cm)::
     [material]  e0, e0_std, e0_seed, p_init, p_min, p_cut, polar,
                 preset, phi_c, h_s, n, e_d0, e_c0, e_i0, alpha, beta, d50, a_m, hi
     [bag]       E, t, sigma_limit, rupture_strain, update_section,
-                interface = "frictionless"|"interlocked",
-                coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty"
+                interface = "frictionless"|"interlocked"|"frictional",
+                coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty",
+                friction_angle (degrees, 0..90, frictional interface; 90 = full stick)
     [loading]   u2_end, du_first, du_max, residual_tolerance, confinement_release,
                 keep_confinement
     [output]    fields_every, checkpoint_every
@@ -27,7 +28,7 @@ semicircles of diameter ``H0``) and ``r`` is ``H0/2`` (leave it out or give exac
 :func:`material_parameters` gives the law's constants of a resolved scene and
 :func:`warnings` the plausibility warnings of a resolved scene. Every problem raises
 :class:`SceneError` (a ValueError) naming the key, e.g.
-``bag.interface must be one of ['frictionless', 'interlocked'], got 'glued'``.
+``bag.interface must be one of ['frictionless', 'interlocked', 'frictional'], got 'glued'``.
 """
 
 from __future__ import annotations
@@ -87,7 +88,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "sigma_limit": (70.0e6, "float", "positive"),
         "rupture_strain": (0.2, "float", "positive"),
         "update_section": (True, "bool", None),
-        "interface": ("frictionless", "str", ("frictionless", "interlocked")),
+        "interface": ("frictionless", "str", ("frictionless", "interlocked", "frictional")),
+        "friction_angle": (30.0, "float", "nonneg"),
         "coupling": ("lagrange", "str", ("lagrange", "penalty")),
         "rotation_tie": ("lagrange", "str", ("lagrange", "penalty")),
     },
@@ -142,6 +144,8 @@ DESCRIPTIONS = {
     "bag.update_section": "incompressible thickness update t = t0 / stretch (the thesis FE "
                           "model); false keeps t0",
     "bag.interface": "bag-soil interface",
+    "bag.friction_angle": "frictional interface: Coulomb friction angle delta (degrees; "
+                          "90 = full stick; the platens are then penalty contacts)",
     "bag.coupling": "frictionless bag: Lagrange multiplier or lagged penalty",
     "bag.rotation_tie": "interlocked bag: tie of the Cosserat rotation to the bag "
                         "rotation, penalty (k = 100 E t) or a Lagrange multiplier on the "

@@ -8,8 +8,12 @@
   R = mu p0 min(s*, l): below mu p0 l the strip beyond s* does not slip, and once s*
   reaches l the whole strip slips and R = tan(delta) x the normal force p0 l.
 * The assembled block Jacobian against central differences of the assembled residual,
-  each block against its own norm, in stick (delta = 90 degrees) and with stick and
-  slip points (delta = 20 degrees).
+  each block against its own norm: on the soilbag in full stick (delta = 90 degrees)
+  and with stick and slip points (delta = 5 degrees), and on the strip while it slips
+  everywhere (the friction stress then follows the interface pressure).
+* The limits on a coarse soilbag (h = 2 cm): delta = 0 against the frictionless
+  `UniformTensionBag`, full stick against the `InterlockedBag` with the penalty
+  rotation tie (the same tie), both with the penalty platens.
 """
 
 import dataclasses
@@ -19,7 +23,6 @@ import numpy as np
 import pytest
 import ufl
 
-import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 import dolfinx.fem.petsc  # noqa: F401
 from dolfinx import fem
 from dolfinx import mesh as dmesh
@@ -84,14 +87,14 @@ def test_strip_pulled_over_a_rigid_block():
             seen.add("partial")
             assert R == pytest.approx(R_exact, rel=5e-3)
             beyond = x > s_star + ELL / 20      # one cell off the front
-            assert beyond.any() and np.all(stick[beyond] == 1)
+            assert beyond.any() and np.all(stick[beyond] > 0.5)
             # the stuck part moves with the block: its g_T is the elastic slip tau / k_t
             assert np.abs(g_T[beyond]).max() <= 1.01 * np.abs(tau).max() / 1e11
             assert R < mu * P0 * ELL * (1 - 1e-3)
         else:                       # whole strip slipping: tan(delta) x normal force
             seen.add("full")
             assert R == pytest.approx(mu * P0 * ELL, rel=1e-9)
-            assert np.all(stick == 0)
+            assert np.all(stick < 0.5)
             assert np.abs(tau) == pytest.approx(np.full(tau.size, mu * P0), rel=1e-9)
         P.commit()
     assert seen == {"partial", "full"}
@@ -111,18 +114,15 @@ def _soilbag(delta, stick_stiffness=1e11):
 
 
 def _compare(scene, u2, dlam=1e-5, seed=0):
-    """Block errors at the committed state of a run to u2 plus the predictor of the next
-    increment and a small random perturbation (a state off equilibrium: every term of the
-    residual is nonzero there), and the interface state."""
-    scene.run(u2, StepControl(2.5e-4, 1e-6, 2.5e-4))
+    """Block errors at the converged increment after a run to u2 plus a small random
+    perturbation, and the interface state. (Not at the predictor: it puts the boundary
+    nodes exactly on the platens, at the kink of the penalty contact.)"""
+    hist, _ = scene.run(u2, StepControl(2.5e-4, 1e-6, 2.5e-4))
     P = scene.problem
-    lam0 = scene.history[-1].u2
-    P.prepare(lam0, dlam)
-    P.dw.x.array[:] = scene._predictor(lam0, dlam)
-    for bc in P._dirichlet:
-        bc.set(P.dw.x.array)
+    lam0 = hist[-1].u2
+    rec = P.solve_increment(lam0, dlam, scene._predictor(lam0, dlam))
+    assert rec.converged, rec.message
     snes, x, _, _ = P.snes_objects
-    fem.petsc.assign(P.unknowns, x)
     x0 = x.getArray().copy()
     sizes = block_sizes(P)
     names = ["W"] + [u.name for u in P.unknowns[1:]]
@@ -139,3 +139,46 @@ def _compare(scene, u2, dlam=1e-5, seed=0):
     steps[sizes[0]:] = 1e-11
     J, Jfd = assembled_and_fd(P, x0, steps)
     return block_errors(J, Jfd, sizes, names, skip=fixed), scene.bag.interface_state()
+
+
+def _assert_blocks(errors, floor=1e-12):
+    """Every block whose norm is not round-off against the largest one (the W-row
+    coupling to nothing but a vanishing gap) agrees to RTOL."""
+    big = max(v[1] for v in errors.values())
+    bad = {k: v for k, v in errors.items() if v[1] > floor * big and not v[0] < RTOL}
+    assert not bad, "blocks off (rel error, |Jfd|, |J|): " + repr(bad)
+
+
+@pytest.mark.parametrize("delta", [90.0, 5.0])
+def test_soilbag_jacobian(delta):
+    errors, st = _compare(_soilbag(delta), 4e-4)
+    assert {("W", "W"), ("W", "bag_dG"), ("bag_dG", "W"), ("bag_dG", "bag_dG")} <= set(errors)
+    if delta < 90:
+        assert 0 < st["stick_fraction"] < 1      # stick and slip points
+    _assert_blocks(errors)
+
+
+def test_strip_jacobian_in_slip():
+    P, bag = _strip(8)
+    lam = 0.0
+    for dlam in (2e-3, 1e-3):                   # the whole strip slips (s* > l)
+        assert P.solve_increment(lam, dlam).converged
+        lam += dlam
+        P.commit()
+    P.prepare(lam, 1e-4)
+    P.dw.x.array[:] = 0.0
+    for bc in P._dirichlet:
+        bc.set(P.dw.x.array)
+    snes, x, _, _ = P.snes_objects
+    fem.petsc.assign(P.unknowns, x)
+    sizes = block_sizes(P)
+    fixed = dirichlet_dofs(P)
+    x0 = x.getArray().copy()
+    noise = 1e-10 * np.random.default_rng(1).standard_normal(x0.size)
+    noise[fixed] = 0.0
+    x0 += noise
+    J, Jfd = assembled_and_fd(P, x0, np.full(x0.size, 1e-11))
+    errors = block_errors(J, Jfd, sizes, ["W", "bag_dG"], skip=fixed)
+    assert bag.interface_state()["stick_fraction"] == 0.0
+    assert ("bag_dG", "bag_dG") in errors
+    _assert_blocks(errors)

@@ -71,9 +71,15 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
         e0 = RandomVoidRatio(BetaVoidRatio.from_parameters(e0, m["e0_std"], params),
                              m["e0_seed"])
     interlocked = b["interface"] == "interlocked"
+    frictional = b["interface"] == "frictional"
+    if frictional and not b["friction_angle"] <= 90.0:
+        raise SceneError(f"bag.friction_angle must be <= 90 degrees, got "
+                         f"{b['friction_angle']}")
     fe = Soilbag(sm, law, e0=e0, p_init=m["p_init"], bag=bag, interface=b["interface"],
                  bag_coupling=b["coupling"],
                  rotation_tie=b["rotation_tie"] if interlocked else None,
+                 friction_angle=b["friction_angle"] if frictional else None,
+                 contact="penalty" if frictional else "vi",
                  confinement_release=(None if ld["keep_confinement"]
                                       else ld["confinement_release"]),
                  residual_tolerance=ld["residual_tolerance"], petsc_options=petsc_options)

@@ -1,0 +1,181 @@
+"""The soilbag with a frictional soil-bag interface against the two thesis limits.
+
+Thesis section 4.2 computes the frictionless and the interlocked interface only; its
+conclusion (chapter 5) expects, with growing interface friction, a higher vertical
+pressure at the same compression and a lower load capacity (sigma_limit reached earlier).
+This study runs the FE soilbag (40 x 10 cm, r = 2 cm, quartz sand e0 = 0.60, polar
+hypoplasticity, bag E = 533 MPa, t = 0.3 mm, sigma_limit = 70 MPa) with
+`FrictionalBag` for each friction angle of ``--deltas`` (degrees, 90 = full stick) and,
+for reference, with the frictionless (`UniformTensionBag`) and the interlocked bag
+(`InterlockedBag`, penalty rotation tie: the stick limit of the frictional bag). All
+runs use the penalty platens (the frictional bag needs the platen pressure as a field).
+
+Writes into ``--out``: ``<case>/history.csv`` per run, ``<case>/interface.csv`` (the
+points of the interface at sigma_limit or at the end: x1, x2 in m, relative tangential
+displacement in m, friction stress in Pa, interface pressure in Pa, stick 0/1 and the
+bag stress along the bag), ``summary.csv`` (per case: u2 at sigma_limit, F_v, p_v,
+sigma_bag there, and F_v, p_v at ``--u2-compare``; the last u2 reached and why a run
+stopped) and ``frictional_study.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from soilbag_fenicsx.fem.stepping import StepSizeError
+from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
+from soilbag_fenicsx.mesh_soilbag import build_mesh
+from soilbag_fenicsx.scenes.soilbag import (HISTORY_COLUMNS, LIMIT_FRACTION, Soilbag,
+                                            step_control)
+
+SUMMARY = ("case", "u2_limit", "F_v_limit", "p_v_limit", "sigma_bag_limit", "u2_cmp",
+           "F_v_cmp", "p_v_cmp", "sigma_bag_cmp", "u2_last", "stopped", "seconds")
+
+
+def parse(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("results/ch4_soilbag_frictional"))
+    ap.add_argument("--h", type=float, default=0.01, help="element size (m)")
+    ap.add_argument("--u2", type=float, default=0.022, help="final platen displacement (m)")
+    ap.add_argument("--u2-compare", type=float, default=0.005,
+                    help="u2 (m) at which F_v and p_v are compared")
+    ap.add_argument("--deltas", type=float, nargs="*", default=[0, 10, 20, 30, 40, 90])
+    ap.add_argument("--references", nargs="*", default=["frictionless", "interlocked"])
+    ap.add_argument("--p-init", type=float, default=1.0e4)
+    return ap.parse_args(argv)
+
+
+def scene_of(case, h, p_init):
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
+                         IntegratorSettings(polar=True))
+    sm = build_mesh("rounded", h=h, geometry_degree=2)
+    kw = dict(contact="penalty")
+    if case == "interlocked":
+        kw.update(interface="interlocked", rotation_tie="penalty")
+    elif case != "frictionless":
+        kw.update(interface="frictional", friction_angle=float(case.split("_")[1]))
+    return Soilbag(sm, law, p_init=p_init, **kw)
+
+
+def first_at(hist, pred):
+    return next((st for st in hist if pred(st)), None)
+
+
+def run_case(case, args, echo=print):
+    out = args.out / case
+    out.mkdir(parents=True, exist_ok=True)
+    scene = scene_of(case, args.h, args.p_init)
+    limit = LIMIT_FRACTION * scene.bag.material.sigma_limit
+    state = {}
+
+    frictional = hasattr(scene.bag, "interface_distribution")
+    record_contact = scene._before_commit
+
+    def keep_interface(lam, rec):
+        """The interface at the first increment at sigma_limit (before the mesh moves)."""
+        record_contact(lam, rec)
+        if "interface" not in state and scene.bag._truss_state()["sigma_bag_max"] >= limit:
+            state["interface"] = interface_rows(scene)
+
+    if frictional:
+        scene._before_commit = keep_interface
+    t0 = time.perf_counter()
+    stopped = ""
+    try:
+        scene.run(args.u2, step_control(), out_dir=out, echo=echo)
+    except StepSizeError as err:
+        stopped = str(err).split(":")[0]
+    hist = scene.history
+    rows = state.get("interface")
+    if rows is None:
+        rows = interface_rows(scene)
+    write_csv(out / "interface.csv", INTERFACE_COLUMNS, rows)
+    at_limit = first_at(hist, lambda st: st.sigma_bag_max >= limit)
+    at_cmp = first_at(hist, lambda st: st.u2 >= args.u2_compare * (1 - 1e-9))
+    nan = math.nan
+
+    def pick(st, *keys):
+        return [getattr(st, k) if st else nan for k in keys]
+
+    return dict(zip(SUMMARY, [case, *pick(at_limit, "u2", "F_v", "p_v", "sigma_bag"),
+                              *pick(at_cmp, "u2", "F_v", "p_v", "sigma_bag"), hist[-1].u2,
+                              stopped or "no", time.perf_counter() - t0]))
+
+
+INTERFACE_COLUMNS = ("x1", "x2", "g_T", "tau", "p_n", "stick")
+
+
+def interface_rows(scene):
+    """Points of the interface (frictional bag) or [] (the references)."""
+    bag = scene.bag
+    if not hasattr(bag, "interface_distribution"):
+        return []
+    return bag.interface_distribution().tolist()
+
+
+def write_csv(path, columns, rows):
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        w.writerows(rows)
+
+
+def read_history(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in HISTORY_COLUMNS if rows}
+
+
+def figure(args, cases):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+    for case in cases:
+        path = args.out / case / "history.csv"
+        if not path.exists():
+            continue
+        h = read_history(path)
+        u = h["u2"] * 100
+        ax[0].plot(u, h["p_v"] / 1e3, label=case)
+        ax[1].plot(u, h["sigma_bag_max"] / 1e6, label=case)
+        ax[2].plot(u, h["F_v"] / 1e3, label=case)
+    ax[0].set_ylabel("p_v (kPa)")
+    ax[1].set_ylabel("largest sigma_bag (MPa)")
+    ax[1].axhline(70.0, color="k", lw=0.5)
+    ax[2].set_ylabel("F_v (kN/m)")
+    for a in ax:
+        a.set_xlabel("u2 (cm)")
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize=8)
+    fig.suptitle(f"soilbag, frictional interface, h = {args.h * 100:g} cm")
+    fig.tight_layout()
+    fig.savefig(args.out / "frictional_study.png", dpi=120)
+
+
+def main(argv=None):
+    args = parse(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    cases = list(args.references) + [f"delta_{d:g}" for d in args.deltas]
+    summary = []
+    for case in cases:
+        print(f"== {case}", flush=True)
+        summary.append(run_case(case, args, echo=lambda m: print(m, flush=True)))
+        write_csv(args.out / "summary.csv", SUMMARY,
+                  [[r[k] for k in SUMMARY] for r in summary])
+        print(summary[-1], flush=True)
+    figure(args, cases)
+
+
+if __name__ == "__main__":
+    main()
