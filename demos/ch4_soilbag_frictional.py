@@ -7,15 +7,17 @@ This study runs the FE soilbag (40 x 10 cm, r = 2 cm, quartz sand e0 = 0.60, pol
 hypoplasticity, bag E = 533 MPa, t = 0.3 mm, sigma_limit = 70 MPa) with
 `FrictionalBag` for each friction angle of ``--deltas`` (degrees, 90 = full stick) and,
 for reference, with the frictionless (`UniformTensionBag`) and the interlocked bag
-(`InterlockedBag`, penalty rotation tie: the stick limit of the frictional bag). All
-runs use the penalty platens (the frictional bag needs the platen pressure as a field).
+(`InterlockedBag` with its default multiplier rotation tie; with the penalty tie, the
+stick limit of the frictional bag, the run fails in a factorization at 1 mm). All runs
+use the penalty platens (the frictional bag needs the platen pressure as a field).
 
 Writes into ``--out``: ``<case>/history.csv`` per run, ``<case>/interface.csv`` (the
 points of the interface at sigma_limit or at the end: x1, x2 in m, relative tangential
 displacement in m, friction stress in Pa, interface pressure in Pa, stick 0/1 and the
 bag stress along the bag), ``summary.csv`` (per case: u2 at sigma_limit, F_v, p_v,
 sigma_bag there, and F_v, p_v at ``--u2-compare``; the last u2 reached and why a run
-stopped) and ``frictional_study.png``.
+stopped; gathered from ``<case>/summary.json`` of every case in ``--out``, so cases can
+be run by separate calls) and ``frictional_study.png``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import json
 import math
 import time
 from pathlib import Path
@@ -30,6 +33,8 @@ from pathlib import Path
 import numpy as np
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from petsc4py import PETSc
+
 from soilbag_fenicsx.fem.stepping import StepSizeError
 from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.mesh_soilbag import build_mesh
@@ -59,7 +64,7 @@ def scene_of(case, h, p_init):
     sm = build_mesh("rounded", h=h, geometry_degree=2)
     kw = dict(contact="penalty")
     if case == "interlocked":
-        kw.update(interface="interlocked", rotation_tie="penalty")
+        kw.update(interface="interlocked")
     elif case != "frictionless":
         kw.update(interface="frictional", friction_angle=float(case.split("_")[1]))
     return Soilbag(sm, law, p_init=p_init, **kw)
@@ -93,6 +98,8 @@ def run_case(case, args, echo=print):
         scene.run(args.u2, step_control(), out_dir=out, echo=echo)
     except StepSizeError as err:
         stopped = str(err).split(":")[0]
+    except PETSc.Error as err:       # a failed factorization
+        stopped = f"PETSc error {err.ierr} after u2 = {scene.history[-1].u2:.6g}"
     hist = scene.history
     rows = state.get("interface")
     if rows is None:
@@ -167,14 +174,15 @@ def main(argv=None):
     args = parse(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     cases = list(args.references) + [f"delta_{d:g}" for d in args.deltas]
-    summary = []
     for case in cases:
         print(f"== {case}", flush=True)
-        summary.append(run_case(case, args, echo=lambda m: print(m, flush=True)))
-        write_csv(args.out / "summary.csv", SUMMARY,
-                  [[r[k] for k in SUMMARY] for r in summary])
-        print(summary[-1], flush=True)
-    figure(args, cases)
+        row = run_case(case, args, echo=lambda m: print(m, flush=True))
+        (args.out / case / "summary.json").write_text(json.dumps(row))
+        print(row, flush=True)
+    done = sorted(p.parent.name for p in args.out.glob("*/summary.json"))
+    rows = [json.loads((args.out / c / "summary.json").read_text()) for c in done]
+    write_csv(args.out / "summary.csv", SUMMARY, [[r[k] for k in SUMMARY] for r in rows])
+    figure(args, done)
 
 
 if __name__ == "__main__":

@@ -129,6 +129,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._init_unknowns(problem, facets, pin_vertices, pin_rate)
         self._init_history(msh, facets)
         self._k_t = fem.Constant(msh, PETSc.ScalarType(stick_stiffness))
+        # a Constant, so that delta = 0 does not simplify the limit to a zero form
+        self._mu = fem.Constant(msh, PETSc.ScalarType(
+            0.0 if self.full_stick else math.tan(math.radians(self.friction_angle))))
         k_w = rotation_penalty if rotation_penalty is not None else 1e2 * bag.E * bag.t
         self._k_w = fem.Constant(msh, PETSc.ScalarType(k_w))
         self._p_ext = []
@@ -225,8 +228,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
 
     def _limit(self):
         """tan(delta) <p_n> (Pa)."""
-        return math.tan(math.radians(self.friction_angle)) * ufl.max_value(
-            self.interface_pressure(), 0.0)
+        return self._mu * ufl.max_value(self.interface_pressure(), 0.0)
 
     def tension(self):
         """UFL tension (N/m): the truss law of `BoundaryTruss` plus the small compression

@@ -375,6 +375,11 @@ class QuadratureLawProblem:
         problem.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         fem.petsc.assign(problem.x, self._u_ctx)
         converged = reason > 0
+        if reason == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE:
+            # a failed factorization (e.g. a singular matrix: law points at zero stiffness)
+            # leaves MUMPS in an error state that the next solve raises as error 76 in
+            # MatSolve; a reset makes the next increment factorize afresh
+            snes.getKSP().getPC().reset()
         if converged and not self._evaluated_at(problem.x):
             # the stored trial state must belong to the converged iterate
             converged = self._evaluate_law(problem.x, tangent=False)
