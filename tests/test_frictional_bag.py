@@ -38,6 +38,7 @@ from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
 from block_jacobian import assembled_and_fd, block_errors, block_sizes, dirichlet_dofs
+from mpi_run import needs_mpirun, run_on_ranks
 
 ELL, HEIGHT, P0, DELTA = 0.1, 0.02, 1.0e5, 30.0     # m, m, Pa, degrees
 
@@ -229,3 +230,28 @@ def test_limits(reference, delta):
     for k in ("F_v", "p_v"):
         assert abs(other[k] / ref[k] - 1) > 2 * LIMIT_RTOL, k   # the test tells them apart
     assert got["L"] == pytest.approx(ref["L"], rel=1e-3)
+
+
+@needs_mpirun
+@pytest.mark.parametrize("delta", [0.0, 90.0])
+def test_soilbag_on_two_ranks_equals_serial(delta):
+    """The frictional soilbag (tests/mpi/soilbag_short.py: h = 2 cm, u2 = 1 mm) on 1 and
+    2 ranks: the bag's parent-mesh field, the history on the facet submesh (ghosts), the
+    active-set check (delta = 0: every point slips) and the interface extremes."""
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    sys.path.insert(0, str(here / "mpi"))
+    from soilbag_short import run
+
+    args = dict(interface="frictional", friction_angle=delta, contact="penalty")
+    serial = run(**args)
+    par = run_on_ranks([here / "mpi" / "soilbag_short.py",
+                        *[f"{k}={v}" for k, v in args.items()]], timeout=900)
+    assert par["ranks"] == 2
+    for key in ("F_v", "F_v_bottom", "T", "L", "sigma_bag_max", "dV_over_V0",
+                "friction_max", "p_n_min"):
+        assert par[key] == pytest.approx(serial[key], rel=1e-6, abs=1e-9), key
+    assert par["stick_fraction"] == serial["stick_fraction"]
+    assert par["iterations"] == serial["iterations"]

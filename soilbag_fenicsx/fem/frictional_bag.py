@@ -3,64 +3,70 @@
 Between the two interfaces of the thesis (section 4.2: frictionless, interlocked) the bag
 carries its own displacement. Its nodes are material points of the bag that start on the
 soil's boundary nodes (node to node); the unknown is their displacement relative to the
-soil, G = x_b - x_s (m, P2 on the boundary nodes), so that on the mesh x_n of the last
-converged state
+soil, G = x_b - x_s (m, a P2 field of the parent mesh whose dofs off the bag facets are
+held at zero), so that on the mesh x_n of the last converged state
 
     x_b = x_n + du + G_n + dG,     t_b = F tau_n + grad(G_n + dG) tau_n
 
 (t_b the bag tangent per unit boundary length on x_n, F = I + grad du of the soil, G_n
 committed, dG the increment). The bag is the elastic-ideally plastic truss of
 `BoundaryTruss` (thesis Eq. 4.8-4.10 with the thickness update t = t0/lambda) on that
-tangent, with a small stiffness in compression (`COMPRESSION_STIFFNESS`). With t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and
-outward normal, the gap and the relative tangential displacement are
+tangent, plus a small stiffness in compression (`COMPRESSION_STIFFNESS`). With
+t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and outward normal,
+the gap and the relative tangential displacement are
 
     g_N = G . n,    g_T = G . t      (m).
 
-Normal contact: bilateral, g_N = 0 by a multiplier p (Pa, the pressure of the soil on
-the bag, positive in compression), no separation. The bag is in tension around a soil
-in compression, so p >= 0 is expected; its smallest value is recorded (``p_n_min``).
+Normal contact: bilateral (no separation) by a stiff penalty, the pressure of the soil on
+the bag p = -k_t g_N (Pa, positive in compression). The bag is in tension around a soil
+in compression, so p_n >= 0 is expected; its smallest value is recorded (``p_n_min``).
+With the nodal rule below the tie acts node by node (at a vertex along the mean of the
+two facet normals).
 
-Friction (Coulomb, thesis conclusion 5 asks for it): the normal pressure on the interface
-is p_n = p + p_ext, with p_ext the external pressures that reach the soil through the
-zero-thickness bag (the platens, the confinement; `add_normal_pressure`). A regularised
-stick stiffness k_t (Pa/m) and the exact return map at the nodes (Simo & Laursen 1992,
-Wriggers 2006 ch. 5):
+Friction (Coulomb): the normal pressure on the interface is p_n = p + p_ext, with p_ext
+the external pressures that reach the soil through the zero-thickness bag (the platens,
+the confinement; `add_normal_pressure`). A regularised stick stiffness k_t (Pa/m) and
+the return map at the nodes (Simo & Laursen 1992, Wriggers 2006 ch. 5):
 
-    tau_trial = k_t (g_T - s_n),   f = |tau_trial| - tan(delta) <p_n>
-    stick (f < 0): tau = tau_trial
-    slip:          tau = tan(delta) <p_n> sign(tau_trial)
-    commit:        s_{n+1} = g_T - tau / k_t
+    tau_trial = k_t (g_T - s_n),   limit = tan(delta) <p_n>
+    stick (|tau_trial| < limit): tau = tau_trial
+    slip:                        tau = limit sign(tau_trial)
+    commit:                      s_{n+1} = g_T - tau / k_t
 
 with s the committed slip (m), kept per facet at the 3 Gauss-Lobatto points
 (`quadrature.NODAL_BOUNDARY_RULE`, the P2 nodes) in a DG2 field of the bag's facet
 submesh: the history is exact at the points where the return map is evaluated, and every
-form of this coupling uses that one rule in its residual and its Jacobian (the UFL
-derivative of the return map is its consistent tangent). In stick the elastic slip is
-tau / k_t; k_t = ``stick_stiffness`` (default 1e11 Pa/m: 1.5 um at 150 kPa). delta = 90
-degrees is full stick (no slip criterion).
+form of this coupling uses that one rule in its residual and its Jacobian. The stick/slip
+state and the slip direction are an active set (`stick_set`, `slip_sign`): Newton solves
+an increment on a fixed set, with the exact (UFL) Jacobian of that smooth problem; then
+`accept` evaluates the return map at the points and, where it disagrees, switches them and
+the increment is solved again (`CosseratProblem.solve_increment`), until the set settles
+(to `ACTIVE_SET_TOLERANCE`). The return map inside Newton instead (a conditional of the
+iterate) cycled between stick and slip states. In stick the elastic slip is tau / k_t;
+k_t = ``stick_stiffness`` (default 1e11 Pa/m: 1.5 um at 150 kPa). delta = 90 degrees is
+full stick (no slip criterion).
 
 Cosserat rotation at the interface: in stick the grains at the boundary move with the bag
-(interlocked, thesis 4.2.3), so the rotation increment of the soil is tied to that of the
-bag tangent, m = d omega - d theta = 0, by the penalty energy k_w/2 m^2 (k_w =
-``rotation_penalty``, N/m, default 100 E t as for `InterlockedBag`). The bag tangent
-rotates with the soil's boundary in stick (up to the gradient of the elastic slip), and
-d theta is taken as the rotation of F tau_n, exactly as in `InterlockedBag`: a tie on the
-rotation of t_b itself acts on the bag's own transverse motion, and the tie's moment then
-reaches the soil as normal pressures of +-30 kPa on single nodes (measured, h = 2 cm,
-u2 = 0.3 mm), where Newton failed. In slip the grains
-slide along the bag, which resists no rotation, so the couple stress vanishes
-(mu . n = 0, as for the frictionless bag). The tie is switched per node by the stick
-indicator of the return map. Both limits are then exact: delta = 0 slips everywhere
+(interlocked, thesis 4.2.3), so the rotation increment of the soil is tied to the
+rotation of the boundary, m = d omega - d theta = 0, d theta the rotation of F tau_n (rad),
+by the penalty energy k_w/2 m^2 (k_w = ``rotation_penalty``, N/m, default 100 E t, the
+`InterlockedBag` penalty tie); in stick the bag tangent rotates with the boundary up to
+the gradient of the elastic slip. (A tie on the rotation of t_b itself acts on the bag's
+own transverse motion, and its moment then reached the soil as normal pressures of
++-30 kPa on single nodes, measured at h = 2 cm, u2 = 0.3 mm, where Newton failed.) In
+slip the grains slide along the bag, which resists no rotation, so the couple stress
+vanishes (mu . n = 0, as for the frictionless bag). The tie is switched per point by the
+active set. Both limits are then the existing bags: delta = 0 slips everywhere
 (frictionless: uniform tension, free rotation), full stick is the interlocked bag with
 the penalty rotation tie.
 
 The virtual work of the coupling (residual of the soil field W and of dG):
 
-    int_Gamma_n [ T d|t_b| - p dg_N + tau dg_T + chi k_w m dm ] ds_n,
+    int_Gamma_n [ T d|t_b| - p dg_N + tau dg_T + chi k_w m dm ] ds_n,   chi = stick_set.
 
-and of the multiplier k_t int eta g_N ds_n (k_t only scales its rows to forces).
-Relative slips stay small against the element size in the soilbag (node to node: the bag
-node is tied to the tangent line of its soil node, not searched along the boundary).
+Node to node: the bag node is tied to the tangent line of its soil node, not searched
+along the boundary, so the relative slip must stay small against the element size (it
+does in the soilbag runs: ``slip_max`` in the history).
 """
 
 from __future__ import annotations
@@ -81,14 +87,16 @@ DEFAULT_STICK_STIFFNESS = 1.0e11   # Pa/m
 #: stiffness of the bag in compression, a fraction of E: a slack bag (the truss law has
 #: no compression stiffness) that slips has no tangential stiffness at all, so for
 #: delta = 0 the Newton matrix is singular at the stress-free start, where the whole bag
-#: is slack (measured, h = 2 cm); a slip-branch stiffness instead (1e-6 .. 1e-3 k_t) left
-#: Newton in two-cycles between slack and taut points. At a compressive strain of 1e-3
+#: is slack (measured, h = 2 cm); a slip-branch stiffness instead (1e-6 .. 1e-3 k_t, with
+#: the return map inside Newton) left it in two-cycles. At a compressive strain of 1e-3
 #: the added stress is 0.5 kPa (T = -0.16 N/m against T_limit = 21000 N/m).
 COMPRESSION_STIFFNESS = 1.0e-3
 #: the return map's check of an active set (`FrictionalBag.accept`) accepts a stick point
 #: up to |tau_trial| = limit + tol and a slip point down to tau_trial sign = limit - tol,
-#: tol = 1e-3 max(limit, tan(delta) 1 kPa): without it the set cycled between two states
-#: at the points of an advancing slip front even at 1 um steps (h = 2 cm, u2 = 0.29 mm)
+#: tol = 1e-2 max(limit, tan(delta) 1 kPa), so Coulomb's law holds to 1 % at the points:
+#: without it the set cycled between two states at a few points of an advancing slip
+#: front (stick overshooting the limit by 0.6 %, slip then reversing), even at 1 um
+#: steps (h = 2 cm, u2 = 0.29 mm)
 ACTIVE_SET_TOLERANCE = 1.0e-2
 ACTIVE_SET_PRESSURE = 1.0e3     # Pa
 
@@ -103,7 +111,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
                      prescribed (the bottom centre of the soilbag: the sliding of the
                      bag around the soil is a zero-energy mode for delta = 0; zero there
                      by symmetry), increment ``pin_rate`` * d_lambda (m)
-    stick_stiffness  k_t (Pa/m), rotation_penalty k_w (N/m)
+    stick_stiffness  k_t (Pa/m), also the stiffness of the normal tie
+    rotation_penalty k_w (N/m)
     """
 
     def __init__(self, problem, ds, bag, friction_angle, *, pin_vertices=None, pin_rate=0.0,
@@ -242,8 +251,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
 
     # -- coupling protocol ---------------------------------------------------------------------
     def residuals(self, problem):
-        """Virtual work (module docstring) with the test functions of W and of dG; the
-        multiplier residual k_t int eta g_N ds."""
+        """Virtual work (module docstring) with the test functions of W and of dG."""
         self._friction, self._chi = self._return_map()
         T = self.tension()
 
@@ -386,6 +394,12 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """x_n at the DG2 dofs of the submesh (the parent mesh's current coordinates)."""
         X = ufl.SpatialCoordinate(self.X0.function_space.mesh)
         return np.column_stack([self._points(X[i]) for i in range(2)])
+
+    def state_arrays(self) -> dict:
+        """Not available: the committed slip and the active set live on the bag's facet
+        submesh, which the checkpoint (keyed by parent cells) does not store yet."""
+        raise NotImplementedError("checkpoint of the frictional bag: its history on the "
+                                  "facet submesh is not stored yet")
 
     def _measure(self) -> dict:
         return dict(self._truss_state(), **self.interface_state())

@@ -1,7 +1,8 @@
 """Run under mpirun: a short soilbag compression; prints JSON on rank 0.
 
-``python soilbag_short.py [KEY=VALUE ...]``: extra `Soilbag` keywords (strings), e.g.
-``interface=interlocked rotation_tie=lagrange``; none: the frictionless soilbag."""
+``python soilbag_short.py [KEY=VALUE ...]``: extra `Soilbag` keywords (strings, numbers
+where they parse as one), e.g. ``interface=interlocked rotation_tie=lagrange``; none: the
+frictionless soilbag."""
 
 import sys
 from pathlib import Path
@@ -27,7 +28,14 @@ def run(**scene):
         "bag": {k: float(v) for k, v in fe.bag.state().items()}}
 
 
+def _value(text):
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 if __name__ == "__main__":
-    out = run(**dict(arg.split("=", 1) for arg in sys.argv[1:]))
+    out = run(**{k: _value(v) for k, v in (arg.split("=", 1) for arg in sys.argv[1:])})
     if MPI.COMM_WORLD.rank == 0:
         print_result(out)
