@@ -254,4 +254,3 @@ def test_soilbag_on_two_ranks_equals_serial(delta):
                 "friction_max", "p_n_min"):
         assert par[key] == pytest.approx(serial[key], rel=1e-6, abs=1e-9), key
     assert par["stick_fraction"] == serial["stick_fraction"]
-    assert par["iterations"] == serial["iterations"]

@@ -25,10 +25,15 @@ two facet normals).
 
 Friction (Coulomb): the normal pressure on the interface is p_n = p + p_ext, with p_ext
 the external pressures that reach the soil through the zero-thickness bag (the platens,
-the confinement; `add_normal_pressure`). A regularised stick stiffness k_t (Pa/m) and
-the return map at the nodes (Simo & Laursen 1992, Wriggers 2006 ch. 5):
+the confinement; `add_normal_pressure`). In the friction limit p_ext is taken from the
+last converged state (p_ext,n, explicit; p itself is implicit): with the penalty platens
+(1e12 Pa/m) the implicit limit couples the friction of a slipping node to its vertical
+displacement with tan(delta) 1e12 Pa/m, and Newton diverged as soon as points slipped
+(measured, h = 2 cm, delta = 20: at u2 = 0.31 mm implicit, 0.91 mm explicit; fully
+explicit p_n: 0.71 mm). A regularised stick stiffness k_t (Pa/m) and the return map at
+the nodes (Simo & Laursen 1992, Wriggers 2006 ch. 5):
 
-    tau_trial = k_t (g_T - s_n),   limit = tan(delta) <p_n>
+    tau_trial = k_t (g_T - s_n),   limit = tan(delta) <p + p_ext,n>
     stick (|tau_trial| < limit): tau = tau_trial
     slip:                        tau = limit sign(tau_trial)
     commit:                      s_{n+1} = g_T - tau / k_t
@@ -178,11 +183,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
         D = fem.functionspace(sub, ("DG", 2))
         self.slip_n = fem.Function(D, name="bag_committed_slip")       # s_n (m)
         # the active set of the return map: 1 stick / 0 slip, and the slip direction
+        self.p_ext_n = fem.Function(D, name="bag_external_pressure_n")   # Pa
         self.stick_set = fem.Function(D, name="bag_stick_set")
         self.slip_sign = fem.Function(D, name="bag_slip_sign")
         self.stick_set.x.array[:] = 1.0
         self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
         self._resolving = False
+        self._committed = False
         self.fields = {name: fem.Function(D, name=name) for name in (
             "bag_relative_tangential_displacement",    # g_T (m)
             "bag_friction_stress",                     # tau (Pa)
@@ -236,8 +243,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return chi * trial + (1.0 - chi) * self._limit() * self.slip_sign, chi
 
     def _limit(self):
-        """tan(delta) <p_n> (Pa)."""
-        return self._mu * ufl.max_value(self.interface_pressure(), 0.0)
+        """tan(delta) <p + p_ext,n> (Pa), the external pressures of the last converged
+        state (module docstring)."""
+        return self._mu * ufl.max_value(self.p + self.p_ext_n, 0.0)
 
     def tension(self):
         """UFL tension (N/m): the truss law of `BoundaryTruss` plus the small compression
@@ -304,6 +312,12 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._resolving = True
         return False
 
+    def _commit_external_pressure(self):
+        """p_ext at the points of the current iterate, the one of the next increment's
+        friction limit (before the first increment: at the start)."""
+        self.p_ext_n.x.array[:] = self._points(sum(self._p_ext) + 0.0 * self.g_T)
+        self._committed = True
+
     def _points(self, expr):
         """Values of a UFL expression at the Gauss-Lobatto points (DG2 dof layout)."""
         vec = fem.assemble_vector(fem.form(expr * self._psi * self.ds,
@@ -319,6 +333,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         if self._resolving:
             self._resolving = False
             return
+        if not self._committed:
+            self._commit_external_pressure()
         self.stick_set.x.array[:], self.slip_sign.x.array[:] = (
             a.copy() for a in self._committed_set)
         self.dG.x.array[:] = 0.0
@@ -332,6 +348,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         g_T = self.fields["bag_relative_tangential_displacement"].x.array
         tau = self.fields["bag_friction_stress"].x.array
         self.slip_n.x.array[:] = g_T - tau / float(self._k_t.value)
+        self._commit_external_pressure()
         self.G_n.x.array[:] += self.dG.x.array
         self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
         self._commit_plastic_strain()
