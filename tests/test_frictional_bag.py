@@ -154,6 +154,7 @@ def _assert_blocks(errors, floor=1e-12):
 @pytest.mark.parametrize("delta", [90.0, 5.0])
 def test_soilbag_jacobian(delta):
     errors, st = _compare(_soilbag(delta), 4e-4)
+    print(delta, {k: f"{v[0]:.1e}" for k, v in errors.items()}, st["stick_fraction"])
     assert {("W", "W"), ("W", "bag_dG"), ("bag_dG", "W"), ("bag_dG", "bag_dG")} <= set(errors)
     if delta < 90:
         assert 0 < st["stick_fraction"] < 1      # stick and slip points
@@ -181,6 +182,7 @@ def test_strip_jacobian_in_slip():
     x0 += noise
     J, Jfd = assembled_and_fd(P, x0, np.full(x0.size, 1e-11))
     errors = block_errors(J, Jfd, sizes, ["W", "bag_dG"], skip=fixed)
+    print({k: f"{v[0]:.1e}" for k, v in errors.items()})
     assert bag.interface_state()["stick_fraction"] == 0.0
     assert ("bag_dG", "bag_dG") in errors
     _assert_blocks(errors)
