@@ -103,6 +103,9 @@ COMPRESSION_STIFFNESS = 1.0e-3
 #: front (stick overshooting the limit by 0.6 %, slip then reversing), even at 1 um
 #: steps (h = 2 cm, u2 = 0.29 mm)
 ACTIVE_SET_TOLERANCE = 1.0e-2
+#: switches of one point within one increment before it is kept in stick: the set still
+#: cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with the tolerance alone
+MAX_SWITCHES = 2
 ACTIVE_SET_PRESSURE = 1.0e3     # Pa
 
 
@@ -188,6 +191,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.slip_sign = fem.Function(D, name="bag_slip_sign")
         self.stick_set.x.array[:] = 1.0
         self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
+        self._flips = np.zeros(self.stick_set.x.array.size, dtype=np.int64)
         self._resolving = False
         self._committed = False
         self.fields = {name: fem.Function(D, name=name) for name in (
@@ -303,8 +307,16 @@ class FrictionalBag(BoundaryTruss, Coupling):
         new_stick = np.where(stick > 0.5, np.abs(trial) <= limit + tol,
                              (trial * sign < limit - tol) & (limit > tol))
         new_sign = np.where(new_stick, 0.0, np.sign(trial))
+        # a point that would switch a third time in this increment stays in stick (its
+        # friction may then exceed the limit: ``mobilisation_max`` in the history)
+        flips = new_stick != (stick > 0.5)
+        frozen = flips & (self._flips >= MAX_SWITCHES)
+        new_stick[frozen] = True
+        new_sign[frozen] = 0.0
+        flips &= ~frozen
+        self._flips += flips
         owned = self.slip_n.function_space.dofmap.index_map.size_local
-        changed = int(np.sum((new_stick != (stick > 0.5))[:owned]))
+        changed = int(np.sum(flips[:owned]))
         if self.comm.allreduce(changed) == 0:
             return True
         stick[:] = new_stick
@@ -337,6 +349,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
             self._commit_external_pressure()
         self.stick_set.x.array[:], self.slip_sign.x.array[:] = (
             a.copy() for a in self._committed_set)
+        self._flips[:] = 0
         self.dG.x.array[:] = 0.0
         for bc in self.dirichlet:
             bc.set(self.dG.x.array)

@@ -88,9 +88,9 @@ HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top"
                    "contact_bottom", "contact_tension", "L", "dL_over_L0", "T",
                    "T_over_T_limit", "sigma_bag", "sigma_bag_min", "sigma_bag_max",
                    "dV_over_V0", "iterations", "seconds", "slip_max", "friction_max",
-                   "p_n_min", "stick_fraction")
+                   "p_n_min", "stick_fraction", "mobilisation_max")
 #: the interface columns of a frictional bag (NaN for the other interfaces)
-INTERFACE_COLUMNS = HISTORY_COLUMNS[-4:]
+INTERFACE_COLUMNS = HISTORY_COLUMNS[-5:]
 
 
 @dataclass
@@ -119,6 +119,7 @@ class SoilbagState:
     friction_max: float = math.nan    # largest friction stress |tau| (Pa),
     p_n_min: float = math.nan         # smallest interface pressure (Pa),
     stick_fraction: float = math.nan  # fraction of the interface points in stick
+    mobilisation_max: float = math.nan  # largest |tau| / (tan(delta) p_n)
 
 
 class Soilbag:
