@@ -147,7 +147,7 @@ def figure(args, cases):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, ax = plt.subplots(1, 4, figsize=(19, 4.5))
     for case in cases:
         path = args.out / case / "history.csv"
         if not path.exists():
@@ -157,10 +157,13 @@ def figure(args, cases):
         ax[0].plot(u, h["p_v"] / 1e3, label=case)
         ax[1].plot(u, h["sigma_bag_max"] / 1e6, label=case)
         ax[2].plot(u, h["F_v"] / 1e3, label=case)
+        early = u <= 0.1
+        ax[3].plot(u[early], h["p_v"][early] / 1e3, ".-", label=case)
     ax[0].set_ylabel("p_v (kPa)")
     ax[1].set_ylabel("largest sigma_bag (MPa)")
     ax[1].axhline(70.0, color="k", lw=0.5)
     ax[2].set_ylabel("F_v (kN/m)")
+    ax[3].set_ylabel("p_v (kPa), first mm")
     for a in ax:
         a.set_xlabel("u2 (cm)")
         a.grid(alpha=0.3)
@@ -180,9 +183,28 @@ def main(argv=None):
         (args.out / case / "summary.json").write_text(json.dumps(row))
         print(row, flush=True)
     done = sorted(p.parent.name for p in args.out.glob("*/summary.json"))
-    rows = [json.loads((args.out / c / "summary.json").read_text()) for c in done]
+    rows = [summary_of(args, c) for c in done]
     write_csv(args.out / "summary.csv", SUMMARY, [[r[k] for k in SUMMARY] for r in rows])
     figure(args, done)
+
+
+def summary_of(args, case):
+    """The summary row of a case from its history.csv: the first increment at sigma_limit
+    and the values at u2_compare, linearly interpolated between increments (NaN if the
+    run did not get there), plus why it stopped (summary.json)."""
+    row = json.loads((args.out / case / "summary.json").read_text())
+    h = read_history(args.out / case / "history.csv")
+    sigma_limit = 70.0e6
+    hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * sigma_limit)
+    for key, col in (("u2_limit", "u2"), ("F_v_limit", "F_v"), ("p_v_limit", "p_v"),
+                     ("sigma_bag_limit", "sigma_bag")):
+        row[key] = float(h[col][hit[0]]) if hit.size else math.nan
+    u = args.u2_compare
+    for key, col in (("u2_cmp", "u2"), ("F_v_cmp", "F_v"), ("p_v_cmp", "p_v"),
+                     ("sigma_bag_cmp", "sigma_bag")):
+        row[key] = float(np.interp(u, h["u2"], h[col])) if h["u2"][-1] >= u else math.nan
+    row["u2_last"] = float(h["u2"][-1])
+    return row
 
 
 if __name__ == "__main__":

@@ -134,7 +134,8 @@ def test_restart_on_two_ranks_from_a_serial_checkpoint(runs, tmp_path):
     assert len(mine) == len(full)
     for r, s in zip(full, mine):
         for k in r:
-            assert float(s[k]) == pytest.approx(float(r[k]), rel=1e-9, abs=1e-9), k
+            assert float(s[k]) == pytest.approx(float(r[k]), rel=1e-9, abs=1e-9,
+                                                nan_ok=True), k   # NaN: interface columns
 
 
 def test_restart_errors_name_the_problem(runs, tmp_path, capsys):
