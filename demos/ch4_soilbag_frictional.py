@@ -38,7 +38,7 @@ from petsc4py import PETSc
 from soilbag_fenicsx.fem.stepping import StepSizeError
 from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import (HISTORY_COLUMNS, LIMIT_FRACTION, Soilbag,
+from soilbag_fenicsx.scenes.soilbag import (LIMIT_FRACTION, Soilbag,
                                             step_control)
 
 SUMMARY = ("case", "u2_limit", "F_v_limit", "p_v_limit", "sigma_bag_limit", "u2_cmp",
@@ -138,7 +138,7 @@ def write_csv(path, columns, rows):
 def read_history(path):
     with open(path) as f:
         rows = list(csv.DictReader(f))
-    return {k: np.array([float(r[k]) for r in rows]) for k in HISTORY_COLUMNS if rows}
+    return {k: np.array([float(r[k]) for r in rows]) for k in (rows[0] if rows else ())}
 
 
 def figure(args, cases):
