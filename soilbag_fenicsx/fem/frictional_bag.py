@@ -355,7 +355,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
             bc.set(self.dG.x.array)
 
     def commit(self, problem):
-        """Record the state, then the new committed slip at the points, G and p."""
+        """Record the state, then commit the slip and the external pressure at the
+        points, G, the active set and the plastic strain (before the mesh moves)."""
         self._last = self._measure()
         self._point_values()
         g_T = self.fields["bag_relative_tangential_displacement"].x.array
@@ -389,11 +390,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
         f = {k: v.x.array[:owned] for k, v in self.fields.items()}
         s = f["bag_relative_tangential_displacement"] - f["bag_friction_stress"] / float(
             self._k_t.value)
-        mu = math.tan(math.radians(self.friction_angle))
+        mu = float(self._mu.value)           # 0 for full stick: no limit
         pn = f["bag_interface_pressure"]
-        mob = np.abs(f["bag_friction_stress"]) / np.maximum(mu * pn, 1e-300) if mu > 0 else 0 * pn
-        if self.full_stick:
-            mob = 0.0 * pn
+        mob = (np.abs(f["bag_friction_stress"]) / np.maximum(mu * pn, 1e-300) if mu > 0
+               else np.zeros_like(pn))
 
         def red(a, op, empty):
             return self.comm.allreduce(op(a) if a.size else empty,

@@ -133,7 +133,8 @@ class Soilbag:
     bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty" (frictionless)
     friction_angle
                 frictional bag: the interface friction angle delta (degrees, 90 = full
-                stick), see `FrictionalBag`; needs ``contact="penalty"``
+                stick), see `FrictionalBag`; needs ``contact="penalty"``;
+                ``stick_stiffness`` its stick and normal-tie stiffness (Pa/m)
     rotation_penalty, rotation_tie
                 interlocked bag: the tie of the Cosserat rotation to the bag rotation,
                 "lagrange" (default: a multiplier on the bag facets) or "penalty"
