@@ -59,6 +59,11 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "dV_over_V0": ("1", "relative change of the sand area"),
     "iterations": ("1", "Newton iterations of the increment"),
     "seconds": ("s", "wall time of the increment"),
+    "slip_max": ("m", "frictional bag: largest committed slip (NaN for the others)"),
+    "friction_max": ("Pa", "frictional bag: largest friction stress"),
+    "p_n_min": ("Pa", "frictional bag: smallest soil-bag interface pressure"),
+    "stick_fraction": ("1", "frictional bag: fraction of the interface points in stick"),
+    "mobilisation_max": ("1", "frictional bag: largest friction stress over its limit"),
 }
 LOG_UNITS = {   # log.csv: one row per attempted increment
     "lambda0": ("m", "u2 at the start of the attempt"),

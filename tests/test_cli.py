@@ -51,7 +51,8 @@ def test_resolved_scene_round_trips_through_toml():
 
 @pytest.mark.parametrize("text, message", [
     ("[bag]\ninterface = 'glued'\n",
-     "bag.interface must be one of ['frictionless', 'interlocked'], got 'glued'"),
+     "bag.interface must be one of ['frictionless', 'interlocked', 'frictional'], got "
+     "'glued'"),
     ("[bag]\ncolour = 'red'\n", "unknown key bag.colour"),
     ("[bag]\nrotation_tie = 'glue'\n",
      "bag.rotation_tie must be one of ['lagrange', 'penalty'], got 'glue'"),
