@@ -67,6 +67,11 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "stage": ("1", "index of the load-program stage (from 0)"),
     "iterations": ("1", "Newton iterations of the increment"),
     "seconds": ("s", "wall time of the increment"),
+    "slip_max": ("m", "frictional bag: largest committed slip (NaN for the others)"),
+    "friction_max": ("Pa", "frictional bag: largest friction stress"),
+    "p_n_min": ("Pa", "frictional bag: smallest soil-bag interface pressure"),
+    "stick_fraction": ("1", "frictional bag: fraction of the interface points in stick"),
+    "mobilisation_max": ("1", "frictional bag: largest friction stress over its limit"),
 }
 LOG_UNITS = {   # log.csv: one row per attempted increment
     "lambda0": ("m", "platen travel (u2 of a compression) at the start of the attempt"),

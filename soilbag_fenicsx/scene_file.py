@@ -8,8 +8,9 @@ u2_end = 2.5 cm)::
     [material]  e0, e0_std, e0_seed, p_init, p_min, p_cut, polar,
                 preset, phi_c, h_s, n, e_d0, e_c0, e_i0, alpha, beta, d50, a_m, hi
     [bag]       E, t, sigma_limit, rupture_strain, update_section,
-                interface = "frictionless"|"interlocked",
-                coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty"
+                interface = "frictionless"|"interlocked"|"frictional",
+                coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty",
+                friction_angle (degrees, 0..90, frictional interface; 90 = full stick)
     [platens]   contact = "vi"|"penalty", penalty, tangential_penalty,
                 friction = "frictionless"|"coulomb"|"rough", friction_angle
     [loading]   u2_end, du_first, du_max, residual_tolerance, confinement_release,
@@ -38,7 +39,7 @@ semicircles of diameter ``H0``) and ``r`` is ``H0/2`` (leave it out or give exac
 :func:`material_parameters` gives the law's constants of a resolved scene and
 :func:`warnings` the plausibility warnings of a resolved scene. Every problem raises
 :class:`SceneError` (a ValueError) naming the key, e.g.
-``bag.interface must be one of ['frictionless', 'interlocked'], got 'glued'``.
+``bag.interface must be one of ['frictionless', 'interlocked', 'frictional'], got 'glued'``.
 """
 
 from __future__ import annotations
@@ -98,7 +99,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "sigma_limit": (70.0e6, "float", "positive"),
         "rupture_strain": (0.2, "float", "positive"),
         "update_section": (True, "bool", None),
-        "interface": ("frictionless", "str", ("frictionless", "interlocked")),
+        "interface": ("frictionless", "str", ("frictionless", "interlocked", "frictional")),
+        "friction_angle": (30.0, "float", "nonneg"),
         "coupling": ("lagrange", "str", ("lagrange", "penalty")),
         "rotation_tie": ("lagrange", "str", ("lagrange", "penalty")),
     },
@@ -200,6 +202,8 @@ DESCRIPTIONS = {
     "bag.update_section": "incompressible thickness update t = t0 / stretch (the thesis FE "
                           "model); false keeps t0",
     "bag.interface": "bag-soil interface",
+    "bag.friction_angle": "frictional interface: Coulomb friction angle delta (degrees; "
+                          "90 = full stick; the platens are then penalty contacts)",
     "bag.coupling": "frictionless bag: Lagrange multiplier or lagged penalty",
     "bag.rotation_tie": "interlocked bag: tie of the Cosserat rotation to the bag "
                         "rotation, penalty (k = 100 E t) or a Lagrange multiplier on the "
@@ -415,6 +419,15 @@ def _cross_checks(scene, data):
     if pl["friction"] == "coulomb" and not 0 < pl["friction_angle"] < 90:
         raise SceneError(f"platens.friction_angle must lie in (0, 90) degrees for "
                          f"Coulomb friction, got {pl['friction_angle']!r}")
+    if b["interface"] == "frictional" and pl["contact"] != "penalty":
+        raise SceneError("platens.contact must be 'penalty' for bag.interface = "
+                         "'frictional' (the platen pressure presses the bag on the soil)")
+    if b["interface"] == "frictional" and scene["output"]["checkpoint_every"] != 0:
+        raise SceneError("output.checkpoint_every must be 0 for bag.interface = "
+                         "'frictional' (its interface history is not checkpointed yet)")
+    if b["interface"] == "frictional" and not b["friction_angle"] <= 90.0:
+        raise SceneError(f"bag.friction_angle must be <= 90 degrees, got "
+                         f"{b['friction_angle']!r}")
     if pl["friction"] != "frictionless" and b["interface"] == "frictionless":
         raise SceneError("platens.friction needs bag.interface = 'interlocked' (a "
                          "frictionless bag interface carries no tangential load)")

@@ -238,15 +238,15 @@ class QuadratureLawProblem:
         self._snes_problem = None
         self._geometry_map = None
 
-    def _attach_snes(self, problem, u_ctx):
-        """Route the SNES callbacks of ``problem`` through the law evaluation."""
+    def _attach_snes(self, problem, u_ctx, bcs=None):
+        """Route the SNES callbacks of ``problem`` through the law evaluation; ``bcs``
+        all Dirichlet conditions of ``problem`` (default: those of the field)."""
         snes = problem.solver
-        fctx = {"u": u_ctx, "residual": problem.F, "jacobian": problem.J,
-                "bcs": self._dirichlet}
+        bcs = self._dirichlet if bcs is None else bcs
+        fctx = {"u": u_ctx, "residual": problem.F, "jacobian": problem.J, "bcs": bcs}
         if (blocks := problem.b.getAttr("_blocks")) is not None:
             fctx["_blocks"] = blocks
-        jctx = {"u": u_ctx, "jacobian": problem.J, "preconditioner": None,
-                "bcs": self._dirichlet}
+        jctx = {"u": u_ctx, "jacobian": problem.J, "preconditioner": None, "bcs": bcs}
         self._u_ctx = u_ctx
         snes.setFunction(weak_callback(self._residual), problem.b, kargs=fctx)
         snes.setJacobian(weak_callback(self._jacobian), problem.A, None, kargs=jctx)
@@ -398,6 +398,11 @@ class QuadratureLawProblem:
         problem.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         fem.petsc.assign(problem.x, self._u_ctx)
         converged = reason > 0
+        if reason == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE:
+            # a failed factorization (e.g. a singular matrix: law points at zero stiffness)
+            # leaves MUMPS in an error state that the next solve raises as error 76 in
+            # MatSolve; a reset makes the next increment factorize afresh
+            snes.getKSP().getPC().reset()
         if converged and not self._evaluated_at(problem.x):
             # the stored trial state must belong to the converged iterate
             converged = self._evaluate_law(problem.x, tangent=False)

@@ -205,6 +205,14 @@ class RigidPlatens(Coupling):
                     + (1 - c) * self._k * self.H0 * (self.U2 - self._U2_target) / self._gamma)
         return term, [equation * q * self.ds]
 
+    @property
+    def pressure(self):
+        """Penalty contact: UFL contact pressure p_top + p_bottom of the current iterate
+        (Pa), e.g. for a bag pressed on the soil by the platens."""
+        if self.contact != "penalty":
+            raise ValueError("the contact pressure is a field of the penalty contact only")
+        return self._p_top + self._p_bottom
+
     # -- the path ---------------------------------------------------------------------------
     def set_segment(self, segment) -> None:
         """Follow the platen path of ``segment`` (a `load_program.Segment`) from now on."""

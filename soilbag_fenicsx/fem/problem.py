@@ -50,6 +50,8 @@ VI_ZERO_TOLERANCE = 1.0e-8
 #: +-PETSc.INFINITY: with a finite 1e300 the Fischer-Burmeister function of vinewtonssls
 #: is not finite.
 UNBOUNDED = 1.0e300
+#: passes of one increment over a coupling's active set (see `solve_increment`)
+MAX_ACTIVE_SET_PASSES = 12
 
 
 @dataclass
@@ -150,9 +152,10 @@ class CosseratProblem(QuadratureLawProblem):
                   for uj in unknowns] for Fi in Fs]
             J[0][0] = J[0][0] + self._J_material
             entity_maps = [m for c in self.couplings for m in c.entity_maps]
-            problem = nonlinear_problem(Fs, unknowns, J, self._dirichlet, self.prefix, options,
+            bcs = self._dirichlet + [bc for c in self.couplings for bc in c.dirichlet]
+            problem = nonlinear_problem(Fs, unknowns, J, bcs, self.prefix, options,
                                         kind="mpi", entity_maps=entity_maps)
-            self._attach_snes(problem, unknowns)
+            self._attach_snes(problem, unknowns, bcs)
         else:
             J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
             problem = nonlinear_problem(F, self.dw, J, self._dirichlet, self.prefix, options)
@@ -196,6 +199,30 @@ class CosseratProblem(QuadratureLawProblem):
             load.constant.value = load.p(lam0 + dlam)
         for c in self.couplings:
             c.prepare(self, lam0, dlam)
+
+    def solve_increment(self, lam0: float, dlam: float, guess=None):
+        """Solve the increment (`QuadratureLawProblem.solve_increment`) until every
+        coupling accepts the converged iterate (`Coupling.accept`), at most
+        ``MAX_ACTIVE_SET_PASSES`` times, each pass from the iterate of the last; the record
+        sums the passes (``passes`` counts them)."""
+        rec = super().solve_increment(lam0, dlam, guess)
+        passes = 1
+        while rec.converged and not all([c.accept(self) for c in self.couplings]):
+            if passes == MAX_ACTIVE_SET_PASSES:
+                rec.converged = False
+                rec.message = f"active set not settled after {passes} passes"
+                break
+            again = super().solve_increment(lam0, dlam, self.dw.x.array.copy())
+            passes += 1
+            rec.converged, rec.reason, rec.message = again.converged, again.reason, again.message
+            rec.iterations += again.iterations
+            rec.residuals += again.residuals
+            rec.seconds += again.seconds
+            for k, v in again.timers.items():
+                rec.timers[k] += v
+            rec.points_below_e_d_far = again.points_below_e_d_far
+        rec.passes = passes
+        return rec
 
     def _set_bounds(self, lam0, dlam):
         """Variable bounds of an increment; ``self.bounds(lam0, dlam)`` gives (lower,

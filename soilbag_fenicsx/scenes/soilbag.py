@@ -8,12 +8,14 @@ Composition (each part only where this scene needs it):
 * bag: `UniformTensionBag` (frictionless interface: one uniform tension, Lagrange
   multiplier or lagged penalty coupling, zero couple stress on the boundary) or
   `InterlockedBag` (the bag shares the boundary nodes, its rotation tied to the Cosserat
-  rotation);
+  rotation) or `FrictionalBag` (Coulomb friction with angle ``friction_angle``; the
+  interface pressure includes the platen and confinement pressures, so it needs the
+  penalty platens);
 * platens: `fem.platens.RigidPlatens`, bottom at x2 = 0 and top at x2 = H0 - u2,
   displaced sideways by u1; every boundary node, the flats included, is a unilateral
   contact candidate of both, by variable bounds on du2 (``contact="vi"``, exact,
-  frictionless; solved as `CosseratProblem.bound_solver` says) or by a penalty on the penetration (``contact="penalty"``,
-  stiffness ``contact_penalty`` in Pa/m), which also allows Coulomb or rough platens
+  frictionless; solved as `CosseratProblem.bound_solver` says) or by a penalty on the
+  penetration (``contact="penalty"``, stiffness ``contact_penalty`` in Pa/m), which also allows Coulomb or rough platens
   (``platen_friction``, ``platen_friction_angle``) and stages that hold the vertical
   force (``force_control``); the largest tensile contact reaction is recorded
   (``contact_tension``);
@@ -63,6 +65,7 @@ import numpy as np
 from dolfinx import fem
 
 from ..fem.bag import InterlockedBag, UniformTensionBag
+from ..fem.frictional_bag import DEFAULT_STICK_STIFFNESS, FrictionalBag
 from ..fem.load_program import FORCE_TOLERANCE, LoadProgram, Segment, Stage
 from ..fem.output import FieldWriter, HistoryWriter
 from ..fem.platens import RigidPlatens
@@ -92,7 +95,10 @@ HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top"
                    "contact_bottom", "contact_tension", "L", "dL_over_L0", "T",
                    "T_over_T_limit", "sigma_bag", "sigma_bag_min", "sigma_bag_max",
                    "dV_over_V0", "u1", "F_h", "F_h_bottom", "sliding_top", "sliding_bottom",
-                   "stage", "iterations", "seconds")
+                   "stage", "iterations", "seconds", "slip_max", "friction_max", "p_n_min",
+                   "stick_fraction", "mobilisation_max")
+#: the interface columns of a frictional bag (NaN for the other interfaces)
+INTERFACE_COLUMNS = HISTORY_COLUMNS[-5:]
 
 
 @dataclass
@@ -123,6 +129,11 @@ class SoilbagState:
     sliding_top: float = 0.0     # sliding share of the top contact length (0..1)
     sliding_bottom: float = 0.0
     stage: int = 0        # index of the load-program stage (0 for the equilibration)
+    slip_max: float = math.nan        # frictional bag: largest committed slip |s| (m),
+    friction_max: float = math.nan    # largest friction stress |tau| (Pa),
+    p_n_min: float = math.nan         # smallest interface pressure (Pa),
+    stick_fraction: float = math.nan  # fraction of the interface points in stick
+    mobilisation_max: float = math.nan  # largest |tau| / (tan(delta) p_n)
 
 
 class Soilbag:
@@ -134,6 +145,10 @@ class Soilbag:
                 `soilbag_fenicsx.fem.random_field.RandomVoidRatio`) and isotropic
                 pressure (Pa)
     bag         BagParameters; ``bag_coupling`` "lagrange" or "penalty" (frictionless)
+    friction_angle
+                frictional bag: the interface friction angle delta (degrees, 90 = full
+                stick), see `FrictionalBag`; needs ``contact="penalty"``;
+                ``stick_stiffness`` its stick and normal-tie stiffness (Pa/m)
     rotation_penalty, rotation_tie
                 interlocked bag: the tie of the Cosserat rotation to the bag rotation,
                 "lagrange" (default: a multiplier on the bag facets) or "penalty"
@@ -158,7 +173,8 @@ class Soilbag:
 
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e4, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
-                 rotation_penalty=None, rotation_tie=None,
+                 rotation_penalty=None, rotation_tie=None, friction_angle=None,
+                 stick_stiffness=DEFAULT_STICK_STIFFNESS,
                  confinement_release=DEFAULT_CONFINEMENT_RELEASE,
                  contact="vi", contact_penalty=1.0e12, platen_friction="frictionless",
                  platen_friction_angle=0.0, force_control=False, tangential_penalty=1.0e10,
@@ -224,9 +240,21 @@ class Soilbag:
                                  "'confined'")
             self.bag = InterlockedBag(P, sm.ds("bag"), bag, rotation_penalty,
                                       rotation_tie or "lagrange")
+        elif interface == "frictional":
+            if T0 or rotation_tie is not None or friction_angle is None or contact != "penalty":
+                raise ValueError("the frictional bag starts stress free (initial='confined'), "
+                                 "has a penalty rotation tie in stick (no rotation_tie), "
+                                 "needs friction_angle and contact='penalty' (the platen "
+                                 "pressure presses the bag onto the soil)")
+            self.bag = FrictionalBag(P, sm.ds("bag"), bag, friction_angle,
+                                     pin_vertices=sm.vertex_tags.find(sm.tags["bottom_centre"]),
+                                     rotation_penalty=rotation_penalty,
+                                     stick_stiffness=stick_stiffness)
         else:
-            raise ValueError(f"interface must be 'frictionless' or 'interlocked', got "
-                             f"{interface!r}")
+            raise ValueError(f"interface must be 'frictionless', 'interlocked' or "
+                             f"'frictional', got {interface!r}")
+        if friction_angle is not None and interface != "frictional":
+            raise ValueError("friction_angle needs interface='frictional'")
         if platen_friction != "frictionless" and interface == "frictionless":
             raise ValueError("platen friction acts on the bag, and a frictionless bag "
                              "interface carries no tangential load: use interface="
@@ -242,6 +270,11 @@ class Soilbag:
             # a uniform tension cannot balance -p_init on flat sides: a confining pressure
             # p_init on the bag holds it, and the bag starts stress free
             P.add_pressure(self._confinement_at, sm.ds("bag"))
+        if interface == "frictional":
+            # the platen and confinement pressures press the bag on the soil
+            for load in P.pressures:
+                self.bag.add_normal_pressure(load.constant)
+            self.bag.add_normal_pressure(self.platens.pressure)
         if platen_friction == "frictionless":
             # u1 = 0 at the bottom-centre vertex removes the horizontal sliding mode
             U1 = P.u_space(0)
@@ -281,7 +314,8 @@ class Soilbag:
             sigma_bag_min=b["sigma_bag_min"], sigma_bag_max=b["sigma_bag_max"],
             dV_over_V0=self.sm.area() / self.V0 - 1.0, iterations=rec.iterations,
             seconds=rec.seconds, u1=c["u1"], F_h=c["F_h"], F_h_bottom=c["F_h_bottom"],
-            sliding_top=c["sliding_top"], sliding_bottom=c["sliding_bottom"], stage=stage)
+            sliding_top=c["sliding_top"], sliding_bottom=c["sliding_bottom"], stage=stage,
+            **{k: b[k] for k in INTERFACE_COLUMNS if k in b})
         self.history.append(st)
         return st
 

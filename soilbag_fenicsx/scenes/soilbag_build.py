@@ -72,10 +72,12 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
         e0 = RandomVoidRatio(BetaVoidRatio.from_parameters(e0, m["e0_std"], params),
                              m["e0_seed"])
     interlocked = b["interface"] == "interlocked"
+    frictional = b["interface"] == "frictional"
     pl = scene["platens"]
     fe = Soilbag(sm, law, e0=e0, p_init=m["p_init"], bag=bag, interface=b["interface"],
                  bag_coupling=b["coupling"],
                  rotation_tie=b["rotation_tie"] if interlocked else None,
+                 friction_angle=b["friction_angle"] if frictional else None,
                  confinement_release=(None if ld["keep_confinement"]
                                       else ld["confinement_release"]),
                  contact=pl["contact"], contact_penalty=pl["penalty"],

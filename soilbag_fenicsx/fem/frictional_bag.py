@@ -1,0 +1,440 @@
+"""Frictional soil-bag interface: the bag slides on the soil with Coulomb friction.
+
+Between the two interfaces of the thesis (section 4.2: frictionless, interlocked) the bag
+carries its own displacement. Its nodes are material points of the bag that start on the
+soil's boundary nodes (node to node); the unknown is their displacement relative to the
+soil, G = x_b - x_s (m, a P2 field of the parent mesh whose dofs off the bag facets are
+held at zero), so that on the mesh x_n of the last converged state
+
+    x_b = x_n + du + G_n + dG,     t_b = F tau_n + grad(G_n + dG) tau_n
+
+(t_b the bag tangent per unit boundary length on x_n, F = I + grad du of the soil, G_n
+committed, dG the increment). The bag is the elastic-ideally plastic truss of
+`BoundaryTruss` (thesis Eq. 4.8-4.10 with the thickness update t = t0/lambda) on that
+tangent, plus a small stiffness in compression (`COMPRESSION_STIFFNESS`). With
+t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and outward normal,
+the gap and the relative tangential displacement are
+
+    g_N = G . n,    g_T = G . t      (m).
+
+Normal contact: bilateral (no separation) by a stiff penalty, the pressure of the soil on
+the bag p = -k_t g_N (Pa, positive in compression). The bag is in tension around a soil
+in compression, so p_n >= 0 is expected; its smallest value is recorded (``p_n_min``).
+With the nodal rule below the tie acts node by node (at a vertex along the mean of the
+two facet normals).
+
+Friction (Coulomb): the normal pressure on the interface is p_n = p + p_ext, with p_ext
+the external pressures that reach the soil through the zero-thickness bag (the platens,
+the confinement; `add_normal_pressure`). In the friction limit p_ext is taken from the
+last converged state (p_ext,n, explicit; p itself is implicit): with the penalty platens
+(1e12 Pa/m) the implicit limit couples the friction of a slipping node to its vertical
+displacement with tan(delta) 1e12 Pa/m, and Newton diverged as soon as points slipped
+(measured, h = 2 cm, delta = 20: at u2 = 0.31 mm implicit, 0.91 mm explicit; fully
+explicit p_n: 0.71 mm). A regularised stick stiffness k_t (Pa/m) and the return map at
+the nodes (Simo & Laursen 1992, Wriggers 2006 ch. 5):
+
+    tau_trial = k_t (g_T - s_n),   limit = tan(delta) <p + p_ext,n>
+    stick (|tau_trial| < limit): tau = tau_trial
+    slip:                        tau = limit sign(tau_trial)
+    commit:                      s_{n+1} = g_T - tau / k_t
+
+with s the committed slip (m), kept per facet at the 3 Gauss-Lobatto points
+(`quadrature.NODAL_BOUNDARY_RULE`, the P2 nodes) in a DG2 field of the bag's facet
+submesh: the history is exact at the points where the return map is evaluated, and every
+form of this coupling uses that one rule in its residual and its Jacobian. The stick/slip
+state and the slip direction are an active set (`stick_set`, `slip_sign`): Newton solves
+an increment on a fixed set, with the exact (UFL) Jacobian of that smooth problem; then
+`accept` evaluates the return map at the points and, where it disagrees, switches them and
+the increment is solved again (`CosseratProblem.solve_increment`), until the set settles
+(to `ACTIVE_SET_TOLERANCE`). The return map inside Newton instead (a conditional of the
+iterate) cycled between stick and slip states. In stick the elastic slip is tau / k_t;
+k_t = ``stick_stiffness`` (default 1e11 Pa/m: 1.5 um at 150 kPa). delta = 90 degrees is
+full stick (no slip criterion).
+
+Cosserat rotation at the interface: in stick the grains at the boundary move with the bag
+(interlocked, thesis 4.2.3), so the rotation increment of the soil is tied to the
+rotation of the boundary, m = d omega - d theta = 0, d theta the rotation of F tau_n (rad),
+by the penalty energy k_w/2 m^2 (k_w = ``rotation_penalty``, N/m, default 100 E t, the
+`InterlockedBag` penalty tie); in stick the bag tangent rotates with the boundary up to
+the gradient of the elastic slip. (A tie on the rotation of t_b itself acts on the bag's
+own transverse motion, and its moment then reached the soil as normal pressures of
++-30 kPa on single nodes, measured at h = 2 cm, u2 = 0.3 mm, where Newton failed.) In
+slip the grains slide along the bag, which resists no rotation, so the couple stress
+vanishes (mu . n = 0, as for the frictionless bag). The tie is switched per point by the
+active set. Both limits are then the existing bags: delta = 0 slips everywhere
+(frictionless: uniform tension, free rotation), full stick is the interlocked bag with
+the penalty rotation tie.
+
+The virtual work of the coupling (residual of the soil field W and of dG):
+
+    int_Gamma_n [ T d|t_b| - p dg_N + tau dg_T + chi k_w m dm ] ds_n,   chi = stick_set.
+
+Node to node: the bag node is tied to the tangent line of its soil node, not searched
+along the boundary, so the relative slip must stay small against the element size (it
+does in the soilbag runs: ``slip_max`` in the history).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx import mesh as dmesh
+from petsc4py import PETSc
+
+from .bag import BoundaryTruss, _measure_facets, _mpi_max, _mpi_min, la_insert_add
+from .coupling import Coupling
+from .quadrature import nodal_boundary_measure
+
+DEFAULT_STICK_STIFFNESS = 1.0e11   # Pa/m
+#: stiffness of the bag in compression, a fraction of E: a slack bag (the truss law has
+#: no compression stiffness) that slips has no tangential stiffness at all, so for
+#: delta = 0 the Newton matrix is singular at the stress-free start, where the whole bag
+#: is slack (measured, h = 2 cm); a slip-branch stiffness instead (1e-6 .. 1e-3 k_t, with
+#: the return map inside Newton) left it in two-cycles. At a compressive strain of 1e-3
+#: the added stress is 0.5 kPa (T = -0.16 N/m against T_limit = 21000 N/m).
+COMPRESSION_STIFFNESS = 1.0e-3
+#: the return map's check of an active set (`FrictionalBag.accept`) accepts a stick point
+#: up to |tau_trial| = limit + tol and a slip point down to tau_trial sign = limit - tol,
+#: tol = 1e-2 max(limit, tan(delta) 1 kPa), so Coulomb's law holds to 1 % at the points:
+#: without it the set cycled between two states at a few points of an advancing slip
+#: front (stick overshooting the limit by 0.6 %, slip then reversing), even at 1 um
+#: steps (h = 2 cm, u2 = 0.29 mm)
+ACTIVE_SET_TOLERANCE = 1.0e-2
+#: switches of one point within one increment before it is kept in stick: the set still
+#: cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with the tolerance alone
+MAX_SWITCHES = 2
+ACTIVE_SET_PRESSURE = 1.0e3     # Pa
+
+
+class FrictionalBag(BoundaryTruss, Coupling):
+    """Coupling of a frictional bag to a `CosseratProblem` (see module docstring).
+
+    ds               Measure of the bag facets
+    bag              BagParameters (kept as ``material``)
+    friction_angle   interface friction angle delta (degrees, 0..90; 90 = full stick)
+    pin_vertices     vertices where the tangential relative displacement G_1 is
+                     prescribed (the bottom centre of the soilbag: the sliding of the
+                     bag around the soil is a zero-energy mode for delta = 0; zero there
+                     by symmetry), increment ``pin_rate`` * d_lambda (m)
+    stick_stiffness  k_t (Pa/m), also the stiffness of the normal tie
+    rotation_penalty k_w (N/m)
+    """
+
+    def __init__(self, problem, ds, bag, friction_angle, *, pin_vertices=None, pin_rate=0.0,
+                 stick_stiffness=DEFAULT_STICK_STIFFNESS, rotation_penalty=None):
+        if not problem.large:
+            raise ValueError("the frictional bag is an updated-Lagrangian coupling: it "
+                             "needs large=True")
+        if not 0.0 <= friction_angle <= 90.0:
+            raise ValueError(f"friction_angle must be in [0, 90] degrees, got "
+                             f"{friction_angle!r}")
+        if not stick_stiffness > 0:
+            raise ValueError(f"stick_stiffness must be > 0 (Pa/m), got {stick_stiffness}")
+        if problem.Vu.ufl_element().embedded_superdegree != 2:
+            raise ValueError("the frictional bag's nodal rule needs a P2 displacement")
+        self.material = bag
+        self.friction_angle = float(friction_angle)
+        self.full_stick = self.friction_angle == 90.0
+        self.ds = nodal_boundary_measure(ds)
+        msh = problem.mesh
+        self.comm = msh.comm
+        self._init_reference(msh)
+        facets = _measure_facets(self.ds, msh)
+        self._init_unknowns(problem, facets, pin_vertices, pin_rate)
+        self._init_history(msh, facets)
+        self._k_t = fem.Constant(msh, PETSc.ScalarType(stick_stiffness))
+        # a Constant, so that delta = 0 does not simplify the limit to a zero form
+        self._mu = fem.Constant(msh, PETSc.ScalarType(
+            0.0 if self.full_stick else math.tan(math.radians(self.friction_angle))))
+        k_w = rotation_penalty if rotation_penalty is not None else 1e2 * bag.E * bag.t
+        self._k_w = fem.Constant(msh, PETSc.ScalarType(k_w))
+        self._p_ext = []
+        self._friction = None
+        self._kinematics(problem)
+        self._init_truss(msh)
+        self._last = None
+        problem.add_coupling(self)
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _init_unknowns(self, problem, facets, pin_vertices, pin_rate):
+        """dG (P2 vector) and p (P2) on the parent mesh, every dof off the bag facets held
+        at zero, and the pin of G_1."""
+        msh = problem.mesh
+        Vg = fem.functionspace(msh, problem.Vu.ufl_element())
+        self.dG = fem.Function(Vg, name="bag_dG")
+        self.G_n = fem.Function(Vg, name="bag_G")
+        self.unknowns = [self.dG]
+        on = fem.locate_dofs_topological(Vg, 1, facets)
+        im = Vg.dofmap.index_map
+        off = np.setdiff1d(np.arange(im.size_local + im.num_ghosts, dtype=np.int32), on)
+        bcs = [fem.dirichletbc(np.zeros(2, dtype=PETSc.ScalarType), off, Vg)]
+        self._pin_rate = pin_rate
+        self._pin_value = fem.Constant(msh, PETSc.ScalarType(0.0))
+        if pin_vertices is not None:
+            pin = fem.locate_dofs_topological(Vg.sub(0), 0, pin_vertices)
+            bcs.append(fem.dirichletbc(self._pin_value, pin, Vg.sub(0)))
+        self.dirichlet = bcs
+
+    def _init_history(self, msh, facets):
+        """The committed slip and the interface fields per facet point: DG2 on the bag's
+        facet submesh (values at the Gauss-Lobatto points of each facet)."""
+        sub, entity_map, _, _ = dmesh.create_submesh(msh, 1, facets)
+        self.entity_maps = [entity_map]
+        D = fem.functionspace(sub, ("DG", 2))
+        self.slip_n = fem.Function(D, name="bag_committed_slip")       # s_n (m)
+        # the active set of the return map: 1 stick / 0 slip, and the slip direction
+        self.p_ext_n = fem.Function(D, name="bag_external_pressure_n")   # Pa
+        self.stick_set = fem.Function(D, name="bag_stick_set")
+        self.slip_sign = fem.Function(D, name="bag_slip_sign")
+        self.stick_set.x.array[:] = 1.0
+        self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
+        self._flips = np.zeros(self.stick_set.x.array.size, dtype=np.int64)
+        self._resolving = False
+        self._committed = False
+        self.fields = {name: fem.Function(D, name=name) for name in (
+            "bag_relative_tangential_displacement",    # g_T (m)
+            "bag_friction_stress",                     # tau (Pa)
+            "bag_interface_pressure",                  # p_n (Pa)
+            "bag_stick")}                              # 1 stick, 0 slip
+        psi = ufl.TestFunction(D)
+        self._psi = psi
+        self._point_weight = fem.assemble_vector(fem.form(psi * self.ds,
+                                                          entity_maps=self.entity_maps))
+        self._point_weight.scatter_reverse(la_insert_add())
+        self._sub_facets = facets
+
+    def _kinematics(self, problem):
+        du = problem.du
+        tau = self._tau
+        F = ufl.Identity(2) + ufl.grad(du)
+        Ft = ufl.dot(F, tau)
+        t = Ft / ufl.sqrt(ufl.dot(Ft, Ft))
+        n = ufl.as_vector([t[1], -t[0]])
+        G = self.G_n + self.dG
+        t_b = Ft + ufl.dot(ufl.grad(G), tau)
+        self._stretch_n = ufl.sqrt(ufl.dot(t_b, t_b))
+        self.g_N = ufl.dot(G, n)
+        self.g_T = ufl.dot(G, t)
+        self._dtheta = ufl.atan2(tau[0] * Ft[1] - tau[1] * Ft[0], ufl.dot(tau, Ft))
+        self._domega = problem.domega if problem.micropolar else None
+
+    def add_normal_pressure(self, pressure) -> None:
+        """An external pressure (UFL, Pa) on the soil boundary that acts through the bag
+        and so presses it onto the soil (a platen, the confinement): part of p_n."""
+        if self._friction is not None:
+            raise RuntimeError("add_normal_pressure after the forms were built")
+        self._p_ext.append(pressure)
+
+    def interface_pressure(self):
+        """UFL p_n = p + p_ext (Pa)."""
+        return self.p + sum(self._p_ext)
+
+    @property
+    def p(self):
+        """UFL pressure of the soil on the bag from the normal tie, -k_n g_N (Pa)."""
+        return -self._k_t * self.g_N
+
+    def _return_map(self):
+        """(friction stress tau in Pa, stick indicator chi) of the current iterate on the
+        current active set (`accept` checks it against the return map)."""
+        trial = self._k_t * (self.g_T - self.slip_n)
+        if self.full_stick:
+            return trial, 1.0
+        chi = self.stick_set
+        return chi * trial + (1.0 - chi) * self._limit() * self.slip_sign, chi
+
+    def _limit(self):
+        """tan(delta) <p + p_ext,n> (Pa), the external pressures of the last converged
+        state (module docstring)."""
+        return self._mu * ufl.max_value(self.p + self.p_ext_n, 0.0)
+
+    def tension(self):
+        """UFL tension (N/m): the truss law of `BoundaryTruss` plus the small compression
+        stiffness `COMPRESSION_STIFFNESS` E t0 min(eps - eps_p, 0) of a slack bag."""
+        # min(x, 0) written as x - max(x, 0): at the stress-free start (x = 0 exactly)
+        # its derivative is then 1, not 0 as from min_value (no stiffness at all there)
+        x = self.strain - self.eps_p
+        slack = x - ufl.max_value(x, 0.0)
+        return (BoundaryTruss.tension(self)
+                + COMPRESSION_STIFFNESS * self.material.E * self.material.t * slack)
+
+    # -- coupling protocol ---------------------------------------------------------------------
+    def residuals(self, problem):
+        """Virtual work (module docstring) with the test functions of W and of dG."""
+        self._friction, self._chi = self._return_map()
+        T = self.tension()
+
+        def work(w, v):
+            out = (T * ufl.derivative(self._stretch_n, w, v)
+                   - self.p * ufl.derivative(self.g_N, w, v)
+                   + self._friction * ufl.derivative(self.g_T, w, v))
+            if self._domega is not None:
+                m = self._domega - self._dtheta
+                out = out + self._chi * self._k_w * m * ufl.derivative(m, w, v)
+            return out
+
+        vG = ufl.TestFunction(self.dG.function_space)
+        F_W = work(problem.dw, ufl.TestFunction(problem.W)) * self.ds
+        F_G = work(self.dG, vG) * self.ds
+        # a zero-valued volume term: it gives the dG block the sparsity of the whole
+        # mesh, so that the rows held off the bag facets get their unit diagonal
+        zero = fem.Constant(problem.mesh, PETSc.ScalarType(0.0))
+        dx0 = ufl.dx(domain=problem.mesh, metadata={"quadrature_degree": 0})
+        F_G = F_G + zero * ufl.inner(self.dG, vG) * dx0
+        return F_W, [F_G]
+
+    def accept(self, problem) -> bool:
+        """The return map at the points of a converged iterate against its active set:
+        a stick point with |tau_trial| >= tan(delta) <p_n> slips (in the direction of
+        tau_trial), a slip point whose tau_trial no longer exceeds the limit in its slip
+        direction sticks. True if no point changed (the increment satisfies Coulomb's
+        law exactly at the points); else the set is updated and the increment must be
+        solved again, from the current iterate (collective)."""
+        if self.full_stick:
+            return True
+        trial = self._points(self._k_t * (self.g_T - self.slip_n))
+        limit = self._points(self._limit())
+        stick = self.stick_set.x.array
+        sign = self.slip_sign.x.array
+        tol = ACTIVE_SET_TOLERANCE * np.maximum(limit, math.tan(math.radians(
+            self.friction_angle)) * ACTIVE_SET_PRESSURE)
+        # a slip point sticks again when its trial stress falls below the limit in its
+        # slip direction (reversal included), unless the limit vanishes (p_n <= 0: it
+        # slips freely whatever the direction)
+        new_stick = np.where(stick > 0.5, np.abs(trial) <= limit + tol,
+                             (trial * sign < limit - tol) & (limit > tol))
+        new_sign = np.where(new_stick, 0.0, np.sign(trial))
+        # a point that would switch a third time in this increment stays in stick (its
+        # friction may then exceed the limit: ``mobilisation_max`` in the history)
+        flips = new_stick != (stick > 0.5)
+        frozen = flips & (self._flips >= MAX_SWITCHES)
+        new_stick[frozen] = True
+        new_sign[frozen] = 0.0
+        flips &= ~frozen
+        self._flips += flips
+        owned = self.slip_n.function_space.dofmap.index_map.size_local
+        changed = int(np.sum(flips[:owned]))
+        if self.comm.allreduce(changed) == 0:
+            return True
+        stick[:] = new_stick
+        sign[:] = new_sign
+        self._resolving = True
+        return False
+
+    def _commit_external_pressure(self):
+        """p_ext at the points of the current iterate, the one of the next increment's
+        friction limit (before the first increment: at the start)."""
+        self.p_ext_n.x.array[:] = self._points(sum(self._p_ext) + 0.0 * self.g_T)
+        self._committed = True
+
+    def _points(self, expr):
+        """Values of a UFL expression at the Gauss-Lobatto points (DG2 dof layout)."""
+        vec = fem.assemble_vector(fem.form(expr * self._psi * self.ds,
+                                           entity_maps=self.entity_maps))
+        vec.scatter_reverse(la_insert_add())
+        return vec.array / self._point_weight.array
+
+    def prepare(self, problem, lam0, dlam):
+        """Start the increment (or its retry after a cut-back) from dG = 0 (the bag moves
+        with the soil's guess) on the committed active set; a new pass of `accept` keeps
+        the iterate and the updated set. Set the pin."""
+        self._pin_value.value = self._pin_rate * dlam
+        if self._resolving:
+            self._resolving = False
+            return
+        if not self._committed:
+            self._commit_external_pressure()
+        self.stick_set.x.array[:], self.slip_sign.x.array[:] = (
+            a.copy() for a in self._committed_set)
+        self._flips[:] = 0
+        self.dG.x.array[:] = 0.0
+        for bc in self.dirichlet:
+            bc.set(self.dG.x.array)
+
+    def commit(self, problem):
+        """Record the state, then commit the slip and the external pressure at the
+        points, G, the active set and the plastic strain (before the mesh moves)."""
+        self._last = self._measure()
+        self._point_values()
+        g_T = self.fields["bag_relative_tangential_displacement"].x.array
+        tau = self.fields["bag_friction_stress"].x.array
+        self.slip_n.x.array[:] = g_T - tau / float(self._k_t.value)
+        self._commit_external_pressure()
+        self.G_n.x.array[:] += self.dG.x.array
+        self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
+        self._commit_plastic_strain()
+
+    # -- quantities ------------------------------------------------------------------------------
+    def _point_values(self):
+        """The interface fields at the Gauss-Lobatto points of the current iterate
+        (exact: the DG2 test functions are the Lagrange basis at those points)."""
+        exprs = {"bag_relative_tangential_displacement": self.g_T,
+                 "bag_friction_stress": self._friction,
+                 "bag_interface_pressure": self.interface_pressure(),
+                 "bag_stick": self._chi + 0.0 * self.g_T}
+        for name, expr in exprs.items():
+            f = self.fields[name]
+            f.x.array[:] = self._points(expr)
+            f.x.scatter_forward()
+
+    def interface_state(self) -> dict:
+        """Extremes of the interface fields of the current iterate (SI): the largest
+        relative tangential displacement |g_T| and slip |s| (m), the largest friction
+        stress and its largest mobilisation |tau| / (tan(delta) p_n), the smallest and
+        largest interface pressure p_n (Pa), the stick fraction of the points."""
+        self._point_values()
+        owned = self.slip_n.function_space.dofmap.index_map.size_local
+        f = {k: v.x.array[:owned] for k, v in self.fields.items()}
+        s = f["bag_relative_tangential_displacement"] - f["bag_friction_stress"] / float(
+            self._k_t.value)
+        mu = float(self._mu.value)           # 0 for full stick: no limit
+        pn = f["bag_interface_pressure"]
+        mob = (np.abs(f["bag_friction_stress"]) / np.maximum(mu * pn, 1e-300) if mu > 0
+               else np.zeros_like(pn))
+
+        def red(a, op, empty):
+            return self.comm.allreduce(op(a) if a.size else empty,
+                                       op=_mpi_max() if op is np.max else _mpi_min())
+
+        n_points = self.comm.allreduce(pn.size)
+        return dict(
+            slip_max=red(np.abs(s), np.max, 0.0),
+            g_T_max=red(np.abs(f["bag_relative_tangential_displacement"]), np.max, 0.0),
+            friction_max=red(np.abs(f["bag_friction_stress"]), np.max, 0.0),
+            mobilisation_max=red(mob, np.max, 0.0),
+            p_n_min=red(pn, np.min, 1e300), p_n_max=red(pn, np.max, -1e300),
+            stick_fraction=self.comm.allreduce(int(np.sum(f["bag_stick"] > 0.5))) / max(n_points, 1))
+
+    def interface_distribution(self):
+        """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m, tau in Pa,
+        p_n in Pa, stick 0/1), one row per facet point (call before the mesh moves)."""
+        self._point_values()
+        owned = self.slip_n.function_space.dofmap.index_map.size_local
+        # the submesh geometry is the initial one: the points' x_n from the parent's
+        X = self._current_point_coordinates()[:owned]
+        cols = [self.fields[k].x.array[:owned] for k in (
+            "bag_relative_tangential_displacement", "bag_friction_stress",
+            "bag_interface_pressure", "bag_stick")]
+        return np.column_stack([X[:, 0], X[:, 1], *cols])
+
+    def _current_point_coordinates(self):
+        """x_n at the DG2 dofs of the submesh (the parent mesh's current coordinates)."""
+        X = ufl.SpatialCoordinate(self.X0.function_space.mesh)
+        return np.column_stack([self._points(X[i]) for i in range(2)])
+
+    def state_arrays(self) -> dict:
+        """Not available: the committed slip and the active set live on the bag's facet
+        submesh, which the checkpoint (keyed by parent cells) does not store yet."""
+        raise NotImplementedError("checkpoint of the frictional bag: its history on the "
+                                  "facet submesh is not stored yet")
+
+    def _measure(self) -> dict:
+        return dict(self._truss_state(), **self.interface_state())
+
+    def state(self) -> dict:
+        """Bag quantities after the last commit (SI): those of `BoundaryTruss` and of
+        `interface_state`."""
+        return self._last if self._last is not None else self._measure()

@@ -1,0 +1,258 @@
+"""The frictional soil-bag interface (`fem.frictional_bag.FrictionalBag`).
+
+* Closed form: an elastic truss strip of length l pressed by a pressure p0 onto a rigid
+  block; its left end is held while the block slides by Delta under it. Friction
+  drags the strip: slipping over 0 < s < s* from the held end (T = mu p0 (s* - s)),
+  stuck beyond, where it moves with the block (T = 0). The strip's stretch over the
+  slip zone takes up Delta = mu p0 s*^2 / (2 E t), so the held end carries
+  R = mu p0 min(s*, l): below mu p0 l the strip beyond s* does not slip, and once s*
+  reaches l the whole strip slips and R = tan(delta) x the normal force p0 l.
+* The assembled block Jacobian against central differences of the assembled residual,
+  each block against its own norm: on the soilbag in full stick (delta = 90 degrees)
+  and with stick and slip points (delta = 5 degrees), and on the strip while it slips
+  everywhere (the friction stress then follows the interface pressure).
+* The limits on a coarse soilbag (h = 2 cm): delta = 0 against the frictionless
+  `UniformTensionBag`, full stick against the `InterlockedBag` with the penalty
+  rotation tie (the same tie), both with the penalty platens.
+"""
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+import pytest
+import ufl
+
+import dolfinx.fem.petsc  # noqa: F401
+from dolfinx import fem
+from dolfinx import mesh as dmesh
+from mpi4py import MPI
+
+from soilbag_fenicsx.fem.frictional_bag import FrictionalBag
+from soilbag_fenicsx.fem.problem import CosseratProblem
+from soilbag_fenicsx.fem.stepping import StepControl
+from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSettings,
+                                      LinearCosseratElastic)
+from soilbag_fenicsx.material.truss import BagParameters
+from soilbag_fenicsx.mesh_soilbag import build_mesh
+from soilbag_fenicsx.scenes.soilbag import Soilbag
+from block_jacobian import assembled_and_fd, block_errors, block_sizes, dirichlet_dofs
+from mpi_run import needs_mpirun, run_on_ranks
+
+ELL, HEIGHT, P0, DELTA = 0.1, 0.02, 1.0e5, 30.0     # m, m, Pa, degrees
+
+
+def _strip(n_cells):
+    """Rigid block (every dof prescribed: du1 = d_lambda) under a strip on its top."""
+    msh = dmesh.create_rectangle(MPI.COMM_WORLD, [[0, 0], [ELL, HEIGHT]], [n_cells, 2])
+    law = LinearCosseratElastic(lam=1e7, G=1e7, Gc=1e7, B=1.0, micropolar=False)
+    P = CosseratProblem(msh, law, lambda x: np.zeros((x.shape[0], 7)), 0.6)
+    top = dmesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[1], HEIGHT))
+    tags = dmesh.meshtags(msh, 1, top, np.full(top.size, 1, dtype=np.int32))
+    ds = ufl.Measure("ds", domain=msh, subdomain_data=tags)(1)
+    for i, rate in ((0, 1.0), (1, 0.0)):
+        U = P.u_space(i)
+        V, _ = U.collapse()
+        dofs = fem.locate_dofs_geometrical((U, V), lambda x: np.full(x.shape[1], True))
+        P.add_bc(U, dofs[0], rate=rate)
+    end = dmesh.locate_entities_boundary(
+        msh, 0, lambda x: np.isclose(x[0], 0.0) & np.isclose(x[1], HEIGHT))
+    # the held end: G1 = -(block displacement), the strip's end stays in place
+    bag = FrictionalBag(P, ds, BagParameters(sigma_limit=1e9, update_section=False), DELTA,
+                        pin_vertices=end, pin_rate=-1.0)
+    bag.add_normal_pressure(fem.Constant(msh, P0))
+    return P, bag
+
+
+def _held_end_force(bag):
+    """|int tau ds| (N/m): the friction resultant on the strip, equal to the reaction at
+    its held end (the strip's only other load)."""
+    form = fem.form(bag._friction * bag.ds, entity_maps=bag.entity_maps)
+    return abs(fem.assemble_scalar(form))
+
+
+def test_strip_pulled_over_a_rigid_block():
+    P, bag = _strip(20)
+    Et, mu = bag.material.E * bag.material.t, math.tan(math.radians(DELTA))
+    lam = 0.0
+    seen = set()
+    for dlam in (2e-4, 3e-4, 5e-4, 1e-3, 1e-3):
+        rec = P.solve_increment(lam, dlam)
+        assert rec.converged, rec.message
+        lam += dlam
+        s_star = math.sqrt(2 * Et * lam / (mu * P0))
+        R, R_exact = _held_end_force(bag), mu * P0 * min(s_star, ELL)
+        X = bag.interface_distribution()
+        x, g_T, tau, stick = X[:, 0], X[:, 2], X[:, 3], X[:, 5]
+        if s_star < ELL:            # partly stuck: the strip beyond s* does not slip
+            seen.add("partial")
+            assert R == pytest.approx(R_exact, rel=5e-3)
+            beyond = x > s_star + ELL / 20      # one cell off the front
+            assert beyond.any() and np.all(stick[beyond] > 0.5)
+            # the stuck part moves with the block: its g_T is the elastic slip tau / k_t
+            assert np.abs(g_T[beyond]).max() <= 1.01 * np.abs(tau).max() / 1e11
+            assert R < mu * P0 * ELL * (1 - 1e-3)
+        else:                       # whole strip slipping: tan(delta) x normal force
+            seen.add("full")
+            assert R == pytest.approx(mu * P0 * ELL, rel=1e-9)
+            assert np.all(stick < 0.5)
+            assert np.abs(tau) == pytest.approx(np.full(tau.size, mu * P0), rel=1e-9)
+        P.commit()
+    assert seen == {"partial", "full"}
+
+
+RTOL = 1e-6
+W_STEP = 1e-9
+
+
+def _soilbag(delta, stick_stiffness=1e11):
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
+                         IntegratorSettings(polar=True))
+    sm = build_mesh("rounded", h=0.04, geometry_degree=2)
+    return Soilbag(sm, law, p_init=1e4, confinement_release=None, interface="frictional",
+                   friction_angle=delta, contact="penalty", stick_stiffness=stick_stiffness,
+                   bag=BagParameters(sigma_limit=1e6))
+
+
+def _compare(scene, u2, dlam=1e-5, seed=0):
+    """Block errors at the converged increment after a run to u2 plus a small random
+    perturbation, and the interface state. (Not at the predictor: it puts the boundary
+    nodes exactly on the platens, at the kink of the penalty contact.)"""
+    hist, _ = scene.run(u2, StepControl(2.5e-4, 1e-6, 2.5e-4))
+    P = scene.problem
+    lam0 = hist[-1].u2
+    rec = P.solve_increment(lam0, dlam, scene._predictor(lam0, dlam))
+    assert rec.converged, rec.message
+    snes, x, _, _ = P.snes_objects
+    x0 = x.getArray().copy()
+    sizes = block_sizes(P)
+    names = ["W"] + [u.name for u in P.unknowns[1:]]
+    fixed = dirichlet_dofs(P)
+    rng = np.random.default_rng(seed)
+    noise = 1e-8 * rng.standard_normal(x0.size)
+    noise[sizes[0]:] *= 1e-2             # the bag's relative displacement: 1e-10 m
+    # not on the boundary u2: the penalty platens' kink <g> sits within 1e-8 m of the
+    # contact edge nodes (measured: 2 % on a few rows, also without the bag)
+    noise[scene._contact_w] = 0.0
+    noise[fixed] = 0.0
+    x0 += noise
+    steps = np.full(x0.size, W_STEP)
+    steps[sizes[0]:] = 1e-11
+    J, Jfd = assembled_and_fd(P, x0, steps)
+    return block_errors(J, Jfd, sizes, names, skip=fixed), scene.bag.interface_state()
+
+
+def _assert_blocks(errors, floor=1e-12):
+    """Every block whose norm is not round-off against the largest one (the W-row
+    coupling to nothing but a vanishing gap) agrees to RTOL."""
+    big = max(v[1] for v in errors.values())
+    bad = {k: v for k, v in errors.items() if v[1] > floor * big and not v[0] < RTOL}
+    assert not bad, "blocks off (rel error, |Jfd|, |J|): " + repr(bad)
+
+
+@pytest.mark.parametrize("delta", [90.0, 5.0])
+def test_soilbag_jacobian(delta):
+    errors, st = _compare(_soilbag(delta), 4e-4)
+    print(delta, {k: f"{v[0]:.1e}" for k, v in errors.items()}, st["stick_fraction"])
+    assert {("W", "W"), ("W", "bag_dG"), ("bag_dG", "W"), ("bag_dG", "bag_dG")} <= set(errors)
+    if delta < 90:
+        assert 0 < st["stick_fraction"] < 1      # stick and slip points
+    _assert_blocks(errors)
+
+
+def test_strip_jacobian_in_slip():
+    P, bag = _strip(8)
+    lam = 0.0
+    for dlam in (2e-3, 1e-3):                   # the whole strip slips (s* > l)
+        assert P.solve_increment(lam, dlam).converged
+        lam += dlam
+        P.commit()
+    P.prepare(lam, 1e-4)
+    P.dw.x.array[:] = 0.0
+    for bc in P._dirichlet:
+        bc.set(P.dw.x.array)
+    snes, x, _, _ = P.snes_objects
+    fem.petsc.assign(P.unknowns, x)
+    sizes = block_sizes(P)
+    fixed = dirichlet_dofs(P)
+    x0 = x.getArray().copy()
+    noise = 1e-10 * np.random.default_rng(1).standard_normal(x0.size)
+    noise[fixed] = 0.0
+    x0 += noise
+    J, Jfd = assembled_and_fd(P, x0, np.full(x0.size, 1e-11))
+    errors = block_errors(J, Jfd, sizes, ["W", "bag_dG"], skip=fixed)
+    print({k: f"{v[0]:.1e}" for k, v in errors.items()})
+    assert bag.interface_state()["stick_fraction"] == 0.0
+    assert ("bag_dG", "bag_dG") in errors
+    _assert_blocks(errors)
+
+
+LIMIT_U2 = 1.5e-3       # m
+LIMIT_RTOL = 0.03       # the frictionless and the interlocked bag differ by 20-30 % here
+
+
+@functools.lru_cache(maxsize=None)
+def _limit_case(items):
+    return _limit_run(**dict(items))
+
+
+def _limit_run(**kw):
+    """History of the coarse soilbag (h = 2 cm) to u2 = 1.5 mm, the confinement kept (as
+    in the Jacobian tests: released, it leaves the coarse mesh's sides at the tension
+    cut-off, where delta = 0 stopped at u2 = 1 mm)."""
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
+                         IntegratorSettings(polar=True))
+    sm = build_mesh("rounded", h=0.02, geometry_degree=2)
+    scene = Soilbag(sm, law, p_init=1e4, contact="penalty", confinement_release=None, **kw)
+    hist, _ = scene.run(LIMIT_U2, StepControl(2.5e-4, 1e-6, 2.5e-4))
+    st = hist[-1]
+    return dict(F_v=st.F_v, p_v=st.p_v, sigma_bag=st.sigma_bag,
+                sigma_bag_max=st.sigma_bag_max, L=st.L)
+
+
+@pytest.mark.parametrize("reference, delta", [
+    (dict(interface="frictionless"), 0.0),
+    (dict(interface="interlocked", rotation_tie="penalty"), 90.0)])
+def test_limits(reference, delta):
+    """delta = 0 is the frictionless bag, full stick the interlocked one (F_v, p_v, the
+    mean and largest bag stress, the bag length at u2 = 1.5 mm); the other limit is
+    far off, so the comparison can tell them apart. (u2 at sigma_limit: the study,
+    docs/frictional_interface.md.)"""
+    def run(**kw):      # each run once per session (both limits use both references)
+        return _limit_case(tuple(sorted(kw.items())))
+
+    ref = run(**reference)
+    got = run(interface="frictional", friction_angle=delta)
+    other = run(**(dict(interface="interlocked", rotation_tie="penalty")
+                   if delta == 0 else dict(interface="frictionless")))
+    print(f"delta = {delta}: {got}\n  reference {ref}\n  other limit {other}")
+    for k in ("F_v", "p_v", "sigma_bag", "sigma_bag_max"):
+        assert got[k] == pytest.approx(ref[k], rel=LIMIT_RTOL), k
+    for k in ("F_v", "p_v"):
+        assert abs(other[k] / ref[k] - 1) > 2 * LIMIT_RTOL, k   # the test tells them apart
+    assert got["L"] == pytest.approx(ref["L"], rel=1e-3)
+
+
+@needs_mpirun
+@pytest.mark.parametrize("delta", [90.0, pytest.param(0.0, marks=pytest.mark.slow)])
+def test_soilbag_on_two_ranks_equals_serial(delta):
+    """The frictional soilbag (tests/mpi/soilbag_short.py: h = 2 cm, u2 = 1 mm) on 1 and
+    2 ranks: the bag's parent-mesh field, the history on the facet submesh (ghosts), the
+    active-set check (delta = 0: every point slips) and the interface extremes."""
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    sys.path.insert(0, str(here / "mpi"))
+    from soilbag_short import run
+
+    args = dict(interface="frictional", friction_angle=delta, contact="penalty")
+    serial = run(**args)
+    par = run_on_ranks([here / "mpi" / "soilbag_short.py",
+                        *[f"{k}={v}" for k, v in args.items()]], timeout=900)
+    assert par["ranks"] == 2
+    for key in ("F_v", "F_v_bottom", "T", "L", "sigma_bag_max", "dV_over_V0",
+                "friction_max", "p_n_min"):
+        assert par[key] == pytest.approx(serial[key], rel=1e-6, abs=1e-9), key
+    assert par["stick_fraction"] == serial["stick_fraction"]
