@@ -122,7 +122,7 @@ def _compare(scene, u2, dlam=1e-5, seed=0):
     hist, _ = scene.run(u2, StepControl(2.5e-4, 1e-6, 2.5e-4))
     P = scene.problem
     lam0 = hist[-1].u2
-    rec = P.solve_increment(lam0, dlam, scene._predictor(lam0, dlam))
+    rec = P.solve_increment(lam0, dlam, scene.platens.predictor(lam0, dlam))
     assert rec.converged, rec.message
     snes, x, _, _ = P.snes_objects
     x0 = x.getArray().copy()
@@ -134,7 +134,7 @@ def _compare(scene, u2, dlam=1e-5, seed=0):
     noise[sizes[0]:] *= 1e-2             # the bag's relative displacement: 1e-10 m
     # not on the boundary u2: the penalty platens' kink <g> sits within 1e-8 m of the
     # contact edge nodes (measured: 2 % on a few rows, also without the bag)
-    noise[scene._contact_w] = 0.0
+    noise[scene.platens.contact_dofs] = 0.0
     noise[fixed] = 0.0
     x0 += noise
     steps = np.full(x0.size, W_STEP)

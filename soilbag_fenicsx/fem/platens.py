@@ -274,6 +274,11 @@ class RigidPlatens(Coupling):
         return lo, hi
 
     # -- results ------------------------------------------------------------------------------
+    @property
+    def contact_dofs(self):
+        """Owned entries of the W block at the boundary u2 dofs (the contact candidates)."""
+        return self._contact_w
+
     def heights(self):
         """Current x1, x2 of the boundary u2 dofs (the mesh has moved to x_n)."""
         X = self._V2.tabulate_dof_coordinates()[self._contact_v]
