@@ -694,12 +694,15 @@ def cmd_warmup(args) -> int:
     if _mpi_size() > 1:     # the caches are per machine: one process fills them
         raise CliError("warmup runs on one rank (no mpirun)")
     scene = load_scene(args.scene)
+    if kind_of(scene) != "soilbag":
+        raise CliError(f"warmup is for soilbag scenes (this is a {kind_of(scene)} scene)")
     scene["geometry"]["h"] = max(scene["geometry"]["h"], WARMUP_H)
     t0 = time.perf_counter()
     run = build_soilbag(scene, _comm())
     with tempfile.TemporaryDirectory(prefix="soilbag-warmup-") as tmp:
-        run.scene.run(min(run.u2_end, WARMUP_U2), run.control, out_dir=tmp, fields_every=1,
-                      echo=print if args.verbose else None)
+        # the first WARMUP_U2 of a compression, whatever the scene's load program
+        run.scene.run(min(scene["loading"]["u2_end"], WARMUP_U2), run.control, out_dir=tmp,
+                      fields_every=1, echo=print if args.verbose else None)
     print(json.dumps({"scene": str(args.scene or "defaults"),
                       "seconds": round(time.perf_counter() - t0, 1),
                       "numba_cache": str(numba.config.CACHE_DIR),
