@@ -50,6 +50,10 @@ DEFAULT_PETSC_OPTIONS = {
 }
 
 
+#: PETSc's error code of a failure in an external library (PETSC_ERR_LIB)
+PETSC_ERR_LIB = 76
+
+
 @dataclass
 class IncrementBC:
     """Dirichlet condition on the increment on ``dofs`` of the sub-space ``space`` (e.g.
@@ -385,9 +389,13 @@ class QuadratureLawProblem:
         try:
             snes = self._snes_solve(problem)
         except PETSc.Error as err:
-            # an error inside SNES (e.g. MUMPS failing on a singular matrix) is a failed
-            # increment, cut back like a divergence, not a crash; it leaves the SNES
-            # vectors locked, so the solver is built anew for the next attempt
+            # an error of an external library inside SNES (MUMPS failing on a singular
+            # matrix) is a failed increment, cut back like a divergence, not a crash; it
+            # leaves the SNES vectors locked, so the solver is built anew for the next
+            # attempt. Any other error propagates: e.g. an exception raised in a callback
+            # (PETSc error 101), such as the stop at once on a second signal.
+            if err.ierr != PETSC_ERR_LIB:
+                raise
             iterations = problem.solver.getIterationNumber()
             self._snes_problem = None
             return IncrementRecord(False, iterations, list(self._residuals), -1,
