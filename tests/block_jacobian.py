@@ -37,6 +37,18 @@ def dirichlet_dofs(problem) -> np.ndarray:
     return np.unique(np.concatenate(dofs)) if dofs else np.zeros(0, dtype=np.int32)
 
 
+def solved_increment(scene, lam0, dlam):
+    """Solve the increment of a soilbag ``scene`` from lam0 by dlam (its platens'
+    predictor as the start) and return the converged block vector, the block sizes and
+    names, and the owned entries with a Dirichlet condition."""
+    P = scene.problem
+    rec = P.solve_increment(lam0, dlam, scene.platens.predictor(lam0, dlam))
+    assert rec.converged, rec.message
+    _, x, _, _ = P.snes_objects
+    names = ["W"] + [u.name for u in P.unknowns[1:]]
+    return x.getArray().copy(), block_sizes(P), names, dirichlet_dofs(P)
+
+
 def assembled_and_fd(problem, x0, steps):
     """(assembled J, central-difference J) at the block vector x0 (dense arrays);
     ``steps`` the per-entry difference steps."""

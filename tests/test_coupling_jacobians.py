@@ -27,7 +27,7 @@ from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSet
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
-from block_jacobian import assembled_and_fd, block_errors, block_sizes, dirichlet_dofs
+from block_jacobian import assembled_and_fd, block_errors, solved_increment
 
 SIGMA_LIMIT = 1.0e6     # Pa: reached by the bag within the first 1 mm at h = 4 cm
 RTOL = 1e-6             # per block; measured 1e-11 .. 3e-8 with the explicit degrees
@@ -66,13 +66,7 @@ def _compare(scene, dlam=1e-4, seed=0, shear=False):
     if shear:
         program = LoadProgram([Stage(u2=lam0), Stage(F_v=hist[-1].F_v, u1=0.002)], lam0)
         scene.platens.set_segment(program.segment(1, lam0, 0.0, lam0))
-    rec = P.solve_increment(lam0, dlam, scene.platens.predictor(lam0, dlam))
-    assert rec.converged, rec.message
-    snes, x, _, _ = P.snes_objects
-    x0 = x.getArray().copy()
-    sizes = block_sizes(P)
-    names = ["W"] + [u.name for u in P.unknowns[1:]]
-    fixed = dirichlet_dofs(P)
+    x0, sizes, names, fixed = solved_increment(scene, lam0, dlam)
     noise = 1e-8 * np.random.default_rng(seed).standard_normal(sizes[0])
     noise[fixed] = 0.0          # Dirichlet entries stay at their values (lifting)
     x0[: sizes[0]] += noise

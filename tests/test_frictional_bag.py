@@ -37,7 +37,8 @@ from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSet
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
-from block_jacobian import assembled_and_fd, block_errors, block_sizes, dirichlet_dofs
+from block_jacobian import (assembled_and_fd, block_errors, block_sizes, dirichlet_dofs,
+                            solved_increment)
 from mpi_run import needs_mpirun, run_on_ranks
 
 ELL, HEIGHT, P0, DELTA = 0.1, 0.02, 1.0e5, 30.0     # m, m, Pa, degrees
@@ -122,13 +123,7 @@ def _compare(scene, u2, dlam=1e-5, seed=0):
     hist, _ = scene.run(u2, StepControl(2.5e-4, 1e-6, 2.5e-4))
     P = scene.problem
     lam0 = hist[-1].u2
-    rec = P.solve_increment(lam0, dlam, scene.platens.predictor(lam0, dlam))
-    assert rec.converged, rec.message
-    snes, x, _, _ = P.snes_objects
-    x0 = x.getArray().copy()
-    sizes = block_sizes(P)
-    names = ["W"] + [u.name for u in P.unknowns[1:]]
-    fixed = dirichlet_dofs(P)
+    x0, sizes, names, fixed = solved_increment(scene, lam0, dlam)
     rng = np.random.default_rng(seed)
     noise = 1e-8 * rng.standard_normal(x0.size)
     noise[sizes[0]:] *= 1e-2             # the bag's relative displacement: 1e-10 m

@@ -108,13 +108,13 @@ class RigidPlatens(Coupling):
         self.comm = msh.comm
         self.segment = None
         U2 = problem.u_space(1)
-        V2, _ = U2.collapse()
+        V2, u2_dofs = U2.collapse()
         w_dofs, v_dofs = fem.locate_dofs_topological((U2, V2), 1, facets)
         owned = w_dofs < problem.w_owned_size
         self._contact_w = w_dofs[owned]
         self._contact_v = v_dofs[owned]
         self._V2 = V2
-        self._u2_dofs = np.ravel(U2.collapse()[1])
+        self._u2_dofs = np.ravel(u2_dofs)
         self._u1_dofs = np.ravel(problem.u_space(0).collapse()[1])
         self.u1 = 0.0                  # committed platen position (m)
         self.u2 = 0.0
