@@ -81,6 +81,12 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "h": (0.005, "float", "positive"),
         "degree": (2, "int", (1, 2)),
     },
+    "discretization": {
+        "u_degree": (2, "int", (1, 2)),
+        "w_degree": (1, "int", (1, 2)),
+        "quadrature_degree": (2, "int", (1, 2, 3, 4)),
+        "law_tolerance": (1.0e-4, "float", "positive"),
+    },
     "material": {
         "e0": (0.60, "float", "positive"),
         "e0_std": (0.0, "float", "nonneg"),
@@ -173,6 +179,12 @@ DESCRIPTIONS = {
     "geometry.h": "element size (m); thesis 0.002",
     "geometry.degree": "cell geometry: 2 curved (the mesh follows the P2 displacement "
                        "exactly), 1 straight (loses volume every increment)",
+    "discretization.u_degree": "Lagrange degree of the displacement",
+    "discretization.w_degree": "Lagrange degree of the Cosserat rotation",
+    "discretization.quadrature_degree": "degree of the cell quadrature of the law "
+                                        "(2: 3 points per triangle, 4: 6 points)",
+    "discretization.law_tolerance": "relative local error tolerance of the law's "
+                                    "adaptive point integrator (rk23)",
     "material.e0": "initial void ratio (the mean e_m if e0_std > 0)",
     "material.e0_std": "standard deviation d of a random initial void ratio per cell "
                        "(beta distribution on [e_d0, e_i0], Eq. 4.42; thesis 0.0078); "

@@ -49,6 +49,21 @@ def test_resolved_scene_round_trips_through_toml():
     assert loads_scene(dumps_scene(scene, header="a\nb")) == scene
 
 
+def test_discretization_section_reaches_the_problem():
+    from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
+
+    scene = resolve_scene({"geometry": {"h": 0.04},
+                           "discretization": {"u_degree": 1, "quadrature_degree": 1,
+                                              "law_tolerance": 1e-3}})
+    P = build_soilbag(scene).scene.problem
+    assert P.rule.degree == 1 and P.rule.n_per_cell == 1
+    assert [P.W.sub(i).ufl_element().embedded_superdegree for i in range(2)] == [1, 1]
+    assert P.law.settings.tol == 1e-3
+    default = build_soilbag(resolve_scene({"geometry": {"h": 0.04}})).scene.problem
+    assert default.rule.n_per_cell == 3 and default.law.settings.tol == 1e-4
+    assert [default.W.sub(i).ufl_element().embedded_superdegree for i in range(2)] == [2, 1]
+
+
 @pytest.mark.parametrize("text, message", [
     ("[bag]\ninterface = 'glued'\n",
      "bag.interface must be one of ['frictionless', 'interlocked', 'frictional'], got "
@@ -58,6 +73,8 @@ def test_resolved_scene_round_trips_through_toml():
      "bag.rotation_tie must be one of ['lagrange', 'penalty'], got 'glue'"),
     ("[lighting]\nx = 1\n", "unknown section [lighting]"),
     ("[geometry]\ndegree = 3\n", "geometry.degree must be one of [1, 2], got 3"),
+    ("[discretization]\nquadrature_degree = 5\n",
+     "discretization.quadrature_degree must be one of [1, 2, 3, 4], got 5"),
     ("[bag]\nupdate_section = 'no'\n", "bag.update_section must be true or false"),
     ("[loading]\ndu_max = 0\n", "loading.du_max must be > 0"),
     ("[geometry]\nh = -0.01\n", "geometry.h must be > 0, got -0.01"),

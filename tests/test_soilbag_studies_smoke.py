@@ -68,3 +68,25 @@ def test_fluid_stadium_study(tmp_path):
     for key in ("err_T", "err_dL", "err_p_fill"):
         assert 0 < float(row[key]) < 0.15, (key, row)
     assert 0 < float(row["dV_over_V0"]) < 1e-2
+
+
+def test_thesis_resolution_study(tmp_path):
+    _quick(tmp_path, "accuracy/thesis_resolution.py")
+    assert (tmp_path / "error_vs_wall_time.png").stat().st_size > 0
+    rows = {r["name"]: r for r in _rows(tmp_path / "runs.csv")}
+    assert set(rows) == {"reference_frictionless", "frictionless_P2P1_h80mm",
+                         "frictionless_P2P1_h40mm", "frictionless_P1P1_h40mm",
+                         "frictionless_du1mm", "frictionless_tol0.001"}
+    # every run is a `soilbag run` folder with its resolved scene and its timing
+    for name, r in rows.items():
+        assert (tmp_path / name / "scene.toml").is_file()
+        assert r["outcome"] == "reached the final displacement", r
+        assert float(r["wall_s"]) > 0
+    assert float(rows["reference_frictionless"]["err_F_v"]) == 0.0
+    for name, r in rows.items():
+        if name != "reference_frictionless":
+            assert 0 < float(r["err_F_v"]) < 0.5, r
+    # the reference's own error is estimated from the 8 and 4 cm runs and itself
+    ref = {r["quantity"]: r for r in _rows(tmp_path / "reference.csv")}
+    assert math.isfinite(float(ref["F_v@0.2cm"]["own_error"]))
+    assert "cheapest run" in (tmp_path / "tables.md").read_text()

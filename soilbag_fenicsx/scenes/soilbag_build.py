@@ -57,13 +57,15 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
                   petsc_options: dict | None = None) -> SoilbagRun:
     """The soilbag run of a resolved scene (`scene_file.resolve_scene`): mesh (or the
     given ``mesh``), hypoplastic law of the material card, initial void ratio (uniform,
-    or random per cell for ``material.e0_std`` > 0, thesis section 4.2.4), bag, interface,
-    platens, load program and load stepping. ``petsc_options`` are passed to the Newton solver."""
+    or random per cell for ``material.e0_std`` > 0, thesis section 4.2.4), elements and
+    quadrature of ``discretization``, bag, interface, platens, load program and load
+    stepping. ``petsc_options`` are passed to the Newton solver."""
     m, b, ld = scene["material"], scene["bag"], scene["loading"]
     params = material_parameters(scene)
     bag, control = bag_and_control(scene)
     sm = mesh if mesh is not None else build_mesh_of(scene, comm)
-    law = HypoplasticLaw(params, IntegratorSettings(polar=m["polar"]))
+    d = scene["discretization"]
+    law = HypoplasticLaw(params, IntegratorSettings(polar=m["polar"], tol=d["law_tolerance"]))
     e0 = m["e0"]
     if m["e0_std"] > 0:
         from ..fem.random_field import RandomVoidRatio
@@ -84,5 +86,7 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
                  platen_friction=pl["friction"], platen_friction_angle=pl["friction_angle"],
                  force_control=holds_force(scene),
                  tangential_penalty=pl["tangential_penalty"],
-                 residual_tolerance=ld["residual_tolerance"], petsc_options=petsc_options)
+                 residual_tolerance=ld["residual_tolerance"], u_degree=d["u_degree"],
+                 w_degree=d["w_degree"], quad_degree=d["quadrature_degree"],
+                 petsc_options=petsc_options)
     return SoilbagRun(sm, fe, control, load_program(scene), scene["output"]["fields_every"])
