@@ -13,7 +13,7 @@ repeat. Three error sources are separated:
 * **law tolerance**: the relative tolerance of the point integrator 1e-3, 1e-4 (default),
   1e-5 at h = 0.25 cm.
 
-**Reference, independent of every compared point**: P2/P1 at h = 0.125 cm on 2 ranks
+**Reference, independent of every compared point**: P2/P1 at h = 0.125 cm on 1 rank
 (``reference_<interface>``; 58,940 cells), finer than every compared mesh. Its own error
 is estimated from the Richardson extrapolation of h = 0.5, 0.25, 0.125 cm (observed order,
 or order 2 where the differences are not monotone) and written to ``reference.csv``.
@@ -65,7 +65,7 @@ TARGETS = (0.05, 0.02, 0.01, 0.005)
 FULL = dict(
     interfaces=("frictionless", "interlocked"),
     sizes={"P2/P1": (0.02, 0.01, 0.005, 0.0025, 0.002), "P1/P1": (0.01, 0.005, 0.0025, 0.002)},
-    reference_h=0.00125, reference_ranks=2, knob_h=0.0025,
+    reference_h=0.00125, reference_ranks=1, knob_h=0.0025,
     du_max=(1e-3, 2.5e-4), law_tolerance=(1e-3, 1e-5), two_ranks=(0.005, 0.0025, 0.002),
     u2_end=0.02, compare=(0.005, 0.01, 0.015, 0.02))
 QUICK = dict(
