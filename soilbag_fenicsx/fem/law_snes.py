@@ -53,6 +53,16 @@ DEFAULT_PETSC_OPTIONS = {
 #: PETSc's error code of a failure in an external library (PETSC_ERR_LIB)
 PETSC_ERR_LIB = 76
 
+#: line search of the second try of an increment whose full Newton steps ran out of
+#: iterations (`QuadratureLawProblem.solve_increment`). Near localization the full steps
+#: can end in a two-cycle: one quadrature point toggling between the tension cut-off apex
+#: (zero tangent) and the law, every iteration, at any step size (measured: the
+#: frictionless soilbag at h = 2 cm stopped at u2 = 2.1 mm, its residual alternating at
+#: 1.2e-6 and 1.5e-6 F_v against the tolerance 1e-6 F_v). Backtracking damps the toggle;
+#: it costs about 7 % more law evaluations than full steps where both converge (h = 1 cm),
+#: so it is the fallback, not the default.
+RETRY_LINE_SEARCH = "bt"
+
 
 @dataclass
 class IncrementBC:
@@ -386,8 +396,13 @@ class QuadratureLawProblem:
         problem = self._snes_problem
         fem.petsc.assign(self._u_ctx, problem.x)
         self._before_solve(lam0, dlam)
+        start = problem.x.copy()
+        retried = 0
         try:
             snes = self._snes_solve(problem)
+            if snes.getConvergedReason() == PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT:
+                retried = snes.getIterationNumber()
+                snes = self._retry_with_line_search(snes, problem, start)
         except PETSc.Error as err:
             # an error of an external library inside SNES (MUMPS failing on a singular
             # matrix) is a failed increment, cut back like a divergence, not a crash; it
@@ -415,9 +430,25 @@ class QuadratureLawProblem:
             # the stored trial state must belong to the converged iterate
             converged = self._evaluate_law(problem.x, tangent=False)
         message = "converged" if converged else (self.last_failure or reason_text(reason))
-        return IncrementRecord(converged, snes.getIterationNumber(), list(self._residuals),
+        if retried:
+            message += f" (with the {RETRY_LINE_SEARCH} line search after {retried} full steps)"
+        return IncrementRecord(converged, retried + snes.getIterationNumber(),
+                               list(self._residuals),
                                reason, message, time.perf_counter() - t0, dict(self.timers),
                                self.points_below_e_d_far)
+
+    def _retry_with_line_search(self, snes, problem, start):
+        """Newton again from ``start`` with the `RETRY_LINE_SEARCH` line search on the SNES
+        ``snes`` that ran out of iterations; its own line search is restored after."""
+        line_search = snes.getLineSearch()
+        kind = line_search.getType()
+        start.copy(problem.x)
+        self._residuals = []
+        line_search.setType(RETRY_LINE_SEARCH)
+        try:
+            return self._snes_solve(problem)
+        finally:
+            line_search.setType(kind)
 
     def _snes_solve(self, problem):
         """Run Newton on ``problem.x`` (start: the guess with the Dirichlet values); returns
