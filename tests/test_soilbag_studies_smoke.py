@@ -90,3 +90,22 @@ def test_thesis_resolution_study(tmp_path):
     ref = {r["quantity"]: r for r in _rows(tmp_path / "reference.csv")}
     assert math.isfinite(float(ref["F_v@0.2cm"]["own_error"]))
     assert "cheapest run" in (tmp_path / "tables.md").read_text()
+
+
+def test_extrapolated_reference_recovers_a_quadratic_limit():
+    module = runpy.run_path(str(BENCH / "accuracy/thesis_resolution.py"), run_name="study_unit")
+
+    def q(h):          # a quantity converging at order 2 to 100
+        return 100.0 + 3e4 * h ** 2
+
+    keys = ("p_v@1cm", "F_v@1cm", "u2_limit", "dV_limit")
+    rows = [{"name": f"run{h}", "interface": "interlocked", "knob": "element",
+             "setting": "P2/P1", "h": h, "ranks": 1, **{k: q(h) for k in keys}}
+            for h in (0.01, 0.005, 0.004)]
+    ref = module["extrapolated_reference"](rows, "interlocked", (0.005, 0.004), (0.01,))
+    for k in keys:
+        assert ref[k] == pytest.approx(100.0, rel=1e-12)
+    assert [r.get("in_reference", False) for r in rows] == [False, True, True]
+    own = module["reference_error"](rows + [ref], "interlocked", (0.01,))
+    assert {r["quantity"]: r["own_error"] for r in own}["u2_limit"] == pytest.approx(
+        q(0.004) / 100.0 - 1.0)

@@ -13,10 +13,14 @@ repeat. Three error sources are separated:
 * **law tolerance**: the relative tolerance of the point integrator 1e-3, 1e-4 (default),
   1e-5 at h = 0.25 cm.
 
-**Reference, independent of every compared point**: P2/P1 at h = 0.125 cm on 1 rank
-(``reference_<interface>``; 58,940 cells), finer than every compared mesh. Its own error
-is estimated from the Richardson extrapolation of h = 0.5, 0.25, 0.125 cm (observed order,
-or order 2 where the differences are not monotone) and written to ``reference.csv``.
+**References, independent of every compared point.** Frictionless: a run at h = 0.125 cm
+(P2/P1, 1 rank, ``reference_frictionless``; 58,940 cells), finer than every compared
+mesh; its own error is estimated from the Richardson extrapolation of h = 0.5, 0.25,
+0.125 cm (observed order, or order 2 where the differences are not monotone).
+Interlocked (no 0.125 cm run: it would not fit the session's machine time): the
+Richardson extrapolation, order 2 assumed, of the P2/P1 runs at h = 0.25 and 0.2 cm, which
+are then not compared; its own error is known only as the size of its correction. Both
+go to ``reference.csv``.
 
 Quantities (from each run's history.csv and key_results.json):
 
@@ -65,12 +69,14 @@ TARGETS = (0.05, 0.02, 0.01, 0.005)
 FULL = dict(
     interfaces=("frictionless", "interlocked"),
     sizes={"P2/P1": (0.02, 0.01, 0.005, 0.0025, 0.002), "P1/P1": (0.01, 0.005, 0.0025, 0.002)},
-    reference_h=0.00125, reference_ranks=1, knob_h=0.0025,
+    reference_runs=("frictionless",), reference_h=0.00125, reference_ranks=1,
+    extrapolated={"interlocked": (0.0025, 0.002)}, knob_h=0.0025,
     du_max=(1e-3, 2.5e-4), law_tolerance=(1e-3, 1e-5), two_ranks=(0.005, 0.0025, 0.002),
     u2_end=0.02, compare=(0.005, 0.01, 0.015, 0.02))
 QUICK = dict(
     interfaces=("frictionless",), sizes={"P2/P1": (0.08, 0.04), "P1/P1": (0.04,)},
-    reference_h=0.02, reference_ranks=1, knob_h=0.04, du_max=(1e-3,), law_tolerance=(1e-3,),
+    reference_runs=("frictionless",), reference_h=0.02, reference_ranks=1, extrapolated={},
+    knob_h=0.04, du_max=(1e-3,), law_tolerance=(1e-3,),
     two_ranks=(), u2_end=0.002, compare=(0.001, 0.002))
 STUDY_OUTPUT = {"fields_every": 0, "checkpoint_every": 0}
 
@@ -101,10 +107,11 @@ def plan_runs(plan) -> list[Run]:
     runs = []
     for itf in plan["interfaces"]:
         h_ref = plan["reference_h"]
-        # the reference keeps the default checkpoints: it is the one long run
-        runs.append(Run(f"reference_{itf}", itf, "reference", "P2/P1", h_ref,
-                        _scene(plan, itf, h_ref, output={"fields_every": 0}),
-                        plan["reference_ranks"]))
+        if itf in plan["reference_runs"]:
+            # the reference keeps the default checkpoints: it is the one long run
+            runs.append(Run(f"reference_{itf}", itf, "reference", "P2/P1", h_ref,
+                            _scene(plan, itf, h_ref, output={"fields_every": 0}),
+                            plan["reference_ranks"]))
         for element, sizes in plan["sizes"].items():
             for h in sizes:
                 runs.append(Run(f"{itf}_{element.replace('/', '')}_h{h * 1e3:g}mm", itf,
@@ -218,10 +225,41 @@ def _mm(h):
     return round(h * 1e5)      # an exact key for a mesh size (units of 0.01 mm)
 
 
+def extrapolated_reference(rows, interface, sizes, compare) -> dict:
+    """The reference of ``interface`` without a reference run: the Richardson
+    extrapolation (order 2 assumed, the rate of P2/P1) of the 1-rank P2/P1 runs at the two
+    ``sizes`` (m, coarse and fine), which are then marked ``in_reference`` and left out of
+    the comparison; the compared runs are coarser than both or of another element."""
+    by_h = {_mm(r["h"]): r for r in rows if r["interface"] == interface
+            and r["knob"] == "element" and r["setting"] == "P2/P1" and r["ranks"] == 1}
+    coarse, fine = by_h.get(_mm(sizes[0])), by_h.get(_mm(sizes[1]))
+    ratio = sizes[0] / sizes[1]
+    keys = [f"{k}@{u * 100:g}cm" for u in compare for k in ("p_v", "F_v")]
+    ref = {"name": f"extrapolated_{interface}", "interface": interface, "knob": "reference",
+           "setting": f"Richardson of P2/P1 h = {sizes[0] * 100:g}, {sizes[1] * 100:g} cm",
+           "h": 0.0, "ranks": 1, "band": "not measured", "outcome": "reached (extrapolated)",
+           "band_inclination_deg": math.nan, "band_thickness_mm": math.nan,
+           "wall_s": math.nan, "load": math.nan, "run_s": math.nan, "u2_reached": math.nan}
+    for key in keys + ["u2_limit", "dV_limit"]:
+        ref[key] = (math.nan if coarse is None or fine is None else
+                    fine[key] + (fine[key] - coarse[key]) / (ratio ** 2 - 1))
+    for r in (coarse, fine):
+        if r is not None:
+            r["in_reference"] = True
+    return ref
+
+
 def reference_error(rows, interface, compare) -> list[dict]:
     """The estimated error of the reference of ``interface``: Richardson extrapolation of
     the 1-rank P2/P1 runs at 4 and 2 times the reference size and the reference."""
     ref = next(r for r in rows if r["interface"] == interface and r["knob"] == "reference")
+    if ref["h"] == 0.0:       # an extrapolation: its correction is all that is known
+        used = [r for r in rows if r["interface"] == interface and r.get("in_reference")]
+        fine = min(used, key=lambda r: r["h"]) if used else None
+        return [{"interface": interface, "quantity": key, "reference": ref[key],
+                 "extrapolated": ref[key], "order": 2.0,
+                 "own_error": math.nan if fine is None else relerr(fine[key], ref[key])}
+                for key in [k for k in ref if "@" in k] + ["u2_limit", "dV_limit"]]
     by_h = {_mm(r["h"]): r for r in rows if r["interface"] == interface
             and r["knob"] == "element" and r["setting"] == "P2/P1" and r["ranks"] == 1}
     coarse, mid = by_h.get(_mm(4 * ref["h"])), by_h.get(_mm(2 * ref["h"]))
@@ -239,7 +277,8 @@ def cheapest(rows, interface, target) -> tuple[dict | None, dict | None]:
     """The 1-rank run of ``interface`` with the smallest wall time whose design error is
     at most ``target``, and its 2-rank repeat (if measured)."""
     ok = [r for r in rows if r["interface"] == interface and r["ranks"] == 1
-          and r["knob"] != "reference" and r["err_design"] <= target]
+          and r["knob"] != "reference" and not r.get("in_reference")
+          and r["err_design"] <= target]
     if not ok:
         return None, None
     best = min(ok, key=lambda r: r["wall_s"])
@@ -260,12 +299,13 @@ def pareto_plot(file: Path, rows, interfaces) -> None:
     fig, axes = plt.subplots(1, len(interfaces), figsize=(5.4 * len(interfaces), 4.4),
                              squeeze=False)
     for ax, itf in zip(axes[0], interfaces):
+        rows_itf = [r for r in rows if r["interface"] == itf and r["knob"] != "reference"
+                    and not r.get("in_reference")]
         groups = dict.fromkeys((r["knob"], r["setting"] if r["knob"] == "element" else "",
-                                r["ranks"]) for r in rows
-                               if r["interface"] == itf and r["knob"] != "reference")
+                                r["ranks"]) for r in rows_itf)
         for i, (knob, setting, ranks) in enumerate(groups):
-            pts = sorted((r["wall_s"], r["err_design"], r) for r in rows
-                         if r["interface"] == itf and r["knob"] == knob and r["ranks"] == ranks
+            pts = sorted((r["wall_s"], r["err_design"], r) for r in rows_itf
+                         if r["knob"] == knob and r["ranks"] == ranks
                          and (knob != "element" or r["setting"] == setting)
                          and math.isfinite(r["err_design"]) and r["err_design"] > 0)
             if not pts:
@@ -305,6 +345,8 @@ def report(rows, ref_rows, interfaces) -> str:
                 if r["band"] == "resolved" else f"not resolved: {r['band']}")
         if not r["outcome"].startswith(("reached", "completed")):
             band += f"; {r['outcome']}"
+        if r.get("in_reference"):
+            band += "; part of the extrapolated reference, not compared"
         lines.append(
             f"| {r['interface']} | {r['knob']} | {r['setting']} | {r['h'] * 100:g} | "
             f"{r['ranks']} | {r['wall_s']:.0f} | {r['load']:.1f} | {_pct(r['err_p_v'])} | "
@@ -349,6 +391,8 @@ def main(argv=None) -> int:
             rows.append({"name": run.name, "interface": run.interface, "knob": run.knob,
                          "setting": run.setting, "h": run.h, "ranks": run.ranks,
                          **quantities(folder, plan["compare"], sigma_limit)})
+    for itf, sizes in plan["extrapolated"].items():
+        rows.append(extrapolated_reference(rows, itf, sizes, plan["compare"]))
     refs = {r["interface"]: r for r in rows if r["knob"] == "reference"}
     rows = [r for r in rows if r["interface"] in refs]
     for r in rows:
