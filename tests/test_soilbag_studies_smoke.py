@@ -49,7 +49,7 @@ def test_step_control_study(tmp_path):
 def test_stability_table(tmp_path):
     _quick(tmp_path, "stability/extreme_cases.py")
     rows = _rows(tmp_path / "stability.csv")
-    assert len(rows) == 22
+    assert len(rows) == 23
     for r in rows:
         # nothing silently wrong: a case either reaches its u2 with finite results, or
         # fails with a message and keeps its converged increments
