@@ -32,10 +32,12 @@ Quantities (from each run's history.csv and key_results.json):
 
 The design error of a run is the largest of its p_v, F_v and u2-at-sigma_limit errors.
 For target errors of 5, 2, 1 and 0.5 % the table names the cheapest run that meets it,
-with its wall time on 1 rank and, where measured, on 2 ranks (the P2/P1 frictionless runs
-at h = 0.5, 0.25 and 0.2 cm are repeated on 2 ranks). Wall time is that of the whole
-command (mesh, JIT cache load, run and report), and the machine's load average is recorded
-with each run: on a shared machine only ratios between runs of one study mean much.
+with its CPU and wall time on 1 rank and, where measured, its wall time on 2 ranks (the
+P2/P1 frictionless runs at h = 0.5, 0.25 and 0.2 cm repeated on 2 ranks). Times are those
+of the whole command (mesh, JIT cache load, run and report): the CPU time of all its
+processes (from `resource.getrusage` of the children; the cost measure, robust to other
+jobs on a shared machine) and the wall time, with the machine's load average at its start
+and end.
 
 A finished run (its summary.txt exists) is not run again, so the study can be stopped
 and resumed; ``--only NAME ...`` runs a subset.
@@ -50,6 +52,7 @@ import csv
 import json
 import math
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -138,7 +141,8 @@ def finished(folder: Path) -> bool:
 
 def execute(run: Run, out: Path) -> None:
     """Run ``run`` with `soilbag run` into ``out/run.name`` (replacing an unfinished
-    earlier attempt) and write its wall time and load averages to timing.json there."""
+    earlier attempt) and write its wall time, the CPU time of the command and all its
+    processes (all ranks) and the load averages to timing.json there."""
     folder = out / run.name
     scene_file = out / f"{run.name}.toml"
     scene_file.write_text(dumps_scene(resolve_scene(run.scene),
@@ -147,14 +151,17 @@ def execute(run: Run, out: Path) -> None:
     if run.ranks > 1:
         cmd += ["--np", str(run.ranks)]
     load0 = os.getloadavg()[0]
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
     print(f"{run.name}: exit {proc.returncode}, {wall:.0f} s", flush=True)
     if not folder.is_dir():
         raise RuntimeError(f"{run.name} wrote no results: {proc.stderr.strip()[-500:]}")
     (folder / "timing.json").write_text(json.dumps(
-        {"command": " ".join(cmd), "exit": proc.returncode, "wall_s": wall,
+        {"command": " ".join(cmd), "exit": proc.returncode, "wall_s": wall, "cpu_s": cpu,
          "load_start": load0, "load_end": os.getloadavg()[0]}, indent=1))
 
 
@@ -195,6 +202,7 @@ def quantities(folder: Path, compare, sigma_limit) -> dict:
     timing = folder / "timing.json"
     t = json.loads(timing.read_text()) if timing.is_file() else {}
     q["wall_s"] = t.get("wall_s", math.nan)
+    q["cpu_s"] = t.get("cpu_s", math.nan)
     q["load"] = max(t.get("load_start", math.nan), t.get("load_end", math.nan))
     q["run_s"] = sum(hist.get("seconds", []))
     summary = (folder / "summary.txt").read_text().splitlines()
@@ -239,7 +247,8 @@ def extrapolated_reference(rows, interface, sizes, compare) -> dict:
            "setting": f"Richardson of P2/P1 h = {sizes[0] * 100:g}, {sizes[1] * 100:g} cm",
            "h": 0.0, "ranks": 1, "band": "not measured", "outcome": "reached (extrapolated)",
            "band_inclination_deg": math.nan, "band_thickness_mm": math.nan,
-           "wall_s": math.nan, "load": math.nan, "run_s": math.nan, "u2_reached": math.nan}
+           "wall_s": math.nan, "cpu_s": math.nan, "load": math.nan, "run_s": math.nan,
+           "u2_reached": math.nan}
     for key in keys + ["u2_limit", "dV_limit"]:
         ref[key] = (math.nan if coarse is None or fine is None else
                     fine[key] + (fine[key] - coarse[key]) / (ratio ** 2 - 1))
@@ -274,14 +283,14 @@ def reference_error(rows, interface, compare) -> list[dict]:
 
 
 def cheapest(rows, interface, target) -> tuple[dict | None, dict | None]:
-    """The 1-rank run of ``interface`` with the smallest wall time whose design error is
+    """The 1-rank run of ``interface`` with the smallest CPU time whose design error is
     at most ``target``, and its 2-rank repeat (if measured)."""
     ok = [r for r in rows if r["interface"] == interface and r["ranks"] == 1
           and r["knob"] != "reference" and not r.get("in_reference")
           and r["err_design"] <= target]
     if not ok:
         return None, None
-    best = min(ok, key=lambda r: r["wall_s"])
+    best = min(ok, key=lambda r: r["cpu_s"])
     twin = [r for r in rows if r["ranks"] == 2 and r["knob"] == best["knob"]
             and r["setting"] == best["setting"] and _mm(r["h"]) == _mm(best["h"])
             and r["interface"] == interface]
@@ -289,7 +298,7 @@ def cheapest(rows, interface, target) -> tuple[dict | None, dict | None]:
 
 
 def pareto_plot(file: Path, rows, interfaces) -> None:
-    """Design error against wall time, one panel per interface, one curve per element
+    """Design error against CPU time, one panel per interface, one curve per element
     and knob (the 2-rank repeats as open markers), the targets as dotted lines."""
     import matplotlib
 
@@ -304,7 +313,7 @@ def pareto_plot(file: Path, rows, interfaces) -> None:
         groups = dict.fromkeys((r["knob"], r["setting"] if r["knob"] == "element" else "",
                                 r["ranks"]) for r in rows_itf)
         for i, (knob, setting, ranks) in enumerate(groups):
-            pts = sorted((r["wall_s"], r["err_design"], r) for r in rows_itf
+            pts = sorted((r["cpu_s"], r["err_design"], r) for r in rows_itf
                          if r["knob"] == knob and r["ranks"] == ranks
                          and (knob != "element" or r["setting"] == setting)
                          and math.isfinite(r["err_design"]) and r["err_design"] > 0)
@@ -321,7 +330,7 @@ def pareto_plot(file: Path, rows, interfaces) -> None:
                             textcoords="offset points")
         for t in TARGETS:
             ax.axhline(t, color="0.6", lw=0.7, ls=":")
-        ax.set_xlabel("wall time of the command (s)")
+        ax.set_xlabel("CPU time of the command, all ranks (s)")
         ax.set_ylabel("design error: max of p_v, F_v, u2 at σ_limit")
         ax.set_title(f"{itf} soilbag", fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
@@ -337,9 +346,10 @@ def _pct(x):
 
 def report(rows, ref_rows, interfaces) -> str:
     """The markdown tables of the study."""
-    lines = ["| interface | knob | setting | h (cm) | ranks | wall (s) | load | err p_v | "
-             "err F_v | err u2(σ_limit) | err ΔV/V0 | u2(σ_limit) (cm) | band at σ_limit |",
-             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    lines = ["| interface | knob | setting | h (cm) | ranks | CPU (s) | wall (s) | load | "
+             "err p_v | err F_v | err u2(σ_limit) | err ΔV/V0 | u2(σ_limit) (cm) | "
+             "band at σ_limit |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
         band = (f"{r['band_inclination_deg']:.0f}°, {r['band_thickness_mm']:.1f} mm"
                 if r["band"] == "resolved" else f"not resolved: {r['band']}")
@@ -349,7 +359,8 @@ def report(rows, ref_rows, interfaces) -> str:
             band += "; part of the extrapolated reference, not compared"
         lines.append(
             f"| {r['interface']} | {r['knob']} | {r['setting']} | {r['h'] * 100:g} | "
-            f"{r['ranks']} | {r['wall_s']:.0f} | {r['load']:.1f} | {_pct(r['err_p_v'])} | "
+            f"{r['ranks']} | {r['cpu_s']:.0f} | {r['wall_s']:.0f} | {r['load']:.1f} | "
+            f"{_pct(r['err_p_v'])} | "
             f"{_pct(r['err_F_v'])} | {_pct(r['err_u2_limit'])} | {_pct(r['err_dV_limit'])} | "
             f"{r['u2_limit'] * 100:.3f} | {band} |")
     lines += ["", "| interface | quantity | reference | extrapolated | order | own error |",
@@ -357,16 +368,16 @@ def report(rows, ref_rows, interfaces) -> str:
     for r in ref_rows:
         lines.append(f"| {r['interface']} | {r['quantity']} | {r['reference']:.6g} | "
                      f"{r['extrapolated']:.6g} | {r['order']:.2f} | {_pct(r['own_error'])} |")
-    lines += ["", "| interface | target | cheapest run | design error | wall 1 rank (s) | "
-              "wall 2 ranks (s) |", "|---|---:|---|---:|---:|---:|"]
+    lines += ["", "| interface | target | cheapest run | design error | CPU 1 rank (s) | "
+              "wall 1 rank (s) | wall 2 ranks (s) |", "|---|---:|---|---:|---:|---:|---:|"]
     for itf in interfaces:
         for t in TARGETS:
             best, twin = cheapest(rows, itf, t)
             if best is None:
-                lines.append(f"| {itf} | {_pct(t)} | none of the runs | | | |")
+                lines.append(f"| {itf} | {_pct(t)} | none of the runs | | | | |")
                 continue
             lines.append(f"| {itf} | {_pct(t)} | {best['name']} | {_pct(best['err_design'])} | "
-                         f"{best['wall_s']:.0f} | "
+                         f"{best['cpu_s']:.0f} | {best['wall_s']:.0f} | "
                          f"{'not run' if twin is None else format(twin['wall_s'], '.0f')} |")
     return "\n".join(lines) + "\n"
 
