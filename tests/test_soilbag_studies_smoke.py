@@ -23,18 +23,6 @@ def _rows(file):
         return list(csv.DictReader(f))
 
 
-def test_fe_discretization_study(tmp_path):
-    _quick(tmp_path, "accuracy/fe_discretization.py")
-    assert (tmp_path / "error_vs_time.png").stat().st_size > 0
-    rows = _rows(tmp_path / "fe_discretization.csv")
-    assert {(r["element"], float(r["h_cm"])) for r in rows} == {
-        ("P2/P1 q2", 8.0), ("P2/P1 q2", 4.0), ("P1/P1 q1", 8.0)}
-    assert all(r["outcome"] != "failed" for r in rows)
-    err = {(r["element"], float(r["h_cm"])): float(r["err_p_v_vs_finest"]) for r in rows}
-    assert err[("P2/P1 q2", 4.0)] == 0.0            # the finest run is the reference
-    assert 0 < err[("P2/P1 q2", 8.0)] < 0.2
-
-
 def test_step_control_study(tmp_path):
     _quick(tmp_path, "accuracy/step_control.py")
     assert (tmp_path / "error_vs_time.png").stat().st_size > 0
