@@ -10,6 +10,14 @@ semicircle model with K = 1 (`soilbag_fenicsx.analytical.semicircle`, Eq. 4.33-4
 bag tension T, perimeter change dL/L0, fill pressure, platen pressure p_v; and the volume
 change dV/V0 itself (the exact value is 0). Cost: CPU seconds (plotted) and wall seconds.
 
+Unlike the other soilbag studies this one builds `Soilbag` directly, not through a scene
+(`scenes.soilbag_build.build_soilbag`): a scene file has the hypoplastic material card
+only, so neither the fill (a linear elastic law with `fem.fluid.IncompressibleFill`) nor
+the pretensioned start (``initial="pretensioned"``) can be written in one. Its own
+settings are therefore not the scene defaults: straight cells (`build_mesh` with
+geometry_degree 1; a scene has curved cells), steps of 0.1 mm first and at most 2 mm
+(cut-backs down to 1 um, grow 1.5; a scene: 0.5 mm), P2/P1 with 3-point quadrature.
+
     NUMBA_NUM_THREADS=1 python benchmarks/accuracy/fluid_stadium.py [--quick] [--out DIR]
 """
 
@@ -20,13 +28,13 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from soilbag_cases import (  # noqa: E402
-    BagParameters, StepControl, StepSizeError, loglog_plot, run_info, start_study, study_parser,
-    write_csv)
+from soilbag_cases import loglog_plot, run_info, start_study, study_parser, write_csv  # noqa: E402
 
 from soilbag_fenicsx import analytical  # noqa: E402
 from soilbag_fenicsx.fem.fluid import IncompressibleFill  # noqa: E402
+from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError  # noqa: E402
 from soilbag_fenicsx.material import LinearCosseratElastic  # noqa: E402
+from soilbag_fenicsx.material.truss import BagParameters  # noqa: E402
 from soilbag_fenicsx.mesh_soilbag import build_mesh  # noqa: E402
 from soilbag_fenicsx.scenes.soilbag import Soilbag  # noqa: E402
 
