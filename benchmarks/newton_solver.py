@@ -1,8 +1,9 @@
 """Newton solver variants of the frictionless soilbag side by side in one process.
 
-Each variant is the same run (the `soilbag_cases.Case` defaults: the thesis soilbag,
-P2/P1, curved cells, tension cut-off 100 Pa, p_init = 10 kPa, the demo step control) to
-``--u2`` at element size ``--h``, changed in one respect:
+Each variant is the same run to ``--u2`` at element size ``--h``: the default scene of
+`soilbag_fenicsx.scene_file` (the frictionless thesis soilbag, P2/P1 on curved cells,
+tension cut-off 100 Pa, p_init = 10 kPa, first and largest step 0.5 mm), built by
+`scenes.soilbag_build.build_soilbag` like ``soilbag run``, changed in one respect:
 
     bound_solver   how the platen bounds are solved (`fem.problem.BOUND_SOLVERS`):
                    active_set (the default), vinewtonrsls, vinewtonssls
@@ -48,9 +49,11 @@ import soilbag_fenicsx  # noqa: E402,F401  (MPI before dolfinx)
 from fem_block import cpu_busy_seconds, git_state  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 from petsc4py import PETSc  # noqa: E402
-from soilbag_cases import Case, Result, warm_up  # noqa: E402
+from soilbag_cases import Result, scene_at, warm_up, yield_length  # noqa: E402
 
 from soilbag_fenicsx.fem.law_snes import QuadratureLawProblem  # noqa: E402
+from soilbag_fenicsx.scene_file import resolve_scene  # noqa: E402
+from soilbag_fenicsx.scenes.soilbag_build import build_soilbag  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EVENTS = ("MatLUFactorSym", "MatLUFactorNum", "PCSetUp", "KSPSolve")
@@ -125,18 +128,17 @@ def _collect() -> None:
 def run_variant(variant: str, h: float, u2: float) -> dict:
     """One run of ``variant`` (see the module docstring); returns its table row."""
     solver, _, ordering = variant.partition(":")
-    case = Case(variant, h=h, u2_end=u2)
-    scene = case.scene()
-    P = scene.problem
+    scene = resolve_scene(scene_at(h, u2))
+    built = build_soilbag(scene, petsc_options={"mat_mumps_icntl_7": int(ordering)}
+                          if ordering else None)
+    fe = built.scene
+    P = fe.problem
     P.bound_solver = solver
-    if ordering:
-        P.petsc_options["mat_mumps_icntl_7"] = int(ordering)
-    L_yield = scene.bag.L_free * (1.0 + case.bag.sigma_limit / case.bag.E)
-    comm = scene.comm
+    comm = fe.comm
     SPLIT.reset()
     comm.barrier()
     e0, busy0, t0, c0 = _events(), cpu_busy_seconds(), time.perf_counter(), time.process_time()
-    _, log = scene.run(u2, case.control)
+    _, log = fe.run(built.program, built.control)
     comm.barrier()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     busy = (cpu_busy_seconds() - busy0) / wall
@@ -145,9 +147,9 @@ def run_variant(variant: str, h: float, u2: float) -> dict:
                                   (cpu, SPLIT.law, SPLIT.assembly, SPLIT.linear))
     e1 = _events()
     ev = {k: (e1[k]["count"] - e0[k]["count"], e1[k]["time"] - e0[k]["time"]) for k in EVENTS}
-    res = Result(case, list(scene.history), log.rows, wall, 0.0, L_yield, 0, "", "")
+    res = Result(scene, list(fe.history), log.rows, L_yield=yield_length(scene, fe))
     rows = log.rows
-    del scene, P
+    del built, fe, P
     _collect()
     return dict(
         variant=variant, ranks=comm.size, wall=round(wall, 2), cpu=round(cpu, 2),

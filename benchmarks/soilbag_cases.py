@@ -1,9 +1,13 @@
 """Shared helpers of the soilbag accuracy and stability studies.
 
-One soilbag run (`run_case`) with its outcome, cost and physical results,
-read-outs of the history (values at a platen displacement, u2 at sigma_limit), Richardson
-extrapolation, CSV and log-log plot writers and the run information. Units are SI: u2 in
-m, forces per metre depth in N/m, pressures and stresses in Pa, times in s.
+A soilbag run of a study is a scene (the sections of a scene file that it changes
+against the defaults of `soilbag_fenicsx.scene_file`) built by
+`scenes.soilbag_build.build_soilbag`, the path of ``soilbag run``, so a study runs on the
+same defaults as the command line. `run_scene` runs one and returns its outcome, cost and
+read-outs of the history (`Result`: values at a platen displacement, u2 at sigma_limit);
+further Richardson extrapolation, relative errors, CSV and log-log plot writers, the
+option parser and the run information. Units are SI: u2 in m, forces per metre depth in
+N/m, pressures and stresses in Pa, times in s.
 """
 
 from __future__ import annotations
@@ -23,81 +27,47 @@ import numpy as np
 
 import soilbag_fenicsx  # noqa: F401  (before dolfinx)
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
-from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw
-from soilbag_fenicsx.material.truss import BagParameters
-from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import Soilbag, step_control
+from soilbag_fenicsx.scene_file import resolve_scene
+from soilbag_fenicsx.scenes.soilbag import Soilbag
+from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 
 from provenance import git_head
 
-#: the step control of the soilbag demos: first and largest step 0.5 mm, min 1 um
-DEFAULT_CONTROL = step_control()
+
+def scene_at(h: float, u2_end: float, **loading) -> dict:
+    """Scene sections of the default soilbag (the frictionless thesis soilbag) at element
+    size ``h`` (m), compressed to ``u2_end`` (m); ``loading`` adds keys of ``[loading]``
+    (e.g. du_first, du_max in m)."""
+    return {"geometry": {"h": h}, "loading": {"u2_end": u2_end, **loading}}
 
 
-@dataclasses.dataclass
-class Case:
-    """One soilbag run (the frictionless thesis soilbag unless changed).
-
-    h             element size (m); B0, H0, r: bag width, height, corner radius (m)
-    e0, p_init    initial void ratio and isotropic pressure (Pa, held by confinement)
-    p_cut         tension cut-off of the law (Pa); d50 grain size (m, None: quartz sand)
-    bag           BagParameters; bag_coupling "lagrange" or "penalty"
-    interface     "frictionless" or "interlocked"; rotation_penalty of the interlocked
-                  rotation tie (N/m, None: the scene default 100 E t)
-    u_degree, w_degree, quad_degree, geometry_degree
-                  displacement and rotation degrees, quadrature degree, cell geometry
-                  degree (the studies in docs/accuracy.md ran with 1)
-    u2_end        platen displacement to reach (m); control: StepControl of u2 (m)
-    """
-
-    name: str
-    h: float = 0.02
-    B0: float = 0.40
-    H0: float = 0.10
-    r: float = 0.02
-    e0: float = 0.60
-    p_init: float = 1.0e4
-    p_cut: float = 100.0
-    d50: float | None = None
-    bag: BagParameters = dataclasses.field(default_factory=BagParameters)
-    bag_coupling: str = "lagrange"
-    interface: str = "frictionless"
-    rotation_penalty: float | None = None
-    u_degree: int = 2
-    geometry_degree: int = 2
-    w_degree: int = 1
-    quad_degree: int = 2
-    u2_end: float = 0.02
-    control: StepControl = dataclasses.field(
-        default_factory=lambda: dataclasses.replace(DEFAULT_CONTROL))
-
-    def scene(self) -> Soilbag:
-        params = dataclasses.replace(QUARTZ_SAND, p_cut=self.p_cut,
-                                     **({} if self.d50 is None else {"d50": self.d50}))
-        sm = build_mesh("rounded", B0=self.B0, H0=self.H0, r=self.r, h=self.h,
-                        geometry_degree=self.geometry_degree)
-        return Soilbag(sm, HypoplasticLaw(params), e0=self.e0, p_init=self.p_init,
-                       bag=self.bag, bag_coupling=self.bag_coupling, interface=self.interface,
-                       rotation_penalty=self.rotation_penalty, u_degree=self.u_degree,
-                       w_degree=self.w_degree, quad_degree=self.quad_degree)
+def yield_length(scene: dict, fe: Soilbag) -> float:
+    """Perimeter (m) at which the uniform bag of a resolved frictionless scene yields,
+    L_free (1 + sigma_limit / E); nan for the interlocked and frictional bags (no uniform
+    bag stress)."""
+    bag = scene["bag"]
+    if bag["interface"] != "frictionless":
+        return math.nan
+    return fe.bag.L_free * (1.0 + bag["sigma_limit"] / bag["E"])
 
 
 @dataclasses.dataclass
 class Result:
-    """Outcome of `run_case`: the history (list of SoilbagState), the step log rows, the
+    """One soilbag run: its resolved scene (a rejected run: the sections as given), the
+    history (list of SoilbagState), the step log rows, the step control it ran with, the
     wall and CPU seconds of the run (scene set-up excluded), the yield length of the
-    uniform (frictionless) bag (m; nan for the interlocked bag) and the outcome."""
+    uniform bag (m, `yield_length`) and the outcome."""
 
-    case: Case
+    scene: dict
     history: list
     rows: list
-    wall: float
-    cpu: float
-    L_yield: float
-    cells: int
-    outcome: str        # "converged", "cut back" (converged after cut-backs), "failed" or
-                        # "rejected" (invalid input, nothing run)
-    message: str        # failure message ("" if none)
+    control: StepControl | None = None
+    wall: float = 0.0
+    cpu: float = 0.0
+    L_yield: float = math.nan
+    outcome: str = ""   # "converged", "cut back" (converged after cut-backs), "failed" or
+                        # "rejected" (the scene or the set-up refused the input, nothing run)
+    message: str = ""   # failure message ("" if none)
 
     @property
     def u2_reached(self) -> float:
@@ -126,12 +96,8 @@ class Result:
     def u2_at_sigma_limit(self):
         """u2 (m) at which the bag perimeter reaches the yield length L_free (1 +
         sigma_limit / E), linear in L between the bracketing increments (L is continuous
-        through yield, sigma_bag is clipped); nan if not reached. Interlocked bag (no
-        uniform yield length): the first increment end where the largest bag stress
-        reaches sigma_limit (resolution: the load step)."""
-        if math.isnan(self.L_yield):
-            limit = self.case.bag.sigma_limit * (1 - 1e-9)
-            return next((s.u2 for s in self.history if s.sigma_bag_max >= limit), math.nan)
+        through yield, sigma_bag is clipped); nan if not reached or if the bag has no
+        uniform yield length (interlocked, frictional)."""
         L = np.array([s.L for s in self.history])
         u = np.array([s.u2 for s in self.history])
         above = np.nonzero(L >= self.L_yield)[0]
@@ -140,27 +106,24 @@ class Result:
         k = above[0]
         return float(u[k - 1] + (self.L_yield - L[k - 1]) / (L[k] - L[k - 1]) * (u[k] - u[k - 1]))
 
-    def all_finite(self) -> bool:
-        """Every recorded force, tension, length, bag stress and volume change is finite."""
-        return all(math.isfinite(getattr(s, k)) for s in self.history
-                   for k in ("F_v", "F_v_bottom", "T", "L", "sigma_bag", "dV_over_V0"))
 
-
-def run_case(case: Case) -> Result:
-    """Build and run ``case``. A ValueError of the set-up ends it as "rejected", a
-    StepSizeError or any other exception of the run as "failed", each with its message;
-    the converged increments so far are kept."""
+def run_scene(data: dict, control: StepControl | None = None) -> Result:
+    """Resolve the scene sections ``data`` (`resolve_scene`), build them (`build_soilbag`)
+    and run the scene's load program with ``control`` (None: the scene's own, from
+    loading.du_first and du_max). A SceneError or another ValueError of the set-up ends
+    the run as "rejected", a StepSizeError or any other exception of the run as "failed",
+    each with its message; the converged increments so far are kept."""
     try:
-        scene = case.scene()
-    except ValueError as err:
-        return Result(case, [], [], 0.0, 0.0, math.nan, 0, "rejected", str(err))
-    cells = scene.sm.mesh.topology.index_map(2).size_global
-    L_yield = (scene.bag.L_free * (1.0 + case.bag.sigma_limit / case.bag.E)
-               if case.interface == "frictionless" else math.nan)
+        scene = resolve_scene(data)
+        built = build_soilbag(scene)
+    except ValueError as err:       # SceneError is a ValueError
+        return Result(data, [], [], control, outcome="rejected", message=str(err))
+    control = control or built.control
+    fe = built.scene
     message = ""
     w0, c0 = time.perf_counter(), time.process_time()
     try:
-        _, log = scene.run(case.u2_end, case.control)
+        _, log = fe.run(built.program, control)
         rows = log.rows
     except StepSizeError as err:
         rows, message = err.history.rows, str(err)
@@ -173,14 +136,14 @@ def run_case(case: Case) -> Result:
         outcome = "failed"
     else:
         outcome = "cut back" if any(not r["converged"] for r in rows) else "converged"
-    return Result(case, list(scene.history), rows, wall, cpu, L_yield, cells, outcome,
-                  message)
+    return Result(scene, list(fe.history), rows, control, wall, cpu,
+                  yield_length(scene, fe), outcome, message)
 
 
 def warm_up() -> None:
     """Compile the kernel and the forms once (a 2 mm run on a 4 cm mesh), so that the
     first timed run does not pay the JIT."""
-    run_case(Case("warm-up", h=0.04, u2_end=0.002))
+    run_scene(scene_at(0.04, 0.002))
 
 
 def richardson(q_coarse, q_mid, q_fine, ratio=2.0):

@@ -1,25 +1,38 @@
 """Load-step error of the frictionless soilbag against cost.
 
-The thesis soilbag (see `fe_discretization.py`) on one mesh (h = 2 cm, P2/P1), compressed
-to u2 = 2 cm with different `StepControl` settings, one curve per knob:
+The default scene of `soilbag_fenicsx.scene_file` (the frictionless thesis soilbag,
+40 x 10 cm, r = 2 cm, P2/P1 on curved cells, quartz sand e0 = 0.60, p_init = 10 kPa
+released over the first mm, p_cut = 100 Pa, Newton's tolerance 1e-6 F_v) on one mesh
+(h = 2 cm), compressed to u2 = 2 cm with different step controls, one curve per knob:
 
 * fixed steps (grow = 1): d = 4, 2, 1, 0.5, 0.25 mm;
-* first step d_lambda = 0.1, 0.5, 2 mm with the default d_max = 2 mm, grow = 1.5;
+* first step d_lambda = 0.1, 0.5, 2 mm with the largest step d_max = 2 mm, grow = 1.5;
 * largest step d_max = 1, 2, 4, 8 mm with d_lambda = min(0.5 mm, d_max), grow = 1.5.
 
-Reference: steps of at most 0.5 mm on the same mesh (first step 0.5 mm, grow 1.5,
-the control of `fe_discretization.py`); its own error is estimated by the difference to
+Every run is a scene built by `scenes.soilbag_build.build_soilbag`, the path of
+``soilbag run``: the first and largest step are the scene's ``loading.du_first`` and
+``loading.du_max`` (cut-backs down to 1 um, grow 1.5). The fixed steps are not
+expressible in a scene (grow = 1), so those runs build the same scene and run it with
+their own `StepControl`.
+
+Reference: steps of at most 0.5 mm on the same mesh (first step 0.5 mm, grow 1.5: the
+scene default of the full study); its own error is estimated by the difference to
 steps of at most 1 mm, printed and written to reference.csv. Smaller steps do not give a
-reference on this mesh: runs with steps of at most 0.125 and 0.25 mm stop at u2 = 1.3 and
-1.7 cm (a point at the tension cut-off apex denser than e_d, `docs/stability.md`). A run
-that fails keeps its row (outcome, message, u2 reached, errors over the states it
+reference on this mesh: runs with steps of at most 0.125 and 0.25 mm stopped at u2 = 1.3
+and 1.7 cm (a point at the tension cut-off apex denser than e_d, `docs/stability.md`). A
+run that fails keeps its row (outcome, message, u2 reached, errors over the states it
 reached) but is left out of the plot.
 
 Errors, relative: p_v and F_v as the maximum over the states of the run with u2 >= 2 mm
 against the reference interpolated linearly at the same u2 (the reference states are at
 most 0.5 mm apart: an interpolation error of about 1e-3 on p_v); sigma_bag the same
-before yield; u2 at sigma_limit as in `fe_discretization.py`.
+before yield; u2 at sigma_limit, where the bag perimeter reaches its yield length
+(`soilbag_cases.Result.u2_at_sigma_limit`).
 Cost: CPU seconds of the run (plotted) and wall seconds, on a shared machine.
+
+The tables in docs/accuracy.md were measured before the runs were built through the
+scene (with the settings that docs/accuracy.md names for each); the scene defaults are
+those of the construction they replaced, so a rerun measures the same runs.
 
     NUMBA_NUM_THREADS=1 python benchmarks/accuracy/step_control.py [--quick] [--h H] [--out DIR]
 """
@@ -32,8 +45,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from soilbag_cases import (  # noqa: E402
-    Case, StepControl, loglog_plot, relerr, run_case, run_info, start_study, study_parser,
-    warm_up, write_csv)
+    loglog_plot, relerr, run_info, run_scene, scene_at, start_study, study_parser, warm_up,
+    write_csv)
+
+from soilbag_fenicsx.fem.stepping import StepControl  # noqa: E402
 
 FULL = dict(h=0.02, u2_end=0.02, ref_step=5e-4, fixed=(4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4),
             first=(1e-4, 5e-4, 2e-3), largest=(1e-3, 2e-3, 4e-3, 8e-3), u2_min=0.002)
@@ -42,21 +57,26 @@ QUICK = dict(h=0.08, u2_end=0.002, ref_step=2.5e-4, fixed=(1e-3, 5e-4), first=(1
 QUANTITIES = ("p_v", "F_v", "sigma_bag", "u2_limit")
 
 
+def _mm(d):
+    return f"{d * 1e3:g} mm"
+
+
 def controls(plan):
-    """(knob, setting label, StepControl) of the study."""
-    out = [("fixed step (grow = 1)", f"{d * 1e3:g} mm", StepControl(d, 1e-6, d, grow=1.0))
+    """(knob, setting label, ``[loading]`` keys of the scene, StepControl overriding the
+    scene's or None) of the study (steps in m)."""
+    out = [("fixed step (grow = 1)", _mm(d), {}, StepControl(d, 1e-6, d, grow=1.0))
            for d in plan["fixed"]]
-    out += [("first step (d_max = 2 mm)", f"{d * 1e3:g} mm", StepControl(d, 1e-6, 2e-3))
+    out += [("first step (d_max = 2 mm)", _mm(d), {"du_first": d, "du_max": 2e-3}, None)
             for d in plan["first"]]
-    out += [("largest step (first 0.5 mm)", f"{d * 1e3:g} mm",
-             StepControl(min(5e-4, d), 1e-6, d)) for d in plan["largest"]]
+    out += [("largest step (first 0.5 mm)", _mm(d), {"du_first": min(5e-4, d), "du_max": d},
+             None) for d in plan["largest"]]
     return out
 
 
 def errors(res, ref, u2_min):
     """Relative errors of run ``res`` against the reference run ``ref`` (see the module
     docstring); nan if the run has no state in the compared range."""
-    limit = res.case.bag.sigma_limit
+    limit = res.scene["bag"]["sigma_limit"]
     out = {}
     states = [s for s in res.history if s.u2 >= u2_min]
     for key in ("p_v", "F_v", "sigma_bag"):
@@ -77,22 +97,23 @@ def main(argv=None) -> int:
         plan["h"] = args.h
     warm_up()
 
-    def run(label, control):
-        res = run_case(Case(label, h=plan["h"], u2_end=plan["u2_end"], control=control))
+    def run(label, loading, control=None):
+        res = run_scene(scene_at(plan["h"], plan["u2_end"], **loading), control)
         print(f"{label}: {res.outcome} {res.message}, {res.increments} increments, "
               f"{res.cutbacks} cut-backs, {res.newton_iterations} it, {res.cpu:.1f} s CPU, "
               f"{res.wall:.1f} s wall", flush=True)
         return res
 
     d = plan["ref_step"]
-    ref = run(f"reference {d * 1e3:g} mm", StepControl(d, 1e-6, d))
-    half = run(f"check {2 * d * 1e3:g} mm", StepControl(2 * d, 1e-6, 2 * d))
+    ref = run(f"reference {_mm(d)}", {"du_first": d, "du_max": d})
+    half = run(f"check {_mm(2 * d)}", {"du_first": 2 * d, "du_max": 2 * d})
     ref_check = {f"err_{k}": v for k, v in errors(half, ref, plan["u2_min"]).items()}
     rows = []
-    for knob, setting, control in controls(plan):
-        res = run(f"{knob} {setting}", control)
-        rows.append({"knob": knob, "setting": setting, "d_lambda": control.d_lambda,
-                     "d_max": control.d_max, "grow": control.grow, "outcome": res.outcome,
+    for knob, setting, loading, control in controls(plan):
+        res = run(f"{knob} {setting}", loading, control)
+        rows.append({"knob": knob, "setting": setting, "d_lambda": res.control.d_lambda,
+                     "d_max": res.control.d_max, "grow": res.control.grow,
+                     "outcome": res.outcome,
                      "message": res.message, "u2_reached": res.u2_reached,
                      "increments": res.increments, "cutbacks": res.cutbacks,
                      "newton_iterations": res.newton_iterations, "cpu_s": res.cpu,
