@@ -180,7 +180,7 @@ def profile_law_parts(problem, law, repeat: int = 5) -> dict:
             best = min(best, time.perf_counter() - t0)
         out[name] = best
     # leave the quadrature fields as the solver had them
-    rule.write(problem.S_q, problem.S_trial)
+    rule.write(problem.S_q, problem.material_points.trial["stress"])
     out["points"] = int(n)
     out["mean_substeps"] = float(res.substeps.mean())
     return out

@@ -8,8 +8,9 @@ continue the run exactly:
 * the step controller (`StepperState`: u2 reached, next step, last step) and the step log;
 * the history rows (`SoilbagState`) written so far;
 * per cell, keyed by the original (input) cell index, so the file does not depend on the
-  number of MPI ranks: the quadrature state of `QuadratureLawProblem.state_arrays` (stress
-  S_n in Pa and Pa m, void ratio e_n, last strain increment) and the cell dof values of
+  number of MPI ranks: the quadrature state of `QuadratureLawProblem.state_arrays` (every
+  state variable the law declares, by its name: for the laws here the stress in Pa and
+  Pa m and the void ratio; the last strain increment) and the cell dof values of
   its Functions (u in m, omega in rad, the last increment dw, which is the next Newton
   guess), and those of the bag (e.g. the interlocked bag's plastic strain);
 * the bag scalars (frictionless: L0, L_free, L_n in m, T_n in N/m, eps_p);
@@ -43,7 +44,8 @@ from mpi4py import MPI
 from .fem.stepping import StepperState
 
 FILE = "checkpoint.npz"
-FORMAT = 2   # 2: the platens (position, friction anchors) and the load-program stage
+FORMAT = 3   # 2: the platens (position, friction anchors) and the load-program stage;
+             # 3: the material-point state under the law's variable names
 META_KEYS = ("format", "scene", "ranks", "stepper", "scalars", "history", "log")
 ARRAY_KEYS = ("reference_x", "reference_cells", "geometry_x")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from soilbag_fenicsx.fem.output import (CELL_FIELDS, FieldWriter, HistoryWriter,
+from soilbag_fenicsx.fem.output import (FieldWriter, HistoryWriter, cell_field_names,
                                         cell_averages, read_pvd)
 from soilbag_fenicsx.material import HypoplasticLaw
 from soilbag_fenicsx.scenes.homogeneous_block import HomogeneousBlock
@@ -35,7 +35,11 @@ def test_field_writer_and_cell_averages(tmp_path):
     assert [(f["timestep"], f["increment"], f["label"]) for f in frames] == [
         (0.0, 0, "initial"), (0.004, 2, "")]
     first, last = (pyvista.read(tmp_path / f["file"]) for f in frames)
-    assert set(CELL_FIELDS) <= set(last.cell_data) and {"u", "omega"} <= set(last.point_data)
+    # the components of the law's declared state variables, p and the rates
+    fields = {"e", "s11", "s22", "s33", "s12", "s21", "m31", "m32", "p", "dvol_rate",
+              "ddev_rate", "curv_rate"}
+    assert set(cell_field_names(HypoplasticLaw())) == fields
+    assert fields <= set(last.cell_data) and {"u", "omega"} <= set(last.point_data)
     assert np.all(np.isnan(first.cell_data["dvol_rate"]))     # no increment yet
     P = block.problem
     avg = cell_averages(P.rule, P.S_n)

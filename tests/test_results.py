@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from soilbag_fenicsx import cli
-from soilbag_fenicsx.fem.output import CELL_FIELDS
+from soilbag_fenicsx.fem.output import cell_field_names
+from soilbag_fenicsx.material import HypoplasticLaw
 from soilbag_fenicsx.results import FieldSeries
 from soilbag_fenicsx.soilbag_report import read_history
 
@@ -35,7 +36,7 @@ def test_field_series_has_initial_limit_and_final_frames(run):
     assert series.at(0.0009) == 2 and series.labelled("sigma_limit") == 1
     for i in range(len(series)):
         grid = series.mesh(i)
-        assert set(CELL_FIELDS) <= set(grid.cell_data), i
+        assert set(cell_field_names(HypoplasticLaw())) <= set(grid.cell_data), i
         assert {"u", "omega"} <= set(grid.point_data), i
         assert set(grid.celltypes) == {69}       # 6-node Lagrange triangles (VTK 69)
     first, last = series.mesh(0), series.mesh(2)

@@ -7,9 +7,11 @@ iterate, see `QuadratureLawProblem._jacobian_expected`; in the Jacobian callback
 the tangent, if the stored fields do not hold the tangent of its iterate), the failure
 report of a material point, the solve of one increment and the commit of the history.
 
-A subclass provides, before `_attach_snes` is called: ``mesh``, ``law``, ``rule`` (a
-`QuadratureRule`), ``S_n``/``e_n`` (history), ``S_q``/``C_q``/``Cw_q`` (quadrature
-Functions), ``_kin_expr`` (the [dE, dW] Expression), ``dw`` (increment Function),
+The state of the law at the points is a `material_points.MaterialPoints`
+(``material_points``: committed and trial arrays by the names the law declares), made by
+`_init_state_and_forms`. A subclass provides, before `_attach_snes` is called: ``mesh``,
+``law``, ``rule`` (a `QuadratureRule`), ``material_points``,
+``S_q``/``C_q``/``Cw_q`` (quadrature Functions of the stress and the tangent blocks), ``_kin_expr`` (the [dE, dW] Expression), ``dw`` (increment Function),
 ``u``/``omega`` with ``_u_map``/``_w_map``, ``micropolar``, ``large``, ``bcs`` and the
 methods ``prepare(lam0, dlam)`` and ``_move_mesh()``. Hooks: ``_before_assembly()`` (per
 iterate), ``_after_residual(x, b)`` and ``_after_jacobian(A)`` (per assembly) and
@@ -27,6 +29,9 @@ from dolfinx import fem
 from dolfinx.fem.petsc import NonlinearProblem, assemble_jacobian, assemble_residual
 from mpi4py import MPI
 from petsc4py import PETSc
+
+from ..material.state import STRESS, VOID_RATIO
+from .material_points import MaterialPoints
 
 DEFAULT_PETSC_OPTIONS = {
     "snes_type": "newtonls",
@@ -210,16 +215,17 @@ class QuadratureLawProblem:
         from .kinematics import WEAK_FORM_COMPONENTS
 
         n = self.rule.size
-        S = S0(xq) if callable(S0) else np.broadcast_to(S0, (n, 7))
+        S = S0(xq) if callable(S0) else S0
         if hasattr(e0, "quadrature_values"):
             e = e0.quadrature_values(self.rule)
         else:
-            e = e0(xq) if callable(e0) else np.broadcast_to(e0, (n,))
-        self.S_n = np.array(S, dtype=float).reshape(n, 7).copy()
-        self.e_n = np.array(e, dtype=float).reshape(n).copy()
-        self.S_q = self.rule.function((7,), "S")
-        self.C_q = self.rule.function((6, 6), "C")
-        self.Cw_q = self.rule.function((6,), "C_spin")
+            e = e0(xq) if callable(e0) else e0
+        self.material_points = MaterialPoints(self.law, n,
+                                              {STRESS.name: S, VOID_RATIO.name: e})
+        tangent, spin = self.law.tangent_blocks
+        self.S_q = self.rule.function((STRESS.size,), "S")
+        self.C_q = self.rule.function((spin.size, spin.size), tangent.name)
+        self.Cw_q = self.rule.function((spin.size,), spin.name)
         self.rule.write(self.S_q, self.S_n)
         self._init_law_state()
         if self.micropolar:
@@ -245,12 +251,23 @@ class QuadratureLawProblem:
         self.timers = dict(law=0.0, residual=0.0, jacobian=0.0)
         self.last_failure = ""
         self.points_below_e_d_far = 0
-        self.S_trial = self.S_n.copy()
-        self.e_trial = self.e_n.copy()
-        self._kin_trial = None
-        self.last_increment = None   # [dE, dW] (n, 7) of the last committed increment
         self._snes_problem = None
         self._geometry_map = None
+
+    @property
+    def S_n(self) -> np.ndarray:
+        """Committed stress (n, 7) of the points (Pa; couple stresses N/m)."""
+        return self.material_points.committed[STRESS.name]
+
+    @property
+    def e_n(self) -> np.ndarray:
+        """Committed void ratio (n,) of the points."""
+        return self.material_points.committed[VOID_RATIO.name]
+
+    @property
+    def last_increment(self):
+        """[dE, dW] (n, 7) of the last committed increment (None before the first)."""
+        return self.material_points.last_increment
 
     def _attach_snes(self, problem, u_ctx, bcs=None):
         """Route the SNES callbacks of ``problem`` through the law evaluation; ``bcs``
@@ -292,8 +309,8 @@ class QuadratureLawProblem:
         self._evaluated_tangent = tangent
         t0 = time.perf_counter()
         kin = self.rule.evaluate(self._kin_expr)
-        res = self.law.update(self.S_n, self.e_n, np.ascontiguousarray(kin[:, :6]),
-                              np.ascontiguousarray(kin[:, 6]), tangent=tangent)
+        res = self.material_points.update(np.ascontiguousarray(kin[:, :6]),
+                                 np.ascontiguousarray(kin[:, 6]), tangent=tangent)
         comm = self.mesh.comm
         local_ok = res.ok
         # one collective per evaluation: the failed ranks and the flagged points
@@ -302,14 +319,9 @@ class QuadratureLawProblem:
         ok = failed == 0
         self.points_below_e_d_far = int(far)
         if not local_ok:
-            fails = res.failures()
-            i, msg = fails[0]
-            self.last_failure = (f"{msg} at quadrature point {i} (rank {comm.rank}, "
-                                 f"{len(fails)} points failed; S = {np.round(self.S_n[i], 1)}"
-                                 f", e = {self.e_n[i]:.4f}, increment = {kin[i]})")
+            self.last_failure = self.material_points.failure_message(res, kin, comm.rank)
         if ok:
-            self.S_trial, self.e_trial, self._kin_trial = res.S, res.e, kin
-            self.rule.write(self.S_q, res.S)
+            self.rule.write(self.S_q, self.material_points.trial[STRESS.name])
             if tangent:
                 self.rule.write(self.C_q, res.C.reshape(self.rule.size, 36))
                 self.rule.write(self.Cw_q, res.C_spin)
@@ -458,9 +470,7 @@ class QuadratureLawProblem:
 
     def _commit_history(self) -> None:
         """History and total fields of the solved increment."""
-        self.S_n = self.S_trial.copy()
-        self.e_n = self.e_trial.copy()
-        self.last_increment = self._kin_trial
+        self.material_points.commit()
         self.u.x.array[:] += self.dw.x.array[self._u_map]
         if self.micropolar:
             self.omega.x.array[:] += self.dw.x.array[self._w_map]
@@ -468,13 +478,13 @@ class QuadratureLawProblem:
     # ----- checkpoint interface ------------------------------------------------------------
     def state_arrays(self) -> dict:
         """The committed state for a checkpoint (`soilbag_fenicsx.checkpoint`):
-        ``points``: owned quadrature-point arrays (n_points, k), the stress S_n (Pa, Pa m),
-        the void ratio e_n and the last increment [dE, dW] (if any); ``functions``: the
+        ``points``: owned quadrature-point arrays (n_points, k), the committed state by
+        the law's variable names (`MaterialPoints.arrays`: for the laws here the stress
+        in Pa, Pa m and the void ratio) and the last increment [dE, dW] (if any);
+        ``functions``: the
         live Functions u (m), omega (rad) and the last increment dw (the next Newton
         guess), which a loader overwrites in place. The mesh geometry is not included."""
-        points = {"S_n": self.S_n, "e_n": self.e_n.reshape(-1, 1)}
-        if self.last_increment is not None:
-            points["last_increment"] = self.last_increment
+        points = self.material_points.arrays()
         functions = {"u": self.u, "dw": self.dw}
         if self.micropolar:
             functions["omega"] = self.omega
@@ -483,12 +493,7 @@ class QuadratureLawProblem:
     def load_state(self, state: dict) -> None:
         """Set the committed quadrature state from ``state["points"]`` (as given by
         `state_arrays`, owned points); the Functions are loaded by the caller."""
-        points = state["points"]
-        self.S_n = np.array(points["S_n"], dtype=float).reshape(self.rule.size, 7)
-        self.e_n = np.array(points["e_n"], dtype=float).reshape(self.rule.size)
-        self.S_trial, self.e_trial = self.S_n.copy(), self.e_n.copy()
-        inc = points.get("last_increment")
-        self.last_increment = self._kin_trial = None if inc is None else np.array(inc)
+        self.material_points.load(state["points"])
         self.rule.write(self.S_q, self.S_n)
 
     def _geometry_node_map(self, V):

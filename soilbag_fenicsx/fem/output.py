@@ -4,8 +4,10 @@
   rank 0 and flushed at once, so a killed run keeps every completed increment.
 * `FieldWriter`: a VTK series (``.pvd`` of ``.pvtu`` frames, read by ParaView and by
   pyvista) and optionally VTX (ADIOS2, ParaView only) of the total displacement u, the
-  Cosserat rotation omega and cell averages of the quadrature fields: void ratio e, the
-  seven stress components, the mean pressure p, and of the last increment the volumetric
+  Cosserat rotation omega and cell averages of the quadrature fields: every component of
+  every state variable the law declares (`material_points.MaterialPoints`; for the laws
+  here the void ratio e and the seven stress components), the mean pressure p of the
+  stress, and of the last increment the volumetric
   strain d_kk, the deviatoric norm ||d^d|| and the curvature norm |k|, each divided by
   the increment's load-parameter step (rates per unit load, i.e. per metre of platen
   travel when lambda is the displacement).
@@ -19,10 +21,16 @@ from pathlib import Path
 import numpy as np
 from dolfinx import fem, io
 
-STRESS_NAMES = ("s11", "s22", "s33", "s12", "s21", "m31", "m32")
+from ..material.state import STRESS
+
 RATE_NAMES = ("dvol_rate", "ddev_rate", "curv_rate")
-#: cell fields of `FieldWriter`, in this order
-CELL_FIELDS = ("e", *STRESS_NAMES, "p", *RATE_NAMES)
+
+
+def cell_field_names(law) -> tuple[str, ...]:
+    """The cell fields of `FieldWriter` for ``law``, in this order: the components of its
+    state variables, p (if it has a stress) and the rates."""
+    names = tuple(c for v in law.state_variables for c in v.components)
+    return names + (("p",) if STRESS in law.state_variables else ()) + RATE_NAMES
 
 
 class HistoryWriter:
@@ -83,8 +91,9 @@ class FieldWriter:
               per rank). Each frame holds the current (deformed) geometry with the point
               fields u (m) and omega (rad) on the Lagrange element of u (degree 2:
               6-node curved triangles; omega of lower degree interpolated exactly) and
-              the cell means of e, the stress components s11..m31, m32 (Pa, Pa m),
-              p = -(s11 + s22 + s33)/3 (Pa) and the rates of the last increment
+              the cell means of the components of the law's state variables
+              (`cell_field_names`; here e and the stress components s11..m31, m32 in
+              Pa, Pa m), p = -(s11 + s22 + s33)/3 (Pa) and the rates of the last increment
               dvol_rate, ddev_rate, curv_rate (per unit load: 1/m, 1/m, 1/m^2 when
               lambda is in m; NaN in a frame without an increment).
               The DataSet entries carry ``timestep`` = lambda, ``increment`` and
@@ -101,7 +110,7 @@ class FieldWriter:
         self.problem = problem
         msh = problem.mesh
         self.comm = msh.comm
-        self.cell_fields = {name: self._dg0(name) for name in CELL_FIELDS}
+        self.cell_fields = {name: self._dg0(name) for name in cell_field_names(problem.law)}
         degree = problem.Vu.ufl_element().embedded_superdegree
         self.u_out = fem.Function(fem.functionspace(msh, ("Lagrange", degree, (2,))),
                                   name="u")
@@ -132,15 +141,19 @@ class FieldWriter:
         self.u_out.interpolate(P.u)
         if P.micropolar:
             self.omega_out.interpolate(P.omega)
-        S = cell_averages(P.rule, P.S_n)
-        avg = {"e": cell_averages(P.rule, P.e_n)[:, 0], "p": -S[:, :3].mean(axis=1)}
-        avg.update({name: S[:, k] for k, name in enumerate(STRESS_NAMES)})
+        avg = {}
+        for var in P.law.state_variables:
+            means = cell_averages(P.rule, P.material_points.committed[var.name])
+            avg.update({c: means[:, k] for k, c in enumerate(var.components)})
+        if STRESS in P.law.state_variables:
+            s11, s22, s33 = (avg[c] for c in STRESS.components[:3])
+            avg["p"] = -(s11 + s22 + s33) / 3.0
         if d_lambda is None or P.last_increment is None:
             avg.update(dict.fromkeys(RATE_NAMES, np.nan))
         else:
             rates = strain_rate_measures(P.last_increment, d_lambda)
             avg.update({n: cell_averages(P.rule, v)[:, 0] for n, v in zip(RATE_NAMES, rates)})
-        dofs = self.cell_fields["e"].function_space.dofmap.list[P.rule.cells, 0]
+        dofs = next(iter(self.cell_fields.values())).function_space.dofmap.list[P.rule.cells, 0]
         for name, f in self.cell_fields.items():
             f.x.array[dofs] = avg[name]
             f.x.scatter_forward()

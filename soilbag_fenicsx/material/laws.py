@@ -1,10 +1,13 @@
 """Point laws with the one interface the FE layer uses.
 
-Every law has ``update(S, e, dE, dW, tangent) -> PointUpdate`` for the generalized
-plane-strain increment ``dE = [d11, d22, d12, d21, k31, k32]`` (n, 6), the stress state
-``S`` (n, 7) and void ratio ``e`` (n,), and returns the end state with the 6x6 tangent of
-``[s11, s22, s12, s21, m31, m32]`` with respect to dE and their derivative with respect to
-the macro-spin increment dW. The FE layer knows nothing else of the law.
+Every law declares its material point (`state.Variable`s): ``state_variables`` (here the
+stress S (n, 7) and the void ratio e (n,)), ``increments`` (the generalized plane-strain
+increment ``dE = [d11, d22, d12, d21, k31, k32]`` (n, 6) and the macro-spin increment dW
+(n,)) and ``tangent_blocks`` (the 6x6 tangent of ``[s11, s22, s12, s21, m31, m32]`` with
+respect to dE and their derivative with respect to dW). ``integrate(state, dE, dW,
+tangent)`` takes the state as a dict of those names and returns a `PointUpdate` (its
+``state`` the end state by the same names); ``describe_point(state, i)`` is the law's
+own words for a point in a failure message. The FE layer knows nothing else of the law.
 
 * `HypoplasticLaw`: the micro-polar (or non-polar) hypoplastic kernel of this package.
 * `LinearCosseratElastic`: isotropic linear Cosserat elasticity in rate form, used to
@@ -21,10 +24,29 @@ import numpy as np
 from .hypoplastic import rotate_states
 from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
 from .point_update import PLANE_STRAIN_INDEX, PointUpdate, update_plane_strain
+from .state import SPIN_INCREMENT, SPIN_TANGENT, STRAIN_INCREMENT, STRESS, TANGENT, VOID_RATIO
+
+
+class StressVoidRatioLaw:
+    """The material point of the laws here: stress and void ratio (see module docstring).
+    A subclass provides ``update(S, e, dE, dW, tangent) -> PointUpdate``."""
+
+    state_variables = (STRESS, VOID_RATIO)
+    increments = (STRAIN_INCREMENT, SPIN_INCREMENT)
+    tangent_blocks = (TANGENT, SPIN_TANGENT)
+
+    def integrate(self, state: dict, dE, dW, tangent=True) -> PointUpdate:
+        """The update from the committed ``state`` ({"stress", "void_ratio"})."""
+        return self.update(state["stress"], state["void_ratio"], dE, dW, tangent)
+
+    @staticmethod
+    def describe_point(state: dict, i: int) -> str:
+        """The committed state of point ``i`` for a failure message."""
+        return f"S = {np.round(state['stress'][i], 1)}, e = {state['void_ratio'][i]:.4f}"
 
 
 @dataclass(frozen=True)
-class HypoplasticLaw:
+class HypoplasticLaw(StressVoidRatioLaw):
     """Micro-polar hypoplasticity (Eq. 2.34-2.36) or its non-polar form (Eq. 2.44)."""
 
     params: HypoplasticParameters = QUARTZ_SAND
@@ -46,7 +68,7 @@ def _rotate(S, dW):
 
 
 @dataclass(frozen=True)
-class LinearCosseratElastic:
+class LinearCosseratElastic(StressVoidRatioLaw):
     """Isotropic linear Cosserat elasticity in objective rate form (plane strain).
 
     ds_ij = lam dtr(eps) delta_ij + (G + Gc) d eps_ij + (G - Gc) d eps_ji  (in-plane and 33)

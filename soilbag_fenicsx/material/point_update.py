@@ -21,6 +21,7 @@ import numpy as np
 from .hypoplastic import BELOW_ED_FAR, STATUS_MESSAGES
 from .integrators import update_points
 from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
+from .state import STRESS, VOID_RATIO
 
 #: Rows/columns of the 7-component layout that enter the plane-strain weak form.
 PLANE_STRAIN_INDEX = np.array([0, 1, 3, 4, 5, 6])
@@ -50,6 +51,11 @@ class PointUpdate:
     @property
     def ok(self) -> bool:
         return bool(np.all(self.status == 0))
+
+    @property
+    def state(self) -> dict:
+        """The end state by the names of `state.STRESS` and `state.VOID_RATIO`."""
+        return {STRESS.name: self.S, VOID_RATIO.name: self.e}
 
     @property
     def n_below_e_d(self) -> int:
