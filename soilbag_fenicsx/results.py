@@ -1,7 +1,8 @@
 """Reading the field output of a run (`soilbag_fenicsx.fem.output.FieldWriter`) with
 pyvista: one `pyvista.UnstructuredGrid` per frame in the deformed configuration (m), with
 the point data u (m) and omega (rad) and the cell data e, s11 ... m32 (Pa, Pa m), p (Pa)
-and the rates dvol_rate, ddev_rate (1/m), curv_rate (1/m^2) per metre of platen travel.
+and the rates dvol_rate, ddev_rate (1/m), curv_rate, k31_rate, k32_rate (1/m^2) per metre
+of platen travel.
 
     series = FieldSeries("results/run")
     grid = series.mesh(series.at(0.019))       # the frame nearest u2 = 1.9 cm

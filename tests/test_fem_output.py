@@ -37,7 +37,7 @@ def test_field_writer_and_cell_averages(tmp_path):
     first, last = (pyvista.read(tmp_path / f["file"]) for f in frames)
     # the components of the law's declared state variables, p and the rates
     fields = {"e", "s11", "s22", "s33", "s12", "s21", "m31", "m32", "p", "dvol_rate",
-              "ddev_rate", "curv_rate"}
+              "ddev_rate", "curv_rate", "k31_rate", "k32_rate"}
     assert set(cell_field_names(HypoplasticLaw())) == fields
     assert fields <= set(last.cell_data) and {"u", "omega"} <= set(last.point_data)
     assert np.all(np.isnan(first.cell_data["dvol_rate"]))     # no increment yet
@@ -48,3 +48,16 @@ def test_field_writer_and_cell_averages(tmp_path):
     np.testing.assert_allclose(last.cell_data["p"], -avg[:, :3].mean(axis=1), rtol=1e-12)
     rate = last.cell_data["dvol_rate"]
     assert np.all(np.isfinite(rate)) and np.any(rate != 0)
+
+
+def test_rate_fields_hold_the_curvature_components():
+    from soilbag_fenicsx.fem.output import RATE_NAMES, rate_fields
+
+    rng = np.random.default_rng(3)
+    inc = rng.standard_normal((8, 7))
+    fields = dict(zip(RATE_NAMES, rate_fields(inc, 0.5)))
+    np.testing.assert_array_equal(fields["k31_rate"], inc[:, 4] / 0.5)
+    np.testing.assert_array_equal(fields["k32_rate"], inc[:, 5] / 0.5)
+    np.testing.assert_allclose(np.hypot(fields["k31_rate"], fields["k32_rate"]),
+                               fields["curv_rate"], rtol=1e-15)
+    np.testing.assert_allclose(fields["dvol_rate"], (inc[:, 0] + inc[:, 1]) / 0.5)

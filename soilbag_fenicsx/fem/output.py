@@ -8,7 +8,8 @@
   every state variable the law declares (`material_points.MaterialPoints`; for the laws
   here the void ratio e and the seven stress components), the mean pressure p of the
   stress, and of the last increment the volumetric
-  strain d_kk, the deviatoric norm ||d^d|| and the curvature norm |k|, each divided by
+  strain d_kk, the deviatoric norm ||d^d||, the curvature norm |k| and the curvature
+  components k31, k32, each divided by
   the increment's load-parameter step (rates per unit load, i.e. per metre of platen
   travel when lambda is the displacement).
 """
@@ -23,7 +24,7 @@ from dolfinx import fem, io
 
 from ..material.state import STRESS
 
-RATE_NAMES = ("dvol_rate", "ddev_rate", "curv_rate")
+RATE_NAMES = ("dvol_rate", "ddev_rate", "curv_rate", "k31_rate", "k32_rate")
 
 
 def cell_field_names(law) -> tuple[str, ...]:
@@ -82,6 +83,14 @@ def strain_rate_measures(increment, d_lambda: float):
     return vol, dev, np.hypot(d[:, 4], d[:, 5])
 
 
+def rate_fields(increment, d_lambda: float) -> tuple:
+    """The point values of the rate fields `RATE_NAMES` of a generalized strain increment
+    [dE, dW] (n, >= 6) and its load step d_lambda: those of `strain_rate_measures` and
+    the two curvature rates k31, k32 (1/m^2 when lambda is in m; thesis Figs. 4.17, 4.31)."""
+    d = np.asarray(increment)[:, :6] / d_lambda
+    return (*strain_rate_measures(increment, d_lambda), d[:, 4], d[:, 5])
+
+
 class FieldWriter:
     """Field output of a `CosseratProblem` at chosen increments (call `write`).
 
@@ -94,7 +103,8 @@ class FieldWriter:
               the cell means of the components of the law's state variables
               (`cell_field_names`; here e and the stress components s11..m31, m32 in
               Pa, Pa m), p = -(s11 + s22 + s33)/3 (Pa) and the rates of the last increment
-              dvol_rate, ddev_rate, curv_rate (per unit load: 1/m, 1/m, 1/m^2 when
+              dvol_rate, ddev_rate, curv_rate, k31_rate, k32_rate (per unit load: 1/m,
+              1/m, 1/m^2 when
               lambda is in m; NaN in a frame without an increment).
               The DataSet entries carry ``timestep`` = lambda, ``increment`` and
               ``label`` (why the frame was written).
@@ -151,7 +161,7 @@ class FieldWriter:
         if d_lambda is None or P.last_increment is None:
             avg.update(dict.fromkeys(RATE_NAMES, np.nan))
         else:
-            rates = strain_rate_measures(P.last_increment, d_lambda)
+            rates = rate_fields(P.last_increment, d_lambda)
             avg.update({n: cell_averages(P.rule, v)[:, 0] for n, v in zip(RATE_NAMES, rates)})
         dofs = next(iter(self.cell_fields.values())).function_space.dofmap.list[P.rule.cells, 0]
         for name, f in self.cell_fields.items():
