@@ -8,7 +8,7 @@ repeat. Three error sources are separated:
 
 * **mesh and element**: P2/P1 (the default, 3-point quadrature) at h = 2, 1, 0.5, 0.25 and
   0.2 cm (the thesis resolution), and the cheaper P1/P1 with 1-point quadrature at
-  h = 1, 0.5, 0.25, 0.2 cm;
+  h = 1, 0.5, 0.25, 0.2 cm (interlocked: down to 0.25 cm);
 * **load step**: the largest increment du_max = 1, 0.5 (default), 0.25 mm at h = 0.25 cm;
 * **law tolerance**: the relative tolerance of the point integrator 1e-3, 1e-4 (default),
   1e-5 at h = 0.25 cm.
@@ -17,15 +17,17 @@ repeat. Three error sources are separated:
 (P2/P1, 1 rank, ``reference_frictionless``; 58,940 cells), finer than every compared
 mesh; its own error is estimated from the Richardson extrapolation of h = 0.5, 0.25,
 0.125 cm (observed order, or order 2 where the differences are not monotone).
-Interlocked (no 0.125 cm run: it would not fit the session's machine time): the
-Richardson extrapolation, order 2 assumed, of the P2/P1 runs at h = 0.25 and 0.2 cm, which
-are then not compared; its own error is known only as the size of its correction. Both
+Interlocked (no 0.125 cm run: it costs 2.5 times the frictionless one and did not fit the
+machine time of the study): the Richardson extrapolation, order 2 assumed, of the P2/P1
+runs at h = 0.5 and 0.25 cm, which are then not compared (so only 2 and 1 cm and the
+P1/P1 runs are); its own error is known only as the size of its correction. Both
 go to ``reference.csv``.
 
 Quantities (from each run's history.csv and key_results.json):
 
 * p_v and F_v at u2 = 0.5, 1, 1.5, 2 cm (linear between increments, at most 0.5 mm
-  apart); their errors are the maximum over these u2;
+  apart); their errors are the maximum over these u2 (interlocked: 0.5 and 1 cm, as the
+  runs on meshes of 0.5 cm and finer stop soon after the first yield of the bag);
 * u2 at sigma_limit (`soilbag_report.limit_u2`) and dV/V0 there;
 * the shear-band inclination and thickness at sigma_limit (`soilbag_fenicsx.shear_bands`),
   or why they are not resolved.
@@ -71,16 +73,24 @@ ELEMENTS = {"P2/P1": {}, "P1/P1": {"u_degree": 1, "quadrature_degree": 1}}
 TARGETS = (0.05, 0.02, 0.01, 0.005)
 FULL = dict(
     interfaces=("frictionless", "interlocked"),
-    sizes={"P2/P1": (0.02, 0.01, 0.005, 0.0025, 0.002), "P1/P1": (0.01, 0.005, 0.0025, 0.002)},
+    sizes={"frictionless": {"P2/P1": (0.02, 0.01, 0.005, 0.0025, 0.002),
+                            "P1/P1": (0.01, 0.005, 0.0025, 0.002)},
+           # the interlocked run costs 2.5 times the frictionless one: 0.2 cm did not fit
+           "interlocked": {"P2/P1": (0.02, 0.01, 0.005, 0.0025),
+                           "P1/P1": (0.01, 0.005, 0.0025)}},
     reference_runs=("frictionless",), reference_h=0.00125, reference_ranks=1,
-    extrapolated={"interlocked": (0.0025, 0.002)}, knob_h=0.0025,
+    extrapolated={"interlocked": (0.005, 0.0025)}, knob_h=0.0025,
     du_max=(1e-3, 2.5e-4), law_tolerance=(1e-3, 1e-5), two_ranks=(0.005, 0.0025, 0.002),
-    u2_end=0.02, compare=(0.005, 0.01, 0.015, 0.02))
+    u2_end=0.02,
+    # the interlocked runs on meshes of 0.5 cm and finer stop soon after the first yield
+    # of the bag (u2 = 1.33 cm), so they are compared up to 1 cm
+    compare={"frictionless": (0.005, 0.01, 0.015, 0.02), "interlocked": (0.005, 0.01)})
 QUICK = dict(
-    interfaces=("frictionless",), sizes={"P2/P1": (0.08, 0.04), "P1/P1": (0.04,)},
+    interfaces=("frictionless",),
+    sizes={"frictionless": {"P2/P1": (0.08, 0.04), "P1/P1": (0.04,)}},
     reference_runs=("frictionless",), reference_h=0.02, reference_ranks=1, extrapolated={},
     knob_h=0.04, du_max=(1e-3,), law_tolerance=(1e-3,),
-    two_ranks=(), u2_end=0.002, compare=(0.001, 0.002))
+    two_ranks=(), u2_end=0.002, compare={"frictionless": (0.001, 0.002)})
 STUDY_OUTPUT = {"fields_every": 0, "checkpoint_every": 0}
 
 
@@ -105,6 +115,11 @@ def _scene(plan, interface, h, discretization=None, loading=None, output=STUDY_O
             "loading": {"u2_end": plan["u2_end"], **(loading or {})}, "output": dict(output)}
 
 
+def all_compared(plan) -> tuple:
+    """Every u2 (m) compared for some interface, in order."""
+    return tuple(sorted({u for us in plan["compare"].values() for u in us}))
+
+
 def plan_runs(plan) -> list[Run]:
     """The runs of the study, references first."""
     runs = []
@@ -115,7 +130,7 @@ def plan_runs(plan) -> list[Run]:
             runs.append(Run(f"reference_{itf}", itf, "reference", "P2/P1", h_ref,
                             _scene(plan, itf, h_ref, output={"fields_every": 0}),
                             plan["reference_ranks"]))
-        for element, sizes in plan["sizes"].items():
+        for element, sizes in plan["sizes"][itf].items():
             for h in sizes:
                 runs.append(Run(f"{itf}_{element.replace('/', '')}_h{h * 1e3:g}mm", itf,
                                 "element", element, h,
@@ -354,7 +369,7 @@ def report(rows, ref_rows, interfaces) -> str:
         band = (f"{r['band_inclination_deg']:.0f}°, {r['band_thickness_mm']:.1f} mm"
                 if r["band"] == "resolved" else f"not resolved: {r['band']}")
         if not r["outcome"].startswith(("reached", "completed")):
-            band += f"; {r['outcome']}"
+            band += f"; {r['outcome'][:100]}"
         if r.get("in_reference"):
             band += "; part of the extrapolated reference, not compared"
         lines.append(
@@ -401,15 +416,16 @@ def main(argv=None) -> int:
         if finished(folder):
             rows.append({"name": run.name, "interface": run.interface, "knob": run.knob,
                          "setting": run.setting, "h": run.h, "ranks": run.ranks,
-                         **quantities(folder, plan["compare"], sigma_limit)})
+                         **quantities(folder, all_compared(plan), sigma_limit)})
     for itf, sizes in plan["extrapolated"].items():
-        rows.append(extrapolated_reference(rows, itf, sizes, plan["compare"]))
+        rows.append(extrapolated_reference(rows, itf, sizes, all_compared(plan)))
     refs = {r["interface"]: r for r in rows if r["knob"] == "reference"}
     rows = [r for r in rows if r["interface"] in refs]
     for r in rows:
-        r.update(errors(r, refs[r["interface"]], plan["compare"]))
+        r.update(errors(r, refs[r["interface"]], plan["compare"][r["interface"]]))
     interfaces = [i for i in plan["interfaces"] if i in refs]
-    ref_rows = [row for itf in interfaces for row in reference_error(rows, itf, plan["compare"])]
+    ref_rows = [row for itf in interfaces
+                for row in reference_error(rows, itf, plan["compare"][itf])]
     write_csv(args.out / "runs.csv", rows)
     write_csv(args.out / "reference.csv", ref_rows)
     tables = report(rows, ref_rows, interfaces)
