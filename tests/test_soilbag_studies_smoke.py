@@ -60,7 +60,7 @@ def test_fluid_stadium_study(tmp_path):
 
 def test_thesis_resolution_study(tmp_path):
     _quick(tmp_path, "accuracy/thesis_resolution.py")
-    assert (tmp_path / "error_vs_wall_time.png").stat().st_size > 0
+    assert (tmp_path / "error_vs_cpu_time.png").stat().st_size > 0
     rows = {r["name"]: r for r in _rows(tmp_path / "runs.csv")}
     assert set(rows) == {"reference_frictionless", "frictionless_P2P1_h80mm",
                          "frictionless_P2P1_h40mm", "frictionless_P1P1_h40mm",

@@ -431,7 +431,7 @@ def main(argv=None) -> int:
     tables = report(rows, ref_rows, interfaces)
     (args.out / "tables.md").write_text(tables)
     if rows:
-        pareto_plot(args.out / "error_vs_wall_time.png", rows, interfaces)
+        pareto_plot(args.out / "error_vs_cpu_time.png", rows, interfaces)
     (args.out / "run_info.txt").write_text(run_info(__file__, argv, t_start, load_start))
     print(tables)
     missing = [r.name for r in runs if not finished(args.out / r.name)]
