@@ -455,3 +455,12 @@ def test_killed_launcher_leaves_no_ranks(tmp_path):
 def test_analytic_writes_figures(tmp_path):
     assert cli.main(["analytic", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "fig4_10.png").stat().st_size > 0
+
+
+def test_largest_step_below_the_first_caps_it():
+    from soilbag_fenicsx.scenes.soilbag_build import bag_and_control
+
+    _, control = bag_and_control(resolve_scene({"loading": {"du_max": 2.5e-4}}))
+    assert control.d_max == 2.5e-4 and control.d_lambda == 2.5e-4
+    _, control = bag_and_control(resolve_scene({"loading": {"du_first": 1e-4}}))
+    assert control.d_lambda == 1e-4 and control.d_max == 5e-4

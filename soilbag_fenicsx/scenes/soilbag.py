@@ -79,9 +79,12 @@ DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 1.4 % of 0.2
 
 
 def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX) -> StepControl:
-    """Step control of a soilbag run: first and largest increment of u2 (m); cut-backs
-    down to 1 um (or du_first if smaller)."""
-    return StepControl(du_first, min(1e-6, du_first), max(du_max, du_first))
+    """Step control of a soilbag run: first and largest increment of u2 (m), a first
+    increment above the largest lowered to it (a largest step below the first used to
+    be raised to the first: a scene asking for 0.25 mm steps ran 0.5 mm steps);
+    cut-backs down to 1 um (or the first increment if smaller)."""
+    first = min(du_first, du_max)
+    return StepControl(first, min(1e-6, first), du_max)
 
 
 #: the largest bag stress has reached sigma_limit at this fraction of it (the bag stress is
