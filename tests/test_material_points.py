@@ -27,16 +27,17 @@ def _start():
 
 
 def _increment(scale=1e-4):
+    """[dE, dW] (N, 7) of a compression, away from the cut-off."""
     rng = np.random.default_rng(1)
     dE = scale * rng.standard_normal((N, 6))
-    dE[:, :2] -= 2 * scale                       # compression, away from the cut-off
-    return dE, np.zeros(N)
+    dE[:, :2] -= 2 * scale
+    return np.column_stack([dE, np.zeros(N)])
 
 
 @pytest.mark.parametrize("law", _laws(), ids=["hypoplastic", "elastic"])
 def test_declared_variables_match_the_update(law):
     mp = MaterialPoints(law, N, _start())
-    res = mp.update(*_increment(), tangent=True)
+    res = mp.update(_increment(), tangent=True)
     assert res.ok
     for var in law.state_variables:
         assert mp.trial[var.name].reshape(N, -1).shape == (N, var.size)
@@ -51,19 +52,19 @@ def test_trial_commit_revert_and_round_trip():
     law = HypoplasticLaw()
     mp = MaterialPoints(law, N, _start())
     start = {k: v.copy() for k, v in mp.committed.items()}
-    dE, dW = _increment()
-    mp.update(dE, dW, tangent=False)
+    inc = _increment()
+    mp.update(inc, tangent=False)
     assert not np.array_equal(mp.trial["stress"], start["stress"])
     np.testing.assert_array_equal(mp.committed["stress"], start["stress"])   # not yet
     mp.revert()
     np.testing.assert_array_equal(mp.trial["stress"], start["stress"])
     assert mp.last_increment is None
-    mp.update(dE, dW, tangent=False)
+    mp.update(inc, tangent=False)
     trial = {k: v.copy() for k, v in mp.trial.items()}
     mp.commit()
     for k in trial:
         np.testing.assert_array_equal(mp.committed[k], trial[k])
-    np.testing.assert_array_equal(mp.last_increment, np.column_stack([dE, dW]))
+    np.testing.assert_array_equal(mp.last_increment, inc)
     other = MaterialPoints(law, N, {})
     assert other.committed["void_ratio"][0] == law.state_variables[1].initial
     other.load(mp.arrays())
@@ -77,12 +78,12 @@ def test_failed_update_keeps_the_trial_state_and_the_law_describes_the_point():
     law = HypoplasticLaw()
     mp = MaterialPoints(law, N, _start())
     before = mp.trial["stress"].copy()
-    dE, dW = _increment()
-    dE[2, :2] = np.nan                           # one point cannot be integrated
-    res = mp.update(dE, dW, tangent=False)
+    inc = _increment()
+    inc[2, :2] = np.nan                          # one point cannot be integrated
+    res = mp.update(inc, tangent=False)
     assert not res.ok
     np.testing.assert_array_equal(mp.trial["stress"], before)
-    msg = mp.failure_message(res, np.column_stack([dE, dW]), rank=0)
+    msg = mp.failure_message(res, inc, rank=0)
     assert "at quadrature point 2 (rank 0, 1 points failed; S = [" in msg
     assert "e = 0.6000" in msg
 

@@ -5,8 +5,8 @@ frictionless thesis soilbag, P2/P1 on curved cells, polar quartz sand e0 = 0.60,
 p_init = 10 kPa released over the first mm, p_cut = 100 Pa, steps of at most 0.5 mm,
 Newton's tolerance 1e-6 F_v) on the coarse mesh h = 2 cm, and is compressed to
 u2 = 2.2 cm (beyond the thesis sigma_limit at 1.9 cm) unless the case says otherwise.
-Every case is a scene (the sections of a scene file) built by
-`scenes.soilbag_build.build_soilbag`, the path of `soilbag run`, so a row can be repeated
+Every case is a scene (the sections of a scene file) built and run by
+`soilbag_cases.run_scene` (`scenes.soilbag_build.build_soilbag`, the path of `soilbag run`), so a row can be repeated
 with a scene file. Per case: the outcome (converged; cut back = converged after cut-backs;
 failed, with the message; rejected = the scene refused the input, with its one line),
 increments, cut-backs, Newton iterations (and the largest per increment), increments
@@ -22,18 +22,15 @@ from __future__ import annotations
 import copy
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from soilbag_cases import run_info, start_study, study_parser, write_csv  # noqa: E402
+from soilbag_cases import run_info, run_scene, start_study, study_parser, write_csv  # noqa: E402
 
 from soilbag_fenicsx.fem.law_snes import RETRY_LINE_SEARCH  # noqa: E402
-from soilbag_fenicsx.fem.stepping import StepLog, StepSizeError  # noqa: E402
-from soilbag_fenicsx.scene_file import SceneError, defaults, resolve_scene  # noqa: E402
-from soilbag_fenicsx.scenes.soilbag_build import build_soilbag  # noqa: E402
+from soilbag_fenicsx.scene_file import defaults  # noqa: E402
 from soilbag_fenicsx.soilbag_report import history_limit_u2  # noqa: E402
 
 U2_END = 0.022
@@ -86,39 +83,26 @@ def scene_of(changes: dict, h: float, u2_end: float) -> dict:
     return data
 
 
-def run(name: str, data: dict) -> dict:
-    """Build and run one case; its row."""
-    out = {"case": name, "outcome": "", "message": "", "increments": 0, "cutbacks": 0,
-           "newton_iterations": 0, "max_iterations": 0, "line_search_retries": 0,
-           "u2_end_cm": data["loading"]["u2_end"] * 100, "u2_reached_cm": math.nan,
-           "u2_sigma_limit_cm": math.nan, f"F_v_at_{U2_FORCE * 100:g}cm_kN_per_m": math.nan,
-           "dV_over_V0_end": math.nan, "all_finite": True, "cpu_s": 0.0, "wall_s": 0.0}
-    try:
-        scene = resolve_scene(data)
-        built = build_soilbag(scene)
-    except (SceneError, ValueError) as err:
-        out.update(outcome="rejected", message=str(err))
+def row(name: str, res) -> dict:
+    """The table row of case ``name`` from its `soilbag_cases.Result`."""
+    out = {"case": name, "outcome": res.outcome, "message": res.message,
+           "increments": 0, "cutbacks": 0, "newton_iterations": 0, "max_iterations": 0,
+           "line_search_retries": 0, "u2_end_cm": res.scene["loading"]["u2_end"] * 100,
+           "u2_reached_cm": math.nan, "u2_sigma_limit_cm": math.nan,
+           f"F_v_at_{U2_FORCE * 100:g}cm_kN_per_m": math.nan, "dV_over_V0_end": math.nan,
+           "all_finite": True, "cpu_s": res.cpu, "wall_s": res.wall}
+    hist = res.history
+    if res.outcome == "rejected" or not hist:
         return out
-    log = StepLog()
-    t0, c0 = time.perf_counter(), time.process_time()
-    try:
-        built.scene.run(built.program, built.control, log=log)
-        failure = ""
-    except StepSizeError as err:
-        failure = str(err)
-    out.update(wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0)
-    hist = built.scene.history
-    done = [r for r in log.rows if r["converged"]]
-    out.update(increments=len(done), cutbacks=len(log.rows) - len(done),
-               newton_iterations=sum(r["iterations"] for r in log.rows),
+    done = [r for r in res.rows if r["converged"]]
+    out.update(increments=len(done), cutbacks=len(res.rows) - len(done),
+               newton_iterations=sum(r["iterations"] for r in res.rows),
                max_iterations=max((r["iterations"] for r in done), default=0),
                line_search_retries=sum(f"{RETRY_LINE_SEARCH} line search" in r["message"]
-                                       for r in log.rows))
-    out["outcome"] = "failed" if failure else ("cut back" if out["cutbacks"] else "converged")
-    out["message"] = failure
+                                       for r in res.rows))
     u2 = np.array([st.u2 for st in hist])
     out["u2_reached_cm"] = u2[-1] * 100
-    limit = history_limit_u2(hist, scene["bag"]["sigma_limit"])
+    limit = history_limit_u2(hist, res.scene["bag"]["sigma_limit"])
     out["u2_sigma_limit_cm"] = math.nan if limit is None else limit * 100
     if u2[-1] >= U2_FORCE * (1 - 1e-9):
         out[f"F_v_at_{U2_FORCE * 100:g}cm_kN_per_m"] = float(
@@ -140,7 +124,7 @@ def main(argv=None) -> int:
         todo = [c for c in todo if any(c[0].startswith(p) for p in args.only)]
     rows = []
     for name, changes in todo:
-        r = run(name, scene_of(changes, h, u2_end))
+        r = row(name, run_scene(scene_of(changes, h, u2_end)))
         rows.append(r)
         print(f"{r['case']:38s} {r['outcome']:9s} {r['increments']:4d} inc {r['cutbacks']:3d} "
               f"cuts {r['newton_iterations']:5d} it  u2 {r['u2_reached_cm']:.3f} cm  limit at "

@@ -286,6 +286,7 @@ class QuadratureLawProblem:
         self._snes_problem = problem
         self._x_evaluated = problem.x.duplicate()
         self._x_work = problem.x.duplicate()
+        self._x_start = problem.x.duplicate()   # the start of Newton, for its retry
         self._evaluated = False
         self._evaluated_tangent = False
 
@@ -309,8 +310,7 @@ class QuadratureLawProblem:
         self._evaluated_tangent = tangent
         t0 = time.perf_counter()
         kin = self.rule.evaluate(self._kin_expr)
-        res = self.material_points.update(np.ascontiguousarray(kin[:, :6]),
-                                 np.ascontiguousarray(kin[:, 6]), tangent=tangent)
+        res = self.material_points.update(kin, tangent=tangent)
         comm = self.mesh.comm
         local_ok = res.ok
         # one collective per evaluation: the failed ranks and the flagged points
@@ -408,13 +408,13 @@ class QuadratureLawProblem:
         problem = self._snes_problem
         fem.petsc.assign(self._u_ctx, problem.x)
         self._before_solve(lam0, dlam)
-        start = problem.x.copy()
+        problem.x.copy(self._x_start)
         retried = 0
         try:
             snes = self._snes_solve(problem)
             if snes.getConvergedReason() == PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT:
                 retried = snes.getIterationNumber()
-                snes = self._retry_with_line_search(snes, problem, start)
+                snes = self._retry_with_line_search(snes, problem, self._x_start)
         except PETSc.Error as err:
             # an error of an external library inside SNES (MUMPS failing on a singular
             # matrix) is a failed increment, cut back like a divergence, not a crash; it

@@ -49,14 +49,15 @@ class MaterialPoints:
         self.last_increment = None   # [dE, dW] (n, 7) of the last committed increment
         self._trial_increment = None
 
-    def update(self, dE, dW, tangent):
-        """Evaluate the law from the committed state for the increment (dE (n, 6), dW
-        (n,)); on success the end state becomes the trial state. Returns the law's
-        result (its ``ok``, ``failures()``, tangent blocks)."""
-        res = self.law.integrate(self.committed, dE, dW, tangent=tangent)
+    def update(self, increment, tangent):
+        """Evaluate the law from the committed state for the increment [dE, dW] (n, 7):
+        dE (n, 6) and dW (n,); on success the end state becomes the trial state. Returns
+        the law's result (its ``ok``, ``failures()``, tangent blocks)."""
+        res = self.law.integrate(self.committed, np.ascontiguousarray(increment[:, :6]),
+                                 np.ascontiguousarray(increment[:, 6]), tangent=tangent)
         if res.ok:
             self.trial = res.state
-            self._trial_increment = np.column_stack([dE, dW])
+            self._trial_increment = increment
         return res
 
     def failure_message(self, res, increment, rank: int) -> str:
