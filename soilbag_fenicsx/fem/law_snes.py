@@ -59,7 +59,7 @@ DEFAULT_PETSC_OPTIONS = {
 PETSC_ERR_LIB = 76
 
 #: line search of the second try of an increment whose full Newton steps ran out of
-#: iterations (`QuadratureLawProblem.solve_increment`). Near localization the full steps
+#: iterations or stagnated (`QuadratureLawProblem.solve_increment`). Near localization the full steps
 #: can end in a two-cycle: one quadrature point toggling between the tension cut-off apex
 #: (zero tangent) and the law, every iteration, at any step size (measured: the
 #: frictionless soilbag at h = 2 cm stopped at u2 = 2.1 mm, its residual alternating at
@@ -67,6 +67,15 @@ PETSC_ERR_LIB = 76
 #: it costs about 7 % more law evaluations than full steps where both converge (h = 1 cm),
 #: so it is the fallback, not the default.
 RETRY_LINE_SEARCH = "bt"
+
+#: Newton stops early and goes to the retry when its best residual of the last
+#: STAGNATION_WINDOW iterations is not below STAGNATION_RATIO times the best of the
+#: window before (`QuadratureLawProblem._monitor`): a two-cycle (the apex toggle above)
+#: or a plateau, where the remaining full steps up to snes_max_it only waste iterations
+#: (measured: 25 of them before each retry). Quadratic or linear convergence faster than
+#: a factor 0.9 per window is never stopped.
+STAGNATION_WINDOW = 4
+STAGNATION_RATIO = 0.9
 
 
 @dataclass
@@ -117,6 +126,14 @@ class IncrementRecord:
     points_below_e_d_far: int = 0   # points of the last law evaluation (all ranks) that
                                     # the law flagged as evaluated below e_d far from its
                                     # tension cut-off apex (`PointUpdate.n_below_e_d_far`)
+
+
+def stagnating(residuals, window: int = STAGNATION_WINDOW,
+               ratio: float = STAGNATION_RATIO) -> bool:
+    """True if the best of the last ``window`` residual norms (Newton's, in order, the
+    start's first) is not below ``ratio`` times the best of the ``window`` before."""
+    r = residuals
+    return len(r) > 2 * window and min(r[-window:]) >= ratio * min(r[-2 * window:-window])
 
 
 def reason_text(reason: int) -> str:
@@ -287,11 +304,16 @@ class QuadratureLawProblem:
         self._x_evaluated = problem.x.duplicate()
         self._x_work = problem.x.duplicate()
         self._x_start = problem.x.duplicate()   # the start of Newton, for its retry
+        self._stagnated = False
         self._evaluated = False
         self._evaluated_tangent = False
 
     def _monitor(self, snes, iteration, rnorm):
+        """Record the residual norm; stop a stagnating Newton (`STAGNATION_WINDOW`)."""
         self._residuals.append(float(rnorm))
+        if snes.getConvergedReason() == 0 and stagnating(self._residuals):
+            self._stagnated = True
+            snes.setConvergedReason(PETSc.SNES.ConvergedReason.DIVERGED_DTOL)
 
     @property
     def snes_objects(self):
@@ -410,10 +432,13 @@ class QuadratureLawProblem:
         self._before_solve(lam0, dlam)
         problem.x.copy(self._x_start)
         retried = 0
+        stagnated = False
+        self._stagnated = False
         try:
             snes = self._snes_solve(problem)
-            if snes.getConvergedReason() == PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT:
-                retried = snes.getIterationNumber()
+            if (self._stagnated or snes.getConvergedReason()
+                    == PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT):
+                retried, stagnated = snes.getIterationNumber(), self._stagnated
                 snes = self._retry_with_line_search(snes, problem, self._x_start)
         except PETSc.Error as err:
             # an error of an external library inside SNES (MUMPS failing on a singular
@@ -441,9 +466,14 @@ class QuadratureLawProblem:
         if converged and not self._evaluated_at(problem.x):
             # the stored trial state must belong to the converged iterate
             converged = self._evaluate_law(problem.x, tangent=False)
-        message = "converged" if converged else (self.last_failure or reason_text(reason))
+        if self._stagnated:
+            message = "converged" if converged else "the residual stagnated"
+        else:
+            message = "converged" if converged else (self.last_failure or reason_text(reason))
         if retried:
-            message += f" (with the {RETRY_LINE_SEARCH} line search after {retried} full steps)"
+            why = ", which stagnated" if stagnated else ""
+            message += (f" (retried with the {RETRY_LINE_SEARCH} line search after {retried} "
+                        f"full steps{why})")
         return IncrementRecord(converged, retried + snes.getIterationNumber(),
                                list(self._residuals),
                                reason, message, time.perf_counter() - t0, dict(self.timers),
@@ -457,6 +487,7 @@ class QuadratureLawProblem:
         start.copy(problem.x)
         self._residuals = []
         line_search.setType(RETRY_LINE_SEARCH)
+        self._stagnated = False
         try:
             return self._snes_solve(problem)
         finally:
