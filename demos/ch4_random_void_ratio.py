@@ -27,8 +27,10 @@ The onset of localization is the first u2 at which A50 falls below ``--a50-onset
 (default 0.25: half of the deformation in a quarter of the soil).
 
 ``--realizations N`` (beyond the thesis) runs N more seeds of the frictionless random
-case, each in its own serial process (``--jobs`` at a time), and writes
-realizations.csv and realizations.png: the u2 at which sigma_limit is reached, or, where it
+case as an ensemble on sub-communicators (`soilbag_fenicsx.ensemble`): under
+``mpirun -n P`` the P ranks form groups of ``--group-size`` ranks, each group running its
+share of the seeds (``--group-size 1``: P serial realizations at a time, each the same bit
+for bit as a run on its own), and writes realizations.csv and realizations.png: the u2 at which sigma_limit is reached, or, where it
 is not, the u2 at which the run stopped, and p_v, F_v and A50 at the fixed ``--u2-fixed``
 (interpolated linearly in the history).
 
@@ -40,12 +42,9 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import json
 import math
-import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +53,7 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 import ufl
 from dolfinx import fem
 
+from soilbag_fenicsx.ensemble import CaseFailure, run_ensemble
 from soilbag_fenicsx.fem.output import cell_averages, strain_rate_measures
 from soilbag_fenicsx.fem.random_field import RandomVoidRatio
 from soilbag_fenicsx.fem.stepping import StepSizeError
@@ -93,10 +93,10 @@ def parse(argv):
     ap.add_argument("--a50-onset", type=float, default=0.25)
     ap.add_argument("--realizations", type=int, default=4,
                     help="extra seeds of the frictionless random case (0: none)")
-    ap.add_argument("--jobs", type=int, default=1, help="realizations run at a time")
+    ap.add_argument("--group-size", type=int, default=1,
+                    help="MPI ranks per realization (a divisor of the ranks of mpirun)")
     ap.add_argument("--u2-fixed", type=float, default=0.003,
                     help="u2 (m) at which the realizations are compared")
-    ap.add_argument("--realization", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.realizations > 0 and "frictionless" not in args.interfaces:
         ap.error("--realizations compares with the frictionless runs: keep 'frictionless' "
@@ -132,10 +132,10 @@ def a50(problem) -> float:
     return float(area[order][: k + 1].sum() / area.sum())
 
 
-def run_case(args, interface, e0, echo=None):
-    """One soilbag run in chunks of ``--every``; returns the history, the A50 rows, the
-    gathered snapshots (rank 0) and how the run ended."""
-    sm = build_mesh("rounded", h=args.h, geometry_degree=2)
+def run_case(args, interface, e0, echo=None, comm=None):
+    """One soilbag run in chunks of ``--every`` on ``comm`` (default: all ranks); returns
+    the history, the A50 rows, the gathered snapshots (rank 0) and how the run ended."""
+    sm = build_mesh("rounded", comm=comm, h=args.h, geometry_degree=2)
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=args.p_cut),
                          IntegratorSettings(polar=True))
     scene = Soilbag(sm, law, e0=e0, p_init=args.p_init, bag=BagParameters(),
@@ -306,31 +306,30 @@ def realization_summary(args, res) -> dict:
                 seconds=res["seconds"])
 
 
-#: options passed on to the realization processes
-SHARED_OPTIONS = ("h", "u2", "every", "du", "p_init", "p_cut", "e_m", "rel_std", "a50_onset",
-                  "u2_fixed")
-
-
-def run_realizations(args, echo):
-    """``args.realizations`` seeds after ``args.seed``, one serial process each."""
-    base = [x for k in SHARED_OPTIONS for x in ("--" + k.replace("_", "-"),
-                                                  repr(getattr(args, k)))]
+def run_realizations(args, dist, comm):
+    """``args.realizations`` seeds after ``args.seed`` as an ensemble on groups of
+    ``args.group_size`` ranks of ``comm`` (collective); their `realization_summary` rows
+    on rank 0 of ``comm`` (None elsewhere), failed seeds left out. The first rank of each
+    group prints its seeds as they finish."""
+    echo = lambda s: print(s, flush=True)  # noqa: E731  (called on the group leaders)
     seeds = [args.seed + 1 + k for k in range(args.realizations)]
 
-    def one(seed):
-        cmd = [sys.executable, __file__, *base, "--snapshots", "--seed", str(seed),
-               "--realization", str(seed)]
-        out = subprocess.run(cmd, capture_output=True, text=True)
-        line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")]
-        if out.returncode != 0 or not line:
-            raise RuntimeError(f"realization {seed} failed: {out.stderr[-2000:]}")
-        res = json.loads(line[-1][len("RESULT "):])
-        echo(f"realization seed {seed}: u2_final = {res['u2_final'] * 100:.2f} cm, "
-             f"p_v({args.u2_fixed * 100:.1f} cm) = {res['p_v_fixed'] / 1e3:.1f} kPa")
-        return res
+    def one(seed, group):
+        mine = argparse.Namespace(**{**vars(args), "seed": seed, "snapshots": []})
+        res = run_case(mine, "frictionless", RandomVoidRatio(dist, seed), comm=group)
+        return realization_summary(mine, res)
 
-    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        return list(pool.map(one, seeds))
+    def report(i, res):
+        if isinstance(res, CaseFailure):
+            echo(f"realization seed {seeds[i]} failed: {res.error}")
+        else:
+            echo(f"realization seed {seeds[i]}: u2_final = {res['u2_final'] * 100:.2f} cm, "
+                 f"p_v({args.u2_fixed * 100:.1f} cm) = {res['p_v_fixed'] / 1e3:.1f} kPa")
+
+    values = run_ensemble(seeds, one, comm, args.group_size, on_result=report)
+    if values is None:
+        return None
+    return [v for v in values if not isinstance(v, CaseFailure)]
 
 
 def write_realizations(out, rows, first, homogeneous, args):
@@ -373,10 +372,6 @@ def main(argv=None):
     args = parse(sys.argv[1:] if argv is None else argv)
     dist = distribution(args)
     field = RandomVoidRatio(dist, args.seed)
-    if args.realization is not None:          # one realization, in its own process
-        res = run_case(args, "frictionless", field)
-        print("RESULT " + json.dumps(realization_summary(args, res)), flush=True)
-        return res
     from mpi4py import MPI
 
     rank0 = MPI.COMM_WORLD.rank == 0
@@ -392,6 +387,7 @@ def main(argv=None):
             results[interface, case] = res = run_case(args, interface, e0, echo)
             if rank0:   # written at once: a later run that is killed leaves this one
                 write_history(out / f"history_{interface}_{case}.csv", res["history"])
+    extra = run_realizations(args, dist, MPI.COMM_WORLD) if args.realizations > 0 else None
     if not rank0:
         return results
     first = results[args.interfaces[0], "random"]
@@ -433,8 +429,7 @@ def main(argv=None):
     if args.realizations > 0:
         homogeneous = realization_summary(args, results["frictionless", "homogeneous"])
         random1 = realization_summary(args, results["frictionless", "random"])
-        rows = write_realizations(out, run_realizations(args, echo), random1, homogeneous,
-                                  args)
+        rows = write_realizations(out, extra, random1, homogeneous, args)
         for key, scale, unit in (("u2_final", 100, "cm"), ("p_v_fixed", 1e-3, "kPa"),
                                  ("F_v_fixed", 1e-3, "kN/m"), ("A50_fixed", 1, ""),
                                  ("onset", 100, "cm")):
