@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import json
 import math
 import time
@@ -36,10 +35,9 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from petsc4py import PETSc
 
 from soilbag_fenicsx.fem.stepping import StepSizeError
-from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
-from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import (LIMIT_FRACTION, Soilbag,
-                                            step_control)
+from soilbag_fenicsx.scene_file import resolve_scene
+from soilbag_fenicsx.scenes.soilbag import DEFAULT_CONFINEMENT_RELEASE, LIMIT_FRACTION
+from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 
 SUMMARY = ("case", "u2_limit", "F_v_limit", "p_v_limit", "sigma_bag_limit", "u2_cmp",
            "F_v_cmp", "p_v_cmp", "sigma_bag_cmp", "u2_last", "stopped", "seconds")
@@ -55,19 +53,27 @@ def parse(argv=None):
     ap.add_argument("--deltas", type=float, nargs="*", default=[0, 10, 20, 30, 40, 90])
     ap.add_argument("--references", nargs="*", default=["frictionless", "interlocked"])
     ap.add_argument("--p-init", type=float, default=1.0e4)
+    ap.add_argument("--release", type=float, default=DEFAULT_CONFINEMENT_RELEASE,
+                    help="platen travel (m) over which the start's confining pressure is "
+                         "released (the same for every case)")
     return ap.parse_args(argv)
 
 
-def scene_of(case, h, p_init):
-    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
-                         IntegratorSettings(polar=True))
-    sm = build_mesh("rounded", h=h, geometry_degree=2)
-    kw = dict(contact="penalty")
-    if case == "interlocked":
-        kw.update(interface="interlocked")
-    elif case != "frictionless":
-        kw.update(interface="frictional", friction_angle=float(case.split("_")[1]))
-    return Soilbag(sm, law, p_init=p_init, **kw)
+def scene_sections(case, h, p_init, release):
+    """The scene-file sections of a case (`soilbag_fenicsx.scene_file`): the defaults
+    with the element size, start pressure and its release, the penalty platens for every
+    case, and the interface of the case ("frictionless", "interlocked" or "delta_<deg>")."""
+    bag = ({"interface": case} if case in ("frictionless", "interlocked") else
+           {"interface": "frictional", "friction_angle": float(case.split("_")[1])})
+    return {"geometry": {"h": h}, "material": {"p_init": p_init}, "bag": bag,
+            "platens": {"contact": "penalty"},
+            "loading": {"confinement_release": release},
+            "output": {"fields_every": 0, "checkpoint_every": 0}}
+
+
+def build_case(case, h, p_init, release):
+    """The built run of a case (`scenes.soilbag_build.build_soilbag`, as `soilbag run`)."""
+    return build_soilbag(resolve_scene(scene_sections(case, h, p_init, release)))
 
 
 def first_at(hist, pred):
@@ -77,7 +83,8 @@ def first_at(hist, pred):
 def run_case(case, args, echo=print):
     out = args.out / case
     out.mkdir(parents=True, exist_ok=True)
-    scene = scene_of(case, args.h, args.p_init)
+    built = build_case(case, args.h, args.p_init, args.release)
+    scene = built.scene
     limit = LIMIT_FRACTION * scene.bag.material.sigma_limit
     state = {}
 
@@ -95,7 +102,7 @@ def run_case(case, args, echo=print):
     t0 = time.perf_counter()
     stopped = ""
     try:
-        scene.run(args.u2, step_control(), out_dir=out, echo=echo)
+        scene.run(args.u2, built.control, out_dir=out, echo=echo)
     except StepSizeError as err:
         stopped = str(err).split(":")[0]
     except PETSc.Error as err:       # a failed factorization

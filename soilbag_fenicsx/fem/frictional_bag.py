@@ -201,9 +201,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
             "bag_stick")}                              # 1 stick, 0 slip
         psi = ufl.TestFunction(D)
         self._psi = psi
-        self._point_weight = fem.assemble_vector(fem.form(psi * self.ds,
-                                                          entity_maps=self.entity_maps))
-        self._point_weight.scatter_reverse(la_insert_add())
+        self._weight_form = fem.form(psi * self.ds, entity_maps=self.entity_maps)
         self._sub_facets = facets
 
     def _kinematics(self, problem):
@@ -331,11 +329,16 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._committed = True
 
     def _points(self, expr):
-        """Values of a UFL expression at the Gauss-Lobatto points (DG2 dof layout)."""
-        vec = fem.assemble_vector(fem.form(expr * self._psi * self.ds,
-                                           entity_maps=self.entity_maps))
-        vec.scatter_reverse(la_insert_add())
-        return vec.array / self._point_weight.array
+        """Values of a UFL expression at the Gauss-Lobatto points (DG2 dof layout): the
+        nodal-rule moments of expr against the DG2 basis over the moments of 1, both on
+        the current mesh x_n (weights of the initial mesh scaled every value by the
+        boundary's stretch since the start: measured up to 0.4 % at u2 = 0.5 mm)."""
+        vec, weight = (fem.assemble_vector(form) for form in (
+            fem.form(expr * self._psi * self.ds, entity_maps=self.entity_maps),
+            self._weight_form))
+        for v in (vec, weight):
+            v.scatter_reverse(la_insert_add())
+        return vec.array / weight.array
 
     def prepare(self, problem, lam0, dlam):
         """Start the increment (or its retry after a cut-back) from dG = 0 (the bag moves
