@@ -14,6 +14,9 @@ continue the run exactly:
   its Functions (u in m, omega in rad, the last increment dw, which is the next Newton
   guess), and those of the bag (e.g. the interlocked bag's plastic strain);
 * the bag scalars (frictionless: L0, L_free, L_n in m, T_n in N/m, eps_p);
+* the frictional bag's values at the points of its facet submesh (committed slip,
+  external pressure of the friction limit, active set), one row per point keyed by the
+  initial coordinates of the point and of its facet's midpoint;
 * the current mesh coordinates (updated Lagrangian), keyed by the input node index,
   with the reference coordinates and the cell-node connectivity to check on restart
   that the rebuilt mesh is the same;
@@ -128,6 +131,42 @@ def _gather_rows(comm, index, values, n_rows):
     return out
 
 
+def _facet_point_arrays(comm, comp, facet_points) -> dict:
+    """The owned values of ``facet_points`` (``keys``: one row per point, ``functions``:
+    Functions with one value per point, as `FrictionalBag.state_arrays` gives them) of
+    all ranks, concatenated on rank 0 (None elsewhere), under ``facet_points.<comp>.``."""
+    functions = facet_points["functions"]
+    first = next(iter(functions.values()))
+    owned = first.function_space.dofmap.index_map.size_local * first.function_space.dofmap.bs
+    parts = {"keys": facet_points["keys"][:owned],
+             **{name: f.x.array[:owned] for name, f in functions.items()}}
+    out = {}
+    for name, values in parts.items():
+        gathered = comm.gather(np.asarray(values), root=0)
+        out[f"facet_points.{comp}.{name}"] = (np.concatenate(gathered)
+                                              if comm.rank == 0 else None)
+    return out
+
+
+def _load_facet_points(arrays, comp, facet_points, directory) -> None:
+    """Set the Functions of ``facet_points`` from the stored values, point by point by
+    their keys (the partition may differ from the checkpoint's)."""
+    prefix = f"facet_points.{comp}."
+    if prefix + "keys" not in arrays:
+        raise CheckpointError(f"checkpoint in {directory} lacks {prefix}keys")
+    row = {tuple(k): i for i, k in enumerate(arrays[prefix + "keys"])}
+    try:
+        rows = np.array([row[tuple(k)] for k in facet_points["keys"]], dtype=np.int64)
+    except KeyError as err:
+        raise CheckpointError(f"checkpoint in {directory}: no stored point of {comp} at "
+                              f"{err.args[0]} (another bag?)") from None
+    for name, f in facet_points["functions"].items():
+        if prefix + name not in arrays:
+            raise CheckpointError(f"checkpoint in {directory} lacks {prefix}{name}")
+        f.x.array[:] = arrays[prefix + name][rows]
+        f.x.scatter_forward()
+
+
 def _geometry(msh):
     """(input node indices of the local nodes, their coordinates, the number of nodes)."""
     gi = np.asarray(msh.geometry.input_global_indices)
@@ -204,6 +243,8 @@ class Checkpointer:
             for name, f in st.get("functions", {}).items():
                 arrays[f"functions.{comp}.{name}"] = _gather_rows(
                     comm, orig, _cell_values(f, orig.size), n_cells)
+            if (fp := st.get("facet_points")) is not None:
+                arrays.update(_facet_point_arrays(comm, comp, fp))
             scalars[comp] = {k: _jsonable(v) for k, v in st.get("scalars", {}).items()}
         gi, x, n_nodes = _geometry(msh)
         arrays["geometry_x"] = _gather_rows(comm, gi, x, n_nodes)
@@ -342,6 +383,8 @@ def load(directory, scene, scene_dict, stop: StopRequest | None = None, every=1)
             view = f.x.array.reshape(-1, V.dofmap.bs)
             view[V.dofmap.list[: orig.size]] = arrays[key][orig]
             f.x.scatter_forward()
+        if (fp := st.get("facet_points")) is not None:
+            _load_facet_points(arrays, comp, fp, directory)
         obj.load_state({"points": points, "scalars": meta["scalars"][comp]})
     msh.geometry.x[:] = arrays["geometry_x"][gi]
     scene.history[:] = [SoilbagState(**row) for row in meta["history"]]

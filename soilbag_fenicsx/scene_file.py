@@ -434,9 +434,6 @@ def _cross_checks(scene, data):
     if b["interface"] == "frictional" and pl["contact"] != "penalty":
         raise SceneError("platens.contact must be 'penalty' for bag.interface = "
                          "'frictional' (the platen pressure presses the bag on the soil)")
-    if b["interface"] == "frictional" and scene["output"]["checkpoint_every"] != 0:
-        raise SceneError("output.checkpoint_every must be 0 for bag.interface = "
-                         "'frictional' (its interface history is not checkpointed yet)")
     if b["interface"] == "frictional" and not b["friction_angle"] <= 90.0:
         raise SceneError(f"bag.friction_angle must be <= 90 degrees, got "
                          f"{b['friction_angle']!r}")

@@ -120,6 +120,32 @@ def test_interlocked_restart_equals_uninterrupted_bitwise(tmp_path, tie):
     _assert_same_run(r["full"], r["part"])
 
 
+FRICTIONAL_SCENE = (SCENE.replace("degree = 1", "degree = 2")
+                    + '[bag]\ninterface = "frictional"\nfriction_angle = 20.0\n'
+                    + '[platens]\ncontact = "penalty"\n')
+
+
+@pytest.fixture(scope="module")
+def frictional_runs(tmp_path_factory):
+    return _run_interrupted_and_restarted(tmp_path_factory.mktemp("frictional"),
+                                          FRICTIONAL_SCENE)
+
+
+def test_frictional_restart_equals_uninterrupted_bitwise(frictional_runs):
+    """The frictional bag keeps its history on a facet submesh (committed slip, external
+    pressure of the friction limit, active set), stored point by point; its relative
+    displacement G and plastic strain per cell."""
+    r = frictional_runs
+    assert r["rc"] == 128 + signal.SIGTERM and r["rc_restart"] == 0
+    arrays = _arrays(r["part"])
+    for key in ("functions.bag.G", "functions.bag.eps_p", "facet_points.bag.keys",
+                "facet_points.bag.bag_committed_slip", "facet_points.bag.bag_stick_set"):
+        assert key in arrays, key
+    # the interface moved and partly slipped before the stop: a state worth restoring
+    assert np.abs(_arrays(r["interrupted"])["facet_points.bag.bag_committed_slip"]).max() > 0
+    _assert_same_run(r["full"], r["part"])
+
+
 # coarse interlocked bag on Coulomb platens: compressed to F_v = 20 kN/m (3 increments),
 # then sheared to u1 = 2 mm with F_v held (13 increments)
 SHEAR_SCENE = """[geometry]
@@ -179,8 +205,14 @@ def test_shear_on_two_ranks_equals_one_rank(shear_runs, tmp_path):
     assert worst < 1e-6, worst
 
 
-def test_restart_on_two_ranks_from_a_serial_checkpoint(runs, tmp_path):
-    """The checkpoint does not depend on the partition: continue on 2 ranks."""
+@pytest.mark.parametrize("fixture, rel, skip", [
+    ("runs", 1e-9, ()),
+    # the frictional bag's active set: the Newton iterations may differ by one
+    ("frictional_runs", 1e-6, ("iterations",))])
+def test_restart_on_two_ranks_from_a_serial_checkpoint(fixture, rel, skip, tmp_path, request):
+    """The checkpoint does not depend on the partition: continue on 2 ranks (the
+    frictional bag's points are found again by their keys)."""
+    runs = request.getfixturevalue(fixture)
     d = tmp_path / "p"
     shutil.copytree(runs["interrupted"], d)
     env = dict(os.environ, NUMBA_NUM_THREADS="1",
@@ -194,8 +226,9 @@ def test_restart_on_two_ranks_from_a_serial_checkpoint(runs, tmp_path):
     assert len(mine) == len(full)
     for r, s in zip(full, mine):
         for k in r:
-            assert float(s[k]) == pytest.approx(float(r[k]), rel=1e-9, abs=1e-9,
-                                                nan_ok=True), k   # NaN: interface columns
+            if k not in skip:
+                assert float(s[k]) == pytest.approx(float(r[k]), rel=rel, abs=1e-9,
+                                                    nan_ok=True), k   # NaN: interface
 
 
 def test_restart_errors_name_the_problem(runs, tmp_path, capsys):

@@ -429,10 +429,37 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return np.column_stack([self._points(X[i]) for i in range(2)])
 
     def state_arrays(self) -> dict:
-        """Not available: the committed slip and the active set live on the bag's facet
-        submesh, which the checkpoint (keyed by parent cells) does not store yet."""
-        raise NotImplementedError("checkpoint of the frictional bag: its history on the "
-                                  "facet submesh is not stored yet")
+        """Committed state for a checkpoint (after a commit): ``functions`` on the parent
+        mesh (per cell) the plastic strain and the committed relative displacement G_n
+        (m); ``facet_points`` the point values on the bag's facet submesh, the committed
+        slip (m), the external pressure of the next friction limit (Pa) and the active
+        set, with `facet_point_keys` to find them again on any partition; ``scalars`` the
+        `state` of the last commit (none before it)."""
+        functions = {"bag_committed_slip": self.slip_n, "bag_external_pressure_n": self.p_ext_n,
+                     "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign}
+        return {"functions": {"eps_p": self.eps_p, "G": self.G_n},
+                "facet_points": {"keys": self.facet_point_keys(), "functions": functions},
+                "scalars": dict(self._last or {})}
+
+    def facet_point_keys(self) -> np.ndarray:
+        """(local DG2 dofs of the facet submesh, 4): the initial coordinates (m) of each
+        point and of the midpoint of its facet, rounded to 1e-9 m. A point is unique by
+        both (the two facets at a vertex each have a point there) and they do not depend
+        on the partition (the submesh keeps the initial geometry)."""
+        D = self.slip_n.function_space
+        x = D.tabulate_dof_coordinates()[:, :2]
+        cells = D.dofmap.list
+        mid = np.empty_like(x)
+        mid[cells.ravel()] = np.repeat(x[cells[:, 2]], cells.shape[1], axis=0)
+        return np.round(np.hstack([x, mid]), 9)
+
+    def load_state(self, state: dict) -> None:
+        """The committed state of a checkpoint: the parent and the submesh functions are
+        loaded in place (`state_arrays`); the active set of the next increment is the
+        committed one, and the external pressure is committed."""
+        self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
+        self._committed = True
+        self._last = dict(state["scalars"])
 
     def _measure(self) -> dict:
         return dict(self._truss_state(), **self.interface_state())
