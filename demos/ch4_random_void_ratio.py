@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import math
 import sys
 import time
@@ -55,13 +54,12 @@ from dolfinx import fem
 
 from soilbag_fenicsx.ensemble import CaseFailure, run_ensemble
 from soilbag_fenicsx.fem.output import cell_averages, strain_rate_measures
-from soilbag_fenicsx.fem.random_field import RandomVoidRatio
 from soilbag_fenicsx.fem.stepping import StepSizeError
-from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
+from soilbag_fenicsx.material import QUARTZ_SAND
 from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
-from soilbag_fenicsx.material.truss import BagParameters
-from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS, Soilbag, step_control
+from soilbag_fenicsx.scene_file import resolve_scene
+from soilbag_fenicsx.scenes.soilbag import HISTORY_COLUMNS
+from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 from soilbag_fenicsx.pictures import contour_figure, problem_grid
 from soilbag_fenicsx.soilbag_report import history_limit_u2
 
@@ -132,21 +130,32 @@ def a50(problem) -> float:
     return float(area[order][: k + 1].sum() / area.sum())
 
 
-def run_case(args, interface, e0, echo=None, comm=None):
-    """One soilbag run in chunks of ``--every`` on ``comm`` (default: all ranks); returns
-    the history, the A50 rows, the gathered snapshots (rank 0) and how the run ended."""
-    sm = build_mesh("rounded", comm=comm, h=args.h, geometry_degree=2)
-    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=args.p_cut),
-                         IntegratorSettings(polar=True))
-    scene = Soilbag(sm, law, e0=e0, p_init=args.p_init, bag=BagParameters(),
-                    interface=interface)
+def scene_sections(args, interface, seed=None) -> dict:
+    """The scene-file sections of a run (`soilbag_fenicsx.scene_file`): the defaults with
+    the demo's element size, start pressure, cut-off, first step and interface, and for a
+    ``seed`` the random initial void ratio of mean e_m and d = rel_std e_m."""
+    material = {"p_init": args.p_init, "p_cut": args.p_cut, "e0": args.e_m}
+    if seed is not None:
+        material.update(e0_std=args.rel_std * args.e_m, e0_seed=seed)
+    return {"geometry": {"h": args.h}, "material": material, "bag": {"interface": interface},
+            "loading": {"du_first": args.du},
+            "output": {"fields_every": 0, "checkpoint_every": 0}}
+
+
+def run_case(args, interface, seed=None, echo=None, comm=None):
+    """One soilbag run (homogeneous, or random with ``seed``) in chunks of ``--every`` on
+    ``comm`` (default: all ranks), built through the scene spec as `soilbag run` builds
+    it; returns the history, the A50 rows, the gathered snapshots (rank 0) and how the run
+    ended."""
+    built = build_soilbag(resolve_scene(scene_sections(args, interface, seed)), comm=comm)
+    scene = built.scene
     P = scene.problem
     snaps = {"initial": problem_grid(P, {"e": P.e_n})}
     targets = sorted({round(float(t), 9) for t in
                       np.arange(args.every, args.u2 + 1e-12, args.every)}
                      | {round(s, 9) for s in args.snapshots if s <= args.u2})
     rows, stop, t0 = [], "reached the final displacement", time.perf_counter()
-    control = step_control(args.du)
+    control = built.control
     for target in targets:
         try:
             scene.run(target, control)
@@ -306,7 +315,7 @@ def realization_summary(args, res) -> dict:
                 seconds=res["seconds"])
 
 
-def run_realizations(args, dist, comm):
+def run_realizations(args, comm):
     """``args.realizations`` seeds after ``args.seed`` as an ensemble on groups of
     ``args.group_size`` ranks of ``comm`` (collective); their `realization_summary` rows
     on rank 0 of ``comm`` (None elsewhere), failed seeds left out. The first rank of each
@@ -316,7 +325,7 @@ def run_realizations(args, dist, comm):
 
     def one(seed, group):
         mine = argparse.Namespace(**{**vars(args), "seed": seed, "snapshots": []})
-        res = run_case(mine, "frictionless", RandomVoidRatio(dist, seed), comm=group)
+        res = run_case(mine, "frictionless", seed, comm=group)
         return realization_summary(mine, res)
 
     def report(i, res):
@@ -371,7 +380,6 @@ def write_realizations(out, rows, first, homogeneous, args):
 def main(argv=None):
     args = parse(sys.argv[1:] if argv is None else argv)
     dist = distribution(args)
-    field = RandomVoidRatio(dist, args.seed)
     from mpi4py import MPI
 
     rank0 = MPI.COMM_WORLD.rank == 0
@@ -381,13 +389,13 @@ def main(argv=None):
         out.mkdir(parents=True, exist_ok=True)
     results = {}
     for interface in args.interfaces:
-        for case, e0 in (("homogeneous", args.e_m), ("random", field)):
+        for case, seed in (("homogeneous", None), ("random", args.seed)):
             if echo:
                 echo(f"{interface}, {case}:")
-            results[interface, case] = res = run_case(args, interface, e0, echo)
+            results[interface, case] = res = run_case(args, interface, seed, echo)
             if rank0:   # written at once: a later run that is killed leaves this one
                 write_history(out / f"history_{interface}_{case}.csv", res["history"])
-    extra = run_realizations(args, dist, MPI.COMM_WORLD) if args.realizations > 0 else None
+    extra = run_realizations(args, MPI.COMM_WORLD) if args.realizations > 0 else None
     if not rank0:
         return results
     first = results[args.interfaces[0], "random"]
