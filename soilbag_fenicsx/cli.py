@@ -342,10 +342,10 @@ def cmd_run(args) -> int:
 
 def _run_kind(scene: dict, out: Path, args) -> int:
     """``soilbag run`` of a scene kind other than the soilbag (`scenes.kinds`): the
-    resolved scene.toml, versions.txt, history.csv with its units and summary.txt in
-    ``out``, on one rank, without checkpoints."""
+    resolved scene.toml, versions.txt, history.csv with its units, summary.txt and
+    history.png in ``out``, on one rank, without checkpoints."""
     from soilbag_fenicsx.run_folder import write_units
-    from soilbag_fenicsx.scenes.kinds import RUNNERS
+    from soilbag_fenicsx.scenes.kinds import RUNNERS, history_figure
 
     kind = kind_of(scene)
     if args.restart is not None or args.np > 1:
@@ -361,6 +361,9 @@ def _run_kind(scene: dict, out: Path, args) -> int:
         rows, cols, units, stop = RUNNERS[kind](scene, out, echo=print)
         _write_table(out / "history.csv", cols, rows)
         write_units(out / "history.csv", units)
+        history_figure(out / "history.png", kind, cols, rows, units,
+                       f"{kind}: {Path(args.scene).name if args.scene else 'defaults'}"
+                       + ("" if stop is None else " (stopped short)"))
         last = dict(zip(cols, rows[-1]))
         summary = [f"{kind}: " + (stop or "reached the end of the scene"),
                    f"{len(rows)} states, wall time {time.perf_counter() - t0:.0f} s",

@@ -68,7 +68,8 @@ def title(interface: str, what: str, figure: str | None) -> str:
     return f"{interface.capitalize()} soilbag: {what}{cf}"
 
 
-def _plt():
+def pyplot_agg():
+    """matplotlib.pyplot on the Agg backend (files only, no display)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -84,7 +85,7 @@ def profile_figures(out, frames, interface):
     paths."""
     from .results import section
 
-    plt = _plt()
+    plt = pyplot_agg()
     paths = []
     for stem, (figure, fields) in PROFILE_GROUPS.items():
         fig, axes = plt.subplots(len(fields), len(SECTIONS), squeeze=False, sharey=True,
@@ -114,7 +115,7 @@ def point_histories(path, series, interface):
     ``series`` (a `results.FieldSeries`)."""
     from .results import history
 
-    plt = _plt()
+    plt = pyplot_agg()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for name, X in TRACKED_POINTS.items():
         h = history(series, X, ("e", "p"))
@@ -143,7 +144,7 @@ def bag_distribution(path, states, sigma_limit, H0, interface):
     ``states`` entry (label, x (n, 2) in m of the bag cells or None for the uniform
     frictionless bag, sigma_bag (Pa): array or the uniform value), sigma_limit (Pa)
     dashed, the angles of BAG_POINTS dotted."""
-    plt = _plt()
+    plt = pyplot_agg()
     fig, ax = plt.subplots(figsize=(8, 4.8))
     for (label, x, sigma), style in zip(states, STYLES):
         if x is None:
@@ -170,7 +171,7 @@ def bag_distribution(path, states, sigma_limit, H0, interface):
 def bag_point_histories(path, u2, sigma, sigma_limit, interface):
     """sigma_bag against u2 at BAG_POINTS: ``u2`` (m) and ``sigma`` {name: values (Pa)}
     (one curve "uniform" for the frictionless bag), sigma_limit (Pa) dashed."""
-    plt = _plt()
+    plt = pyplot_agg()
     fig, ax = plt.subplots(figsize=(7, 4))
     for (name, values), style in zip(sigma.items(), STYLES):
         ax.plot(np.asarray(u2) * 100, np.asarray(values) / 1e6, color="k", ls=style,

@@ -35,6 +35,7 @@ def test_element_test_scene_equals_the_element_test(tmp_path):
     assert (out / "history.units.csv").is_file()
     assert "reached the end" in (out / "summary.txt").read_text()
     assert 'kind = "element_test"' in (out / "scene.toml").read_text()
+    assert (out / "history.png").stat().st_size > 10_000      # the figure of the kind
 
 
 SHEAR = 'kind = "shear_layer"\n[material]\nd50 = 1.0e-3\n[loading]\nu1B_end = 0.002\ndu_max = 4.0e-4\n'
@@ -54,6 +55,17 @@ def test_shear_layer_scene_equals_the_shear_column(tmp_path):
     for i, c in enumerate(cols):
         assert np.array_equal(data[:, i], ref[c], equal_nan=True), c
     assert data[-1, cols.index("u1B")] == pytest.approx(0.002)
+    assert (out / "history.png").stat().st_size > 10_000
+
+
+def test_every_kind_has_its_figure_columns():
+    from soilbag_fenicsx.scenes.kinds import (ELEMENT_TEST_UNITS, FIGURES, RUNNERS,
+                                              SHEAR_LAYER_UNITS)
+
+    assert set(FIGURES) == set(RUNNERS)
+    units = {"element_test": ELEMENT_TEST_UNITS, "shear_layer": SHEAR_LAYER_UNITS}
+    for kind, (x, ys) in FIGURES.items():
+        assert {x, *ys} <= set(units[kind]), kind
 
 
 def test_a_scene_names_its_kind_and_its_sections():

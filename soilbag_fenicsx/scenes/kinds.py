@@ -4,8 +4,10 @@ A kind is its sections in `scene_file.KIND_SCHEMAS` plus one runner here:
 ``run(scene, out, echo) -> (rows, columns, units, stop)`` runs the resolved scene and
 returns its history (one row per state: a list of value tuples in the order of
 ``columns``), the units of the columns (``{column: (unit, meaning)}``) and ``stop`` (None
-if it reached its end, else why not). `soilbag_fenicsx.cli` writes history.csv, its
-units and summary.txt from them, so that ``soilbag run`` runs every kind alike. The
+if it reached its end, else why not), and the columns of its figure (`FIGURES`: the
+loading column and the columns drawn against it). `soilbag_fenicsx.cli` writes
+history.csv, its units, summary.txt and history.png (`history_figure`) from them, so
+that ``soilbag run`` runs every kind alike. The
 soilbag itself (checkpoints, fields, report) is run by `cli.run_scene`.
 
 * ``element_test``: one element test of thesis chapter 2 (`element_test.run`) on the
@@ -89,3 +91,37 @@ def run_shear_layer(scene: dict, out, echo=None):
 
 
 RUNNERS = {"element_test": run_element_test, "shear_layer": run_shear_layer}
+
+#: per kind: the loading column and the columns drawn against it in history.png (the
+#: thesis figures of the kind: Fig. 2.6-2.9 for the element tests, 3.3-3.6 for the layer)
+FIGURES = {
+    "element_test": ("strain", ("phi_m", "eps_v", "e", "s22")),
+    "shear_layer": ("u1B", ("phi_m", "h", "omega_B", "band_thickness")),
+}
+
+
+def history_figure(path, kind: str, columns, rows, units, title: str):
+    """history.png of a kind: one panel per column of `FIGURES` against its loading
+    column, axes labelled with the meaning and unit of each column (`units`). Returns
+    the path (nothing is drawn for a history without states)."""
+    import numpy as np
+
+    from ..soilbag_figures import pyplot_agg
+
+    if not rows:
+        return None
+    x_name, names = FIGURES[kind]
+    data = np.asarray(rows, dtype=float)
+    x = data[:, list(columns).index(x_name)]
+    plt = pyplot_agg()
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.6))
+    for ax, name in zip(axes, names):
+        ax.plot(x, data[:, list(columns).index(name)], "k.-", ms=3, lw=1)
+        ax.set_xlabel(f"{units[x_name][1]} ({units[x_name][0]})")
+        ax.set_ylabel(f"{units[name][1]} ({units[name][0]})")
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
