@@ -10,6 +10,7 @@ and the run stopped there before the fallback. The test fails if the fallback is
 detected (the full steps then run to snes_max_it before the retry)."""
 
 import math
+import re
 
 import pytest
 
@@ -29,10 +30,11 @@ def test_line_search_retry_carries_the_coarse_soilbag_past_an_apex_toggle():
     assert run.scene.finished and hist[-1].u2 == pytest.approx(0.003)
     retried = [r for r in log.rows if f"{RETRY_LINE_SEARCH} line search" in r["message"]]
     assert retried and any(r["converged"] for r in retried), [r["message"] for r in log.rows]
-    # the two-cycle is cut short: 2 windows of full steps, not snes_max_it
-    early = f"after {2 * STAGNATION_WINDOW} full steps, which stagnated"
-    assert any(early in r["message"] for r in retried), [r["message"] for r in retried]
-    assert 2 * STAGNATION_WINDOW < DEFAULT_PETSC_OPTIONS["snes_max_it"]
+    # the two-cycle is cut short: the retry starts before snes_max_it full steps
+    steps = [int(m.group(1)) for r in retried
+             if (m := re.search(r"after (\d+) full steps, which stagnated", r["message"]))]
+    assert steps and max(steps) < DEFAULT_PETSC_OPTIONS["snes_max_it"], retried
+    assert min(steps) >= 2 * STAGNATION_WINDOW
 
 
 def test_stagnation_is_a_two_cycle_or_a_plateau_not_slow_progress():
@@ -46,10 +48,13 @@ def test_stagnation_is_a_two_cycle_or_a_plateau_not_slow_progress():
     assert stagnating(newton(0.98, 9))                                    # 0.98^4 = 0.922
     two_cycle = [1.0, 0.1, 0.01] + [1.5e-6, 1.2e-6] * 10
     flags = [stagnating(two_cycle[:k]) for k in range(1, len(two_cycle) + 1)]
-    # stopped at the first residual it can be: the best of the last window (a cycle
-    # value) is no better than the best of the one before (it holds cycle values too)
-    assert flags.index(True) + 1 == 2 * STAGNATION_WINDOW + 1
+    # stopped as soon as two whole windows hold cycle values (3 residuals before it)
+    assert flags.index(True) + 1 == 3 + 2 * STAGNATION_WINDOW
     # a residual that drops after a plateau is not stopped while it drops
     plateau_then_drop = [1.0] + [0.5] * 4 + [0.5 * 0.1 ** k for k in range(1, 5)]
     assert not stagnating(plateau_then_drop)
     assert not stagnating([math.inf] * 3)      # too short to tell
+    # a Newton that wanders and then converges (a coarse soilbag as its bag yields, N/m)
+    wandering = [444, 141, 218, 313, 107, 31.6, 807, 1170, 610, 1070, 1580, 1010, 192,
+                 89.6, 156, 49.7, 13.1, 1.01, 0.0084]
+    assert not any(stagnating(wandering[:k]) for k in range(1, len(wandering) + 1))

@@ -70,12 +70,16 @@ RETRY_LINE_SEARCH = "bt"
 
 #: Newton stops early and goes to the retry when its best residual of the last
 #: STAGNATION_WINDOW iterations is not below STAGNATION_RATIO times the best of the
-#: window before (`QuadratureLawProblem._monitor`): a two-cycle (the apex toggle above)
-#: or a plateau, where the remaining full steps up to snes_max_it only waste iterations
-#: (measured: 25 of them before each retry). Quadratic or linear convergence faster than
-#: a factor 0.9 per window is never stopped.
+#: window before, and the residuals of both windows lie within a factor STAGNATION_BAND
+#: (`stagnating`): a two-cycle (the apex toggle above) or a plateau, where the remaining
+#: full steps up to snes_max_it only waste iterations (measured: 25 of them before each
+#: retry). Quadratic or linear convergence faster than a factor 0.9 per window is never
+#: stopped, nor a Newton that wanders (residuals over more than the band) and may still
+#: converge: a coarse soilbag with a yielding bag converged at iteration 18 after its
+#: residual had gone from 32 up to 1580 N/m and back (a stop at 9 there cut the step).
 STAGNATION_WINDOW = 4
 STAGNATION_RATIO = 0.9
+STAGNATION_BAND = 10.0
 
 
 @dataclass
@@ -128,12 +132,17 @@ class IncrementRecord:
                                     # tension cut-off apex (`PointUpdate.n_below_e_d_far`)
 
 
-def stagnating(residuals, window: int = STAGNATION_WINDOW,
-               ratio: float = STAGNATION_RATIO) -> bool:
+def stagnating(residuals, window: int = STAGNATION_WINDOW, ratio: float = STAGNATION_RATIO,
+               band: float = STAGNATION_BAND) -> bool:
     """True if the best of the last ``window`` residual norms (Newton's, in order, the
-    start's first) is not below ``ratio`` times the best of the ``window`` before."""
+    start's first) is not below ``ratio`` times the best of the ``window`` before, and
+    the last 2 ``window`` norms lie within a factor ``band`` of each other."""
     r = residuals
-    return len(r) > 2 * window and min(r[-window:]) >= ratio * min(r[-2 * window:-window])
+    if len(r) <= 2 * window:
+        return False
+    last = r[-2 * window:]
+    return (min(r[-window:]) >= ratio * min(r[-2 * window:-window])
+            and max(last) <= band * min(last))
 
 
 def reason_text(reason: int) -> str:
