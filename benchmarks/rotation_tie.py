@@ -13,25 +13,26 @@ iterations and the wall time.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx.fem.stepping import StepControl
-from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSettings
 from soilbag_fenicsx.material.truss import BagParameters
-from soilbag_fenicsx.mesh_soilbag import build_mesh
-from soilbag_fenicsx.scenes.soilbag import Soilbag, step_control
+from soilbag_fenicsx.scene_file import resolve_scene
+from soilbag_fenicsx.scenes.soilbag import step_control
+from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 
 
 def run(h, u2, tie, factor=1.0, du=None):
-    """One run; returns the table row (SI units)."""
+    """One run, built through the scene spec (straight cells, the scene defaults
+    otherwise); returns the table row (SI units)."""
     bag = BagParameters()
-    sm = build_mesh("rounded", h=h)
-    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
-                         IntegratorSettings(polar=True))
-    scene = Soilbag(sm, law, p_init=1e4, bag=bag, interface="interlocked",
-                    rotation_tie=tie, rotation_penalty=factor * 1e2 * bag.E * bag.t)
+    sections = {"geometry": {"h": h, "degree": 1},
+                "bag": {"interface": "interlocked", "rotation_tie": tie,
+                        "rotation_penalty": factor * 1e2 * bag.E * bag.t},
+                "loading": {"u2_end": u2},
+                "output": {"fields_every": 0, "checkpoint_every": 0}}
+    scene = build_soilbag(resolve_scene(sections)).scene
     nodal = []
     t0 = time.perf_counter()
     control = step_control() if du is None else StepControl(du, 1e-6, du, grow=1.0)

@@ -10,7 +10,8 @@ u2_end = 2.5 cm)::
     [bag]       E, t, sigma_limit, rupture_strain, update_section,
                 interface = "frictionless"|"interlocked"|"frictional",
                 coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty",
-                friction_angle (degrees, 0..90, frictional interface; 90 = full stick)
+                friction_angle (degrees, 0..90, frictional interface; 90 = full stick),
+                rotation_penalty (N/m, 0 = 100 E t), stick_stiffness (Pa/m, frictional)
     [platens]   contact = "vi"|"penalty", penalty, tangential_penalty,
                 friction = "frictionless"|"coulomb"|"rough", friction_angle
     [loading]   u2_end, du_first, du_max, residual_tolerance, confinement_release,
@@ -109,6 +110,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "friction_angle": (30.0, "float", "nonneg"),
         "coupling": ("lagrange", "str", ("lagrange", "penalty")),
         "rotation_tie": ("lagrange", "str", ("lagrange", "penalty")),
+        "rotation_penalty": (0.0, "float", "nonneg"),
+        "stick_stiffness": (1.0e11, "float", "positive"),
     },
     "platens": {
         "contact": ("vi", "str", ("vi", "penalty")),
@@ -220,6 +223,11 @@ DESCRIPTIONS = {
     "bag.rotation_tie": "interlocked bag: tie of the Cosserat rotation to the bag "
                         "rotation, penalty (k = 100 E t) or a Lagrange multiplier on the "
                         "bag facets; not used by a frictionless bag",
+    "bag.rotation_penalty": "stiffness k (N/m) of the penalty tie of the Cosserat rotation "
+                            "(interlocked bag with rotation_tie = 'penalty', frictional bag "
+                            "in stick); 0 = 100 E t",
+    "bag.stick_stiffness": "frictional interface: stick and normal-tie stiffness k_t (Pa/m); "
+                           "a sticking point slips elastically by tau / k_t",
     "platens.contact": "normal contact: exact SNES VI bounds (frictionless, displacement "
                        "control) or a penalty (friction, force control)",
     "platens.penalty": "normal contact penalty stiffness (Pa/m)",

@@ -49,6 +49,24 @@ def test_resolved_scene_round_trips_through_toml():
     assert loads_scene(dumps_scene(scene, header="a\nb")) == scene
 
 
+def test_bag_penalties_reach_the_bag():
+    from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
+
+    base = {"geometry": {"h": 0.04}, "platens": {"contact": "penalty"}}
+    frictional = build_soilbag(resolve_scene({**base, "bag": {
+        "interface": "frictional", "friction_angle": 20.0, "rotation_penalty": 3.0e6,
+        "stick_stiffness": 2.0e10}})).scene.bag
+    assert float(frictional._k_w.value) == 3.0e6 and float(frictional._k_t.value) == 2.0e10
+    tied = build_soilbag(resolve_scene({**base, "bag": {
+        "interface": "interlocked", "rotation_tie": "penalty",
+        "rotation_penalty": 3.0e6}})).scene.bag
+    assert float(tied._k.value) == 3.0e6
+    # 0: the default 100 E t of both ties
+    default = build_soilbag(resolve_scene({**base, "bag": {
+        "interface": "interlocked", "rotation_tie": "penalty"}})).scene.bag
+    assert float(default._k.value) == pytest.approx(100 * 533.0e6 * 0.3e-3)
+
+
 def test_discretization_section_reaches_the_problem():
     from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 
