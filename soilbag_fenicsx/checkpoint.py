@@ -330,14 +330,20 @@ FREE_SECTIONS = ("output",)   # may change on a restart: they do not change the 
 
 def check_scene(meta: dict, scene_dict: dict, directory) -> None:
     """Raise CheckpointError naming every key where ``scene_dict`` differs from the
-    checkpoint's scene (the keys of FREE_SECTIONS may differ)."""
+    checkpoint's scene (the keys of FREE_SECTIONS may differ). A key the checkpoint lacks
+    (a checkpoint written before the key existed) is accepted at its default value,
+    which is what the code that wrote it used."""
+    from .scene_file import defaults, kind_of
+
     stored = {s: k for s, k in meta["scene"].items() if s not in FREE_SECTIONS}
     given = {s: k for s, k in scene_dict.items() if s not in FREE_SECTIONS}
+    default = defaults(kind_of(scene_dict))
     diffs = [f"{sec}.{key} = {given.get(sec, {}).get(key)!r} (checkpoint: {val!r})"
              for sec, keys in stored.items() for key, val in keys.items()
              if given.get(sec, {}).get(key) != val]
-    diffs += [f"{sec}.{key} is not in the checkpoint" for sec, keys in given.items()
-              for key in keys if key not in stored.get(sec, {})]
+    diffs += [f"{sec}.{key} = {val!r} is not in the checkpoint"
+              for sec, keys in given.items() for key, val in keys.items()
+              if key not in stored.get(sec, {}) and val != default.get(sec, {}).get(key)]
     if diffs:
         raise CheckpointError(f"the scene to restart differs from the checkpoint in "
                               f"{directory}: " + "; ".join(diffs))

@@ -369,3 +369,18 @@ def test_sigterm_under_mpirun_then_restart_on_two_ranks_is_bitwise(tmp_path):
         assert p.returncode == 0, err[-2000:]
     assert _rows(part)[: len(stopped)] == stopped
     _assert_same_run(full, part)
+
+
+def test_a_key_newer_than_the_checkpoint_is_accepted_at_its_default(tmp_path):
+    """A checkpoint written before a scene key existed restarts if the key is at its
+    default (the value the writing code used); any other value is refused by name."""
+    from soilbag_fenicsx.scene_file import resolve_scene
+
+    scene = resolve_scene({})
+    old = {sec: dict(keys) for sec, keys in scene.items() if isinstance(keys, dict)}
+    del old["bag"]["stick_stiffness"]
+    checkpoint.check_scene({"scene": old}, scene, tmp_path)          # no error
+    changed = resolve_scene({"bag": {"stick_stiffness": 2.0e10}})
+    with pytest.raises(checkpoint.CheckpointError,
+                       match=r"bag.stick_stiffness = 20000000000.0 is not in the checkpoint"):
+        checkpoint.check_scene({"scene": old}, changed, tmp_path)
