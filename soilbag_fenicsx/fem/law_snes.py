@@ -475,10 +475,9 @@ class QuadratureLawProblem:
         if converged and not self._evaluated_at(problem.x):
             # the stored trial state must belong to the converged iterate
             converged = self._evaluate_law(problem.x, tangent=False)
-        if self._stagnated:
-            message = "converged" if converged else "the residual stagnated"
-        else:
-            message = "converged" if converged else (self.last_failure or reason_text(reason))
+        failure = ("the residual stagnated" if self._stagnated
+                   else self.last_failure or reason_text(reason))
+        message = "converged" if converged else failure
         if retried:
             why = ", which stagnated" if stagnated else ""
             message += (f" (retried with the {RETRY_LINE_SEARCH} line search after {retried} "
