@@ -179,33 +179,23 @@ LAUNCHER_PID = "SOILBAG_LAUNCHER_PID"   # set by `_relaunch` for the ranks it st
 LAUNCHER_GRACE = 20.0   # s a rank waits for its graceful stop once the launcher is gone
 
 
+_watchdog = None   # the rank's watchdog process, kept so it is not collected while it runs
+
+
 def _watch_launcher(pid: int, poll: float = 0.5) -> None:
-    """In a rank started by the ``--np`` launcher ``pid``: once the launcher is gone,
-    request the graceful stop (SIGTERM to this rank: the run stops after the current
-    increment, with its checkpoint), and end the rank if it has not stopped
-    LAUNCHER_GRACE s later. mpirun also gets SIGTERM when the launcher dies
-    (`_die_with_parent`); this watch makes the end of the ranks independent of how the
-    MPI launcher passes that on."""
-    import signal
-    import threading
+    """In a rank started by the ``--np`` launcher ``pid``: start the watchdog process
+    (`launcher_watchdog`) that, once the launcher is gone, requests the graceful stop
+    (SIGTERM to this rank) and kills the rank if it has not ended LAUNCHER_GRACE s later.
+    mpirun also gets SIGTERM when the launcher dies (`_die_with_parent`); the watchdog
+    makes the end of the ranks independent of how the MPI launcher passes that on and of
+    what the rank is doing."""
+    from soilbag_fenicsx import launcher_watchdog
 
-    def alive() -> bool:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return False
-        except PermissionError:
-            return True
-        return True
-
-    def watch():
-        while alive():
-            time.sleep(poll)
-        os.kill(os.getpid(), signal.SIGTERM)
-        time.sleep(LAUNCHER_GRACE)
-        os._exit(128 + signal.SIGTERM)
-
-    threading.Thread(target=watch, daemon=True, name="launcher-watch").start()
+    global _watchdog
+    _watchdog = subprocess.Popen([sys.executable, "-S", launcher_watchdog.__file__, str(pid),
+                      str(os.getpid()), str(LAUNCHER_GRACE), str(poll)],
+                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                     stderr=subprocess.DEVNULL)
 
 
 def _relaunch(args, out: Path) -> int:

@@ -421,6 +421,51 @@ def test_run_np2_subprocess(tmp_path):
     assert res.stdout.count("reached the final displacement") == 1   # rank 0 only
 
 
+def _watched_pair(rank_code: str, grace: float):
+    """A stand-in launcher (``sleep``), a stand-in rank running ``rank_code`` and the
+    rank's watchdog (`launcher_watchdog`, polling every 0.05 s)."""
+    from soilbag_fenicsx import launcher_watchdog
+
+    launcher = subprocess.Popen(["sleep", "60"])
+    rank = subprocess.Popen([sys.executable, "-c", rank_code])
+    time.sleep(0.3)   # the rank has installed its handlers
+    dog = subprocess.Popen([sys.executable, "-S", launcher_watchdog.__file__,
+                            str(launcher.pid), str(rank.pid), str(grace), "0.05"])
+    return launcher, rank, dog
+
+
+def test_watchdog_kills_a_rank_that_ignores_the_stop_request():
+    """Launcher gone: SIGTERM to the rank, SIGKILL after the grace time if it stays."""
+    launcher, rank, dog = _watched_pair(
+        "import signal, time\nsignal.signal(signal.SIGTERM, signal.SIG_IGN)\ntime.sleep(60)",
+        grace=1.0)
+    time.sleep(0.3)
+    assert rank.poll() is None and dog.poll() is None   # nothing happens while it lives
+    launcher.kill()
+    launcher.wait()
+    start = time.monotonic()
+    assert rank.wait(timeout=10) == -signal.SIGKILL
+    assert time.monotonic() - start >= 0.9   # the grace time was given
+    assert dog.wait(timeout=5) == 0
+
+
+def test_watchdog_gives_the_graceful_stop_and_ends_with_its_rank():
+    """A rank that stops on SIGTERM ends by itself; a rank that ends leaves no watchdog."""
+    stopping = ("import signal, sys, time\n"
+                "signal.signal(signal.SIGTERM, lambda *a: sys.exit(3))\ntime.sleep(60)")
+    launcher, rank, dog = _watched_pair(stopping, grace=30.0)
+    launcher.kill()
+    launcher.wait()
+    assert rank.wait(timeout=10) == 3   # its own graceful stop, not the SIGKILL
+    assert dog.wait(timeout=5) == 0
+    launcher, rank, dog = _watched_pair("import time\ntime.sleep(0.5)", grace=30.0)
+    assert rank.wait(timeout=10) == 0
+    assert dog.wait(timeout=5) == 0
+    assert launcher.poll() is None   # the watchdog never touches its launcher
+    launcher.kill()
+    launcher.wait()
+
+
 def _ranks_of(out: Path) -> list[int]:
     """Pids of the processes whose command line names ``out``."""
     pids = []
@@ -455,9 +500,10 @@ def test_killed_launcher_leaves_no_ranks(tmp_path):
     assert len(_ranks_of(out)) >= 3   # launcher, mpirun, ranks
     launcher.send_signal(signal.SIGKILL)
     launcher.wait()
-    # measured: gone within about 1 s; the bound was 10 s and is now LAUNCHER_GRACE + 10 s,
-    # after a run in the full suite left mpirun and a rank alive past 10 s (not reproduced
-    # alone): each rank now watches its launcher and ends LAUNCHER_GRACE s after it at most
+    # measured: gone within about 1 s alone; in the full suite mpirun and the ranks once
+    # stayed past LAUNCHER_GRACE + 10 s while the watch was a thread of the rank (it needs
+    # the GIL to act); each rank now has a watchdog process that kills it LAUNCHER_GRACE s
+    # after the launcher at most
     deadline = time.time() + cli.LAUNCHER_GRACE + 10
     while time.time() < deadline and _ranks_of(out):
         time.sleep(0.2)
