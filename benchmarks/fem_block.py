@@ -61,7 +61,7 @@ import numpy as np
 
 import soilbag_fenicsx  # noqa: F401  (loads MPI before dolfinx)
 from soilbag_fenicsx.material import HypoplasticLaw, IntegratorSettings
-from soilbag_fenicsx.material.integrators import update_points
+from soilbag_fenicsx.material.integrators import SCHEDULE_LEN, update_points
 from soilbag_fenicsx.material.point_update import PLANE_STRAIN_INDEX
 
 E0, P0, STRAIN, STEPS, NX = 0.60, 100e3, 0.02, 10, 74
@@ -134,13 +134,15 @@ def profile_law_parts(problem, law, repeat: int = 5) -> dict:
     p, st = law.params.packed(), law.settings.packed()
     bufs = dict(S_out=np.empty_like(S), e_out=np.empty(n), C=np.empty((n, 7, 7)),
                 cw=np.empty((n, 7)), status=np.empty(n, np.int64), nsub=np.empty(n, np.int64),
-                below_e_d=np.empty(n, np.int8))
+                below_e_d=np.empty(n, np.int8),
+                sched=np.zeros((n, SCHEDULE_LEN), np.float32))
     f = problem.C_q
     bs = f.function_space.dofmap.bs
 
     def raw_kernel():
         update_points(S, e, D, dW, p, st, True, bufs["S_out"], bufs["e_out"], bufs["C"],
-                      bufs["cw"], bufs["status"], bufs["nsub"], bufs["below_e_d"])
+                      bufs["cw"], bufs["status"], bufs["nsub"], bufs["below_e_d"],
+                      bufs["sched"], False)
 
     def set_only():   # the fancy-indexed assignment of rule.write, without the scatter
         f.x.array.reshape(-1, bs)[rule._dofs(f)] = C36

@@ -412,3 +412,90 @@ def test_loose_stress_free_point_compacts_without_stress_until_e_i():
     res = update(apex, e_loose, large, params=CUT)
     assert res.ok and res.e[0] < e_i
     assert -res.S[0, :3].sum() > 10 * 3 * CUT.p_cut
+
+
+# ---- the sub-step schedule kept within an increment (point_update.update(schedule=...)) ----
+def _schedule_of(res):
+    m = int(res.schedule[0, 0])
+    return tuple(res.schedule[0, 1:m + 1])
+
+
+def _first_switch(S, e, D, scales):
+    """Index i where the adaptive schedule of ``D * scales[i + 1]`` differs from that of
+    ``D * scales[i]`` (both kept), or None."""
+    prev = _schedule_of(update(S, e, D * scales[0], tangent=False))
+    for i in range(len(scales) - 1):
+        now = _schedule_of(update(S, e, D * scales[i + 1], tangent=False))
+        if prev and now and now != prev:
+            return i
+        prev = now
+    return None
+
+
+def test_a_followed_schedule_is_bitwise_the_adaptive_update_it_came_from():
+    D = D_POLAR * 100.0
+    adaptive = update(S_SHEARED, 0.62, D, 0.01)
+    assert adaptive.ok and adaptive.substeps[0] >= 3 and _schedule_of(adaptive)
+    followed = update(S_SHEARED, 0.62, D, 0.01, schedule=adaptive.schedule)
+    for name in ("S", "e", "C", "C_spin", "substeps", "schedule"):
+        assert np.array_equal(getattr(followed, name), getattr(adaptive, name)), name
+
+
+def test_a_followed_schedule_makes_the_update_smooth_where_adaptive_switches():
+    """Across a switch of the adaptive schedule the adaptive update jumps (its first-order
+    Taylor remainder is of the order of the tolerance); with the schedule of the left
+    point kept it is smooth (remainder of second order) and its tangent is exact."""
+    scales = np.linspace(100.0, 130.0, 301)
+    i = _first_switch(S_SHEARED, 0.62, D_POLAR, scales)
+    assert i is not None, "no switch of the adaptive schedule in the scanned range"
+    lo, hi = scales[i], scales[i + 1]
+    left_schedule = _schedule_of(update(S_SHEARED, 0.62, D_POLAR * lo, tangent=False))
+    for _ in range(20):   # narrow the switch down to a relative width of about 1e-9
+        mid = 0.5 * (lo + hi)
+        if _schedule_of(update(S_SHEARED, 0.62, D_POLAR * mid, tangent=False)) == left_schedule:
+            lo = mid
+        else:
+            hi = mid
+    left, right = D_POLAR * lo, D_POLAR * hi
+    base = update(S_SHEARED, 0.62, left, 0.0)
+    follow = update(S_SHEARED, 0.62, right, 0.0, schedule=base.schedule)
+    adapt = update(S_SHEARED, 0.62, right, 0.0)
+    assert _schedule_of(follow) == _schedule_of(base) != _schedule_of(adapt)
+    linear = base.S[0] + base.C[0] @ (right - left)
+    scale = np.linalg.norm(follow.S[0] - base.S[0])
+    rem_follow = np.linalg.norm(follow.S[0] - linear) / scale
+    rem_adapt = np.linalg.norm(adapt.S[0] - linear) / scale
+    # measured: 1.0e-5 against 1.8e4 (the jump is of the order of the tolerance, the
+    # step of the bracket 1e-9 relative)
+    assert rem_follow < 1e-2 * rem_adapt, (rem_follow, rem_adapt)
+    # the tangent of a followed update is its derivative (schedule held)
+    h = 1e-7 * np.linalg.norm(right[:5])
+    C = np.zeros((7, 7))
+    for j in range(7):
+        sc = 1.0 if j < 5 else 1.0 / QUARTZ_SAND.d50
+        dp, dm = right.copy(), right.copy()
+        dp[j] += h * sc
+        dm[j] -= h * sc
+        C[:, j] = (update(S_SHEARED, 0.62, dp, tangent=False, schedule=base.schedule).S[0]
+                   - update(S_SHEARED, 0.62, dm, tangent=False,
+                            schedule=base.schedule).S[0]) / (2 * h * sc)
+    assert_blocks_close(follow.C[0], C, KERNEL_BLOCKS, 1e-6)
+
+
+def test_a_schedule_that_misses_the_tolerance_is_adapted_again():
+    """The one-sub-step schedule of a small increment, given to a large one: the point
+    re-adapts from the start, bitwise the adaptive update, and returns its schedule."""
+    small = update(S_SHEARED, 0.62, D_POLAR, 0.0)
+    assert _schedule_of(small) == (1.0,)
+    large = D_POLAR * 300.0
+    adaptive = update(S_SHEARED, 0.62, large, 0.0)
+    assert adaptive.substeps[0] > 1
+    given = update(S_SHEARED, 0.62, large, 0.0, schedule=small.schedule)
+    for name in ("S", "e", "C", "C_spin", "substeps", "schedule"):
+        assert np.array_equal(getattr(given, name), getattr(adaptive, name)), name
+
+
+def test_a_schedule_of_the_wrong_shape_is_refused():
+    res = update(S_SHEARED, 0.62, D_POLAR, 0.0)
+    with pytest.raises(ValueError, match="schedule must have shape"):
+        update(S_SHEARED, 0.62, D_POLAR, 0.0, schedule=res.schedule[:, :3])

@@ -15,6 +15,7 @@ from soilbag_fenicsx.fem.material_points import MaterialPoints
 from soilbag_fenicsx.material import HypoplasticLaw, LinearCosseratElastic
 
 N = 5
+NEAR = 1.01   # a second iterate 1 % away: adaptive sub-steps switch at some points
 
 
 def _laws():
@@ -95,3 +96,27 @@ def test_unknown_or_missing_variables_are_refused():
     mp = MaterialPoints(law, N, _start())
     with pytest.raises(ValueError, match="void_ratio"):
         mp.load({"stress": mp.committed["stress"]})
+
+
+def test_the_schedule_is_kept_within_an_increment_and_forgotten_after_it():
+    """Within an increment each update follows the schedule of the last one (what the law
+    gives for that schedule); after commit or revert the next update adapts afresh."""
+    law = HypoplasticLaw()
+    big, near = _increment(3e-3), _increment(3e-3) * NEAR
+    mp = MaterialPoints(law, N, _start())
+    start = {k: v.copy() for k, v in mp.committed.items()}
+    res_big = mp.update(big, tangent=True)
+    assert res_big.ok and res_big.schedule[:, 0].min() > 0
+    followed = law.integrate(start, near[:, :6], near[:, 6], schedule=res_big.schedule)
+    adaptive = law.integrate(start, near[:, :6], near[:, 6])
+    assert not np.array_equal(followed.S, adaptive.S)   # the schedules differ there
+    np.testing.assert_array_equal(mp.update(near, tangent=True).S, followed.S)
+    mp.revert()
+    np.testing.assert_array_equal(mp.update(near, tangent=True).S, adaptive.S)
+    mp.update(big, tangent=True)
+    mp.commit()
+    after = law.integrate(mp.committed, near[:, :6], near[:, 6])
+    np.testing.assert_array_equal(mp.update(near, tangent=True).S, after.S)
+    off = MaterialPoints(law, N, _start(), reuse_schedule=False)
+    off.update(big, tangent=True)
+    np.testing.assert_array_equal(off.update(near, tangent=True).S, adaptive.S)

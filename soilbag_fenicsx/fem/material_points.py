@@ -33,9 +33,16 @@ class MaterialPoints:
     n        number of points
     initial  {name: array or scalar} of the initial state; a variable left out starts at
              its declared ``initial`` value
+    reuse_schedule
+             pass the sub-step schedule of the law's first successful update of an
+             increment (and after it of the last) back to the next update of the same
+             increment (`material.point_update.update`): the update is then smooth in the
+             Newton iterate while the schedule meets the tolerance, so Newton converges
+             as on a smooth residual instead of meeting the jumps of a schedule that
+             re-adapts at every iterate. Forgotten at commit and revert.
     """
 
-    def __init__(self, law, n: int, initial: dict):
+    def __init__(self, law, n: int, initial: dict, reuse_schedule: bool = True):
         self.law = law
         self.variables = {v.name: v for v in law.state_variables}
         unknown = set(initial) - set(self.variables)
@@ -48,16 +55,21 @@ class MaterialPoints:
         self.trial = {k: a.copy() for k, a in self.committed.items()}
         self.last_increment = None   # [dE, dW] (n, 7) of the last committed increment
         self._trial_increment = None
+        self.reuse_schedule = reuse_schedule
+        self._schedule = None   # the law's sub-step schedule within the increment
 
     def update(self, increment, tangent):
         """Evaluate the law from the committed state for the increment [dE, dW] (n, 7):
         dE (n, 6) and dW (n,); on success the end state becomes the trial state. Returns
         the law's result (its ``ok``, ``failures()``, tangent blocks)."""
         res = self.law.integrate(self.committed, np.ascontiguousarray(increment[:, :6]),
-                                 np.ascontiguousarray(increment[:, 6]), tangent=tangent)
+                                 np.ascontiguousarray(increment[:, 6]), tangent=tangent,
+                                 schedule=self._schedule)
         if res.ok:
             self.trial = res.state
             self._trial_increment = increment
+            if self.reuse_schedule:
+                self._schedule = res.schedule
         return res
 
     def failure_message(self, res, increment, rank: int) -> str:
@@ -72,11 +84,13 @@ class MaterialPoints:
         """The trial state becomes the committed state."""
         self.committed = {k: np.array(a, dtype=float, copy=True) for k, a in self.trial.items()}
         self.last_increment = self._trial_increment
+        self._schedule = None
 
     def revert(self):
         """Forget the trial state (the next update starts from the committed one)."""
         self.trial = {k: a.copy() for k, a in self.committed.items()}
         self._trial_increment = None
+        self._schedule = None
 
     # ----- checkpoint --------------------------------------------------------------------
     def arrays(self) -> dict:

@@ -54,6 +54,15 @@ NS = 7           # stress components in S
 ND = 7           # components of the increment D
 NDIR = 8         # tangent directions: D (7) and dW
 SPIN_FD = 1.0e-6  # central-difference step of the (smooth) rotation in dW, rad
+#: length of a point's sub-step schedule [m, h_1, ..., h_m] (`_rk23`): schedules of more
+#: than SCHEDULE_LEN - 1 sub-steps are not kept (the point stays adaptive)
+SCHEDULE_LEN = 32
+#: a sub-step of a followed schedule is accepted up to SCHEDULE_SLACK times the tolerance:
+#: the schedule of the first Newton iterate of an increment is kept while the later
+#: iterates (near it) meet the error control within this margin, so that the update is a
+#: smooth function of the iterate there; beyond it the point re-adapts
+SCHEDULE_SLACK = 2.0
+SCHEDULE_MISS = -1   # `_rk23` in follow mode: the schedule does not meet the tolerance
 
 _RK_A2, _RK_A3 = 0.5, 0.75
 _RK_B1, _RK_B2, _RK_B3 = 2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0
@@ -142,12 +151,18 @@ def _opening(rate):
 
 
 @numba.njit(cache=True)
-def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
+def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     """Bogacki-Shampine 3(2) over tau in [0, 1] from y (overwritten with the end state).
 
     With ``tangent``, Y (7, 8) holds dy/d(D, dW) on entry and on exit. Returns
     (status, accepted sub-steps). With the tension cut-off p_cut > 0 a point reaching
     the apex is handled as described in the module docstring.
+
+    ``sched`` (SCHEDULE_LEN,) is the sub-step schedule: [m, h_1, ..., h_m]. Adaptive
+    (``follow`` False): the accepted sizes are written there (m = 0 if there were more
+    than SCHEDULE_LEN - 1, or the apex was reached). ``follow``: the m sizes given are
+    taken as they are, each accepted up to SCHEDULE_SLACK tol; the first one that is not
+    (or the apex) returns SCHEDULE_MISS, and the caller starts again adaptively.
     """
     polar = st[I_POLAR] > 0.5
     pcut = p[P_PCUT]
@@ -169,12 +184,24 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     g = 1.0 + e0
     gt = 1.0            # exp(tau ev); Eq. 2.70 at the stages with one exp per attempt
     apex = _stress_free(y, pcut)
+    if follow:
+        if apex:
+            return SCHEDULE_MISS, n
+        h = sched[1]
+        accept_tol = SCHEDULE_SLACK * tol
+    else:
+        sched[0] = 0.0
+        accept_tol = tol
+    recorded = not apex
     if not apex:
         status = objective_rate(y, e0, D, p, polar, k1, J1, tangent, rw)
         if status != OK:
             return status, n
     while tau < 1.0 - 1.0e-14:
         if apex:
+            if follow:
+                return SCHEDULE_MISS, n
+            recorded = False
             _set_apex(y, pcut, Y, tangent)
             e_tau = g * gt - 1.0
             ei_apex = _apex_e_i(pcut, p)
@@ -218,7 +245,9 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
             err = _scaled_norm(kerr, d50) / max(_scaled_norm(ytmp, d50), atol, 1.0e-300)
             if not math.isfinite(err):
                 status = NOT_FINITE
-        if status == OK and err <= tol:
+        if follow and not (status == OK and err <= accept_tol):
+            return SCHEDULE_MISS, n
+        if status == OK and err <= accept_tol:
             if tangent:
                 _chain(J1, Y, g * gt * tau, 1.0, dk1)
                 for k in range(NS):
@@ -239,13 +268,22 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
             for k in range(NS):
                 y[k] = ytmp[k]
                 k1[k] = k4[k]
+            if not follow and n < SCHEDULE_LEN - 1:
+                sched[n + 1] = h
             tau += h
             gt *= q4
             n += 1
             if n > max_sub:
                 return SUBSTEP_CAP, n
-            h *= _dyadic_factor(err, tol)
             apex = pcut > 0.0 and -(y[0] + y[1] + y[2]) < 3.0 * pcut
+            if follow:
+                if n == int(sched[0]):
+                    break
+                h = sched[n + 1]
+                if apex:
+                    return SCHEDULE_MISS, n
+                continue
+            h *= _dyadic_factor(err, tol)
         else:
             h *= 0.25 if status != OK else _dyadic_factor(err, tol)
             if h < hmin:
@@ -255,6 +293,9 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt):
                     return (status if status != OK else SUBSTEP_FAILURE), n
     if apex:
         _set_apex(y, pcut, Y, tangent)     # the last sub-step ended below p_cut
+        recorded = False
+    if not follow:
+        sched[0] = float(n) if recorded and n < SCHEDULE_LEN else 0.0
     return OK, n
 
 
@@ -363,8 +404,23 @@ def _half_spin_derivative(S, dW, out, rp, rm):
         out[k] = (rp[k] - rm[k]) / (2.0 * SPIN_FD)
 
 
+@numba.njit(cache=True, inline="always")
+def _start(S, dW, want_tangent, Sb, Y, col, rp, rm):
+    """Sb = S after the first half spin; Y = its derivative (zero in D, the half-spin
+    derivative in dW)."""
+    rotate_state(S, 0.5 * dW, Sb)
+    if want_tangent:
+        for k in range(NS):
+            for m in range(NDIR):
+                Y[k, m] = 0.0
+        _half_spin_derivative(S, dW, col, rp, rm)
+        for k in range(NS):
+            Y[k, ND] = col[k]
+
+
 @numba.njit(cache=True)
-def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj, wt):
+def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj, wt,
+                 sched, follow):
     """Update one material point; returns (status, e_end, n_substeps, below_e_d).
 
     S (7,), D (7,), dW: see module docstring. On success S_out holds the end state and, if
@@ -374,7 +430,10 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     ``below_e_d`` is 0, or the largest flag (`hypoplastic.BELOW_ED_NEAR_APEX`,
     `hypoplastic.BELOW_ED_FAR`) of a rate evaluated at a state denser than e_d(p) with
     f_d = 0 (tension cut-off on).
-    ws (10, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays.
+    ws (10, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays. ``sched`` is the point's
+    rk23 sub-step schedule (`_rk23`): with ``follow`` and a schedule in it (m > 0) it is
+    followed, else (or if it misses the tolerance) the point is integrated adaptively
+    and its schedule written there.
     """
     rw = wt[4]               # the rate work array of every objective_rate call below
     rw[W_BELOW_ED, 0] = 0.0
@@ -399,17 +458,12 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
         return status, e, 0, 0
     e_end = _void_ratio(e, D[0] + D[1] + D[2], 1.0)
     Sb = ws[8]               # state after the integration, before the second half spin
-    rotate_state(S, 0.5 * dW, Sb)
     Y = wt[5, :NS]          # dy/d(D, dW), carried through the scheme
     rp, rm, col = ws[6], ws[7], ws[9]
-    if want_tangent:
-        for k in range(NS):
-            for m in range(NDIR):
-                Y[k, m] = 0.0
-        _half_spin_derivative(S, dW, col, rp, rm)
-        for k in range(NS):
-            Y[k, ND] = col[k]
+    _start(S, dW, want_tangent, Sb, Y, col, rp, rm)
     n = 0
+    if zero or not rk23:
+        sched[0] = 0.0
     if zero:
         if want_tangent:
             if loose:
@@ -421,7 +475,15 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
                     Y[k, m] = C_out[k, m]
     else:
         if rk23:
-            status, n = _rk23(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)
+            status = SCHEDULE_MISS
+            if follow and sched[0] > 0.0:
+                status, n = _rk23(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt, sched, True)
+                if status == SCHEDULE_MISS:
+                    _start(S, dW, want_tangent, Sb, Y, col, rp, rm)
+                    rw[W_BELOW_ED, 0] = 0.0
+            if status == SCHEDULE_MISS:
+                status, n = _rk23(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt, sched,
+                                  False)
         else:
             status, n = _theta(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)
         if status != OK:
@@ -448,15 +510,18 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
 
 @numba.njit(cache=True)
 def update_points(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
-                  nsub, below_e_d):
+                  nsub, below_e_d, sched, follow):
     """Vectorized `update_point` over n points (arrays with leading dimension n);
-    ``below_e_d`` (n,) int8 receives the flag of the same name of `update_point`."""
+    ``below_e_d`` (n,) int8 receives the flag of the same name of `update_point`;
+    ``sched`` (n, SCHEDULE_LEN) float32 the sub-step schedules (followed where given if
+    ``follow``, written where integrated adaptively)."""
     ws = np.empty((10, NS))
     wj = np.zeros((4, NS, JAC_COLS))
     wt = np.zeros((6, 16, NDIR))
     for i in range(S.shape[0]):
         st_i, e_i, n_i, b_i = update_point(S[i], e[i], D[i], dW[i], p, st, want_tangent,
-                                           S_out[i], C_out[i], cw_out[i], ws, wj, wt)
+                                           S_out[i], C_out[i], cw_out[i], ws, wj, wt,
+                                           sched[i], follow)
         status[i] = st_i
         e_out[i] = e_i
         nsub[i] = n_i

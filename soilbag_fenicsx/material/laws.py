@@ -29,15 +29,17 @@ from .state import SPIN_INCREMENT, SPIN_TANGENT, STRAIN_INCREMENT, STRESS, TANGE
 
 class StressVoidRatioLaw:
     """The material point of the laws here: stress and void ratio (see module docstring).
-    A subclass provides ``update(S, e, dE, dW, tangent) -> PointUpdate``."""
+    A subclass provides ``update(S, e, dE, dW, tangent, schedule) -> PointUpdate``."""
 
     state_variables = (STRESS, VOID_RATIO)
     increments = (STRAIN_INCREMENT, SPIN_INCREMENT)
     tangent_blocks = (TANGENT, SPIN_TANGENT)
 
-    def integrate(self, state: dict, dE, dW, tangent=True) -> PointUpdate:
-        """The update from the committed ``state`` ({"stress", "void_ratio"})."""
-        return self.update(state["stress"], state["void_ratio"], dE, dW, tangent)
+    def integrate(self, state: dict, dE, dW, tangent=True, schedule=None) -> PointUpdate:
+        """The update from the committed ``state`` ({"stress", "void_ratio"}).
+        ``schedule``: the result's ``schedule`` of an earlier update from the same state
+        (a law whose update has none ignores it, and returns None)."""
+        return self.update(state["stress"], state["void_ratio"], dE, dW, tangent, schedule)
 
     @staticmethod
     def describe_point(state: dict, i: int) -> str:
@@ -57,8 +59,9 @@ class HypoplasticLaw(StressVoidRatioLaw):
         """True if the law needs the Cosserat rotation (the FE layer adds omega)."""
         return self.settings.polar
 
-    def update(self, S, e, dE, dW, tangent=True) -> PointUpdate:
-        return update_plane_strain(S, e, dE, dW, self.params, self.settings, tangent)
+    def update(self, S, e, dE, dW, tangent=True, schedule=None) -> PointUpdate:
+        return update_plane_strain(S, e, dE, dW, self.params, self.settings, tangent,
+                                   schedule)
 
 
 def _rotate(S, dW):
@@ -114,7 +117,7 @@ class LinearCosseratElastic(StressVoidRatioLaw):
         C[4, 4] = C[5, 5] = self.B if self.micropolar else 0.0
         return C
 
-    def update(self, S, e, dE, dW, tangent=True) -> PointUpdate:
+    def update(self, S, e, dE, dW, tangent=True, schedule=None) -> PointUpdate:
         S = np.atleast_2d(S)
         dE = np.atleast_2d(dE)
         n = S.shape[0]

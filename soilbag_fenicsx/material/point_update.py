@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .hypoplastic import BELOW_ED_FAR, STATUS_MESSAGES
-from .integrators import update_points
+from .integrators import SCHEDULE_LEN, update_points
 from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
 from .state import STRESS, VOID_RATIO
 
@@ -38,6 +38,9 @@ class PointUpdate:
     the increment evaluated the law with f_d = 0 (Eq. 2.40, tension cut-off on):
     `hypoplastic.BELOW_ED_NEAR_APEX` (mean pressure up to DENSE_CUTOFF_FACTOR p_cut) or
     `hypoplastic.BELOW_ED_FAR` (beyond: counted and reported by a run).
+    schedule (n, `integrators.SCHEDULE_LEN`) float32: the rk23 sub-step schedule each
+    point used (row [m, h_1, ..., h_m]; m = 0: none kept), to be passed back to the next
+    update of the same increment (`update`), or None.
     """
 
     S: np.ndarray
@@ -47,6 +50,7 @@ class PointUpdate:
     status: np.ndarray
     substeps: np.ndarray
     below_e_d: np.ndarray
+    schedule: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -80,11 +84,16 @@ def _as_points(a, ncols, name):
 
 
 def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
-           settings: IntegratorSettings = IntegratorSettings(), tangent: bool = True) -> PointUpdate:
+           settings: IntegratorSettings = IntegratorSettings(), tangent: bool = True,
+           schedule: np.ndarray | None = None) -> PointUpdate:
     """Integrate Eq. 2.34-2.36 (polar) or Eq. 2.44 (non-polar) over one increment.
 
     S (n, 7) = [s11, s22, s33, s12, s21, m31, m32] (Pa, N/m), e (n,),
     D (n, 7) = [d11, d22, d33, d12, d21, k31, k32] (-, 1/m), dW scalar or (n,) (rad).
+    ``schedule``: the ``schedule`` of an earlier update of the same increment from the
+    same state (rk23): each point follows its sub-step sizes while they meet the
+    tolerance (to `integrators.SCHEDULE_SLACK` tol), so that the update is smooth in D
+    near that earlier D; None: every point adapts its sub-steps.
     """
     if params.p_cut > 0.0 and settings.scheme != "rk23":
         raise ValueError(f"p_cut (tension cut-off) needs scheme 'rk23', got {settings.scheme!r}")
@@ -102,15 +111,22 @@ def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
     status = np.empty(n, dtype=np.int64)
     nsub = np.empty(n, dtype=np.int64)
     below_e_d = np.empty(n, dtype=np.int8)
+    if schedule is None:
+        sched = np.zeros((n, SCHEDULE_LEN), dtype=np.float32)
+    else:
+        if np.shape(schedule) != (n, SCHEDULE_LEN):
+            raise ValueError(f"schedule must have shape ({n}, {SCHEDULE_LEN}), "
+                             f"got {np.shape(schedule)}")
+        sched = np.array(schedule, dtype=np.float32)
     update_points(S, e, D, dW, params.packed(), settings.packed(), tangent,
-                  S_out, e_out, C, cw, status, nsub, below_e_d)
+                  S_out, e_out, C, cw, status, nsub, below_e_d, sched, schedule is not None)
     return PointUpdate(S_out, e_out, C if tangent else None, cw if tangent else None,
-                       status, nsub, below_e_d)
+                       status, nsub, below_e_d, sched)
 
 
 def update_plane_strain(S, e, dE, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
                         settings: IntegratorSettings = IntegratorSettings(),
-                        tangent: bool = True) -> PointUpdate:
+                        tangent: bool = True, schedule: np.ndarray | None = None) -> PointUpdate:
     """Plane-strain update for the FE layer: dE (n, 6) = [d11, d22, d12, d21, k31, k32].
 
     Returns the full 7-component end state S but the 6x6 tangent d[s11, s22, s12, s21,
@@ -119,7 +135,7 @@ def update_plane_strain(S, e, dE, dW=0.0, params: HypoplasticParameters = QUARTZ
     dE = _as_points(dE, 6, "dE")
     D = np.zeros((dE.shape[0], 7))
     D[:, PLANE_STRAIN_INDEX] = dE
-    res = update(S, e, D, dW, params, settings, tangent)
+    res = update(S, e, D, dW, params, settings, tangent, schedule)
     if tangent:
         idx = PLANE_STRAIN_INDEX
         res.C = np.ascontiguousarray(res.C[:, idx[:, None], idx[None, :]])   # one gather

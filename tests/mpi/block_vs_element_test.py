@@ -14,9 +14,12 @@ sys.path.insert(0, str(Path(__file__).parents[1]))   # tests/ (mpi_run), also un
 from mpi_run import print_result  # noqa: E402
 
 
-def compare(e0, p0, strain, steps, polar, nx=3, ny=3):
+def compare(e0, p0, strain, steps, polar, nx=3, ny=3, reuse_schedule=True):
+    """The block against the element test; ``reuse_schedule`` False: every Newton iterate
+    adapts its sub-steps as the element test does (the same algebra to round-off)."""
     law = HypoplasticLaw(settings=IntegratorSettings(polar=polar))
     block = HomogeneousBlock(law, e0, p0, nx=nx, ny=ny)
+    block.problem.material_points.reuse_schedule = reuse_schedule
     hist, log = block.run(strain, steps)
     h = hist.arrays()
     rec = et.run("biaxial", e0, p0, strain, steps=steps, polar=polar)
