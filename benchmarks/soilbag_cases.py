@@ -107,10 +107,11 @@ class Result:
         return float(u[k - 1] + (self.L_yield - L[k - 1]) / (L[k] - L[k - 1]) * (u[k] - u[k - 1]))
 
 
-def run_scene(data: dict, control: StepControl | None = None) -> Result:
+def run_scene(data: dict, control: StepControl | None = None, configure=None) -> Result:
     """Resolve the scene sections ``data`` (`resolve_scene`), build them (`build_soilbag`)
     and run the scene's load program with ``control`` (None: the scene's own, from
-    loading.du_first and du_max). A SceneError or another ValueError of the set-up ends
+    loading.du_first and du_max); ``configure(soilbag)``, if given, is called on the built
+    `Soilbag` before the run (a benchmark's variant). A SceneError or another ValueError of the set-up ends
     the run as "rejected", a StepSizeError or any other exception of the run as "failed",
     each with its message; the converged increments so far are kept."""
     try:
@@ -120,6 +121,8 @@ def run_scene(data: dict, control: StepControl | None = None) -> Result:
         return Result(data, [], [], control, outcome="rejected", message=str(err))
     control = control or built.control
     fe = built.scene
+    if configure is not None:
+        configure(fe)
     message = ""
     w0, c0 = time.perf_counter(), time.process_time()
     try:

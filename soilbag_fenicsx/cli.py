@@ -332,39 +332,60 @@ def cmd_run(args) -> int:
 
 def _run_kind(scene: dict, out: Path, args) -> int:
     """``soilbag run`` of a scene kind other than the soilbag (`scenes.kinds`): the
-    resolved scene.toml, versions.txt, history.csv with its units, summary.txt and
-    history.png in ``out``, on one rank, without checkpoints."""
+    resolved scene.toml, versions.txt, history.csv (one row per state as it is done)
+    with its units, summary.txt, history.png and the kind's own files in ``out``, on one
+    rank, without checkpoints. SIGINT/SIGTERM end the run after the current state, with
+    everything so far written."""
+    from soilbag_fenicsx import checkpoint
+    from soilbag_fenicsx.fem.output import HistoryWriter
     from soilbag_fenicsx.run_folder import write_units
-    from soilbag_fenicsx.scenes.kinds import RUNNERS, history_figure
+    from soilbag_fenicsx.scenes.kinds import KINDS, Interrupted, history_figure
+    from mpi4py import MPI
 
-    kind = kind_of(scene)
+    kind_name = kind_of(scene)
+    kind = KINDS[kind_name]
     if args.restart is not None or args.np > 1:
-        raise CliError(f"a {kind} scene runs on one rank and without restart (--np, "
+        raise CliError(f"a {kind_name} scene runs on one rank and without restart (--np, "
                        "--restart are for soilbag scenes)")
     lock = _prepare_folder(out, args.replace, False)
+    source = Path(args.scene).name if args.scene else "defaults"
+    rows = []
     try:
         write_scene(out / "scene.toml", scene,
                     header=f"resolved scene (source: {args.scene or 'defaults'})")
         info = versions()
         (out / VERSIONS_FILE).write_text("".join(f"{k} = {v}\n" for k, v in info.items()))
+        history = HistoryWriter(out / "history.csv", kind.columns, MPI.COMM_SELF)
+        write_units(out / "history.csv", kind.units)
+
+        def record(row: dict) -> None:
+            history.write(row)
+            rows.append(tuple(row[c] for c in kind.columns))
+
         t0 = time.perf_counter()
-        rows, cols, units, stop = RUNNERS[kind](scene, out, echo=print)
-        _write_table(out / "history.csv", cols, rows)
-        write_units(out / "history.csv", units)
-        history_figure(out / "history.png", kind, cols, rows, units,
-                       f"{kind}: {Path(args.scene).name if args.scene else 'defaults'}"
-                       + ("" if stop is None else " (stopped short)"))
-        last = dict(zip(cols, rows[-1]))
-        summary = [f"{kind}: " + (stop or "reached the end of the scene"),
-                   f"{len(rows)} states, wall time {time.perf_counter() - t0:.0f} s",
-                   "last state: " + ", ".join(f"{k} = {v:.6g}" for k, v in last.items())]
+        signum = 0
+        with checkpoint.StopRequest(print) as stop:
+            try:
+                reason = kind.run(scene, out, record, stop=stop, echo=print)
+            except Interrupted as err:
+                reason, signum = str(err), err.signum
+        history_figure(out / "history.png", kind_name, kind.columns, rows, kind.units,
+                       f"{kind_name}: {source}" + ("" if reason is None else " (stopped short)"))
+        summary = [f"{kind_name}: " + (reason or "reached the end of the scene"),
+                   f"{len(rows)} states, wall time {time.perf_counter() - t0:.0f} s"]
+        if rows:
+            summary.append("last state: " + ", ".join(
+                f"{k} = {v:.6g}" for k, v in zip(kind.columns, rows[-1])))
         (out / "summary.txt").write_text("\n".join(summary) + "\n")
         print("\n".join(summary), flush=True)
     finally:
         if lock is not None:
             lock.release()
-    if stop is not None:
-        return _say(f"stopped short: {one_line(stop)}; the results so far are in {out}",
+    if signum:
+        return _say(f"{one_line(reason)}; the results so far are in {out} (a {kind_name} "
+                    "run does not restart: run it again)", 128 + signum)
+    if reason is not None:
+        return _say(f"stopped short: {one_line(reason)}; the results so far are in {out}",
                     STOPPED_SHORT)
     return OK
 

@@ -59,13 +59,13 @@ def test_shear_layer_scene_equals_the_shear_column(tmp_path):
 
 
 def test_every_kind_has_its_figure_columns():
-    from soilbag_fenicsx.scenes.kinds import (ELEMENT_TEST_UNITS, FIGURES, RUNNERS,
-                                              SHEAR_LAYER_UNITS)
+    from soilbag_fenicsx.scene_file import KINDS as SCENE_KINDS
+    from soilbag_fenicsx.scenes.kinds import KINDS
 
-    assert set(FIGURES) == set(RUNNERS)
-    units = {"element_test": ELEMENT_TEST_UNITS, "shear_layer": SHEAR_LAYER_UNITS}
-    for kind, (x, ys) in FIGURES.items():
-        assert {x, *ys} <= set(units[kind]), kind
+    assert set(KINDS) == set(SCENE_KINDS) - {"soilbag"}
+    for name, kind in KINDS.items():
+        x, ys = kind.figure
+        assert {x, *ys} <= set(kind.columns), name
 
 
 def test_a_scene_names_its_kind_and_its_sections():
@@ -87,3 +87,65 @@ def test_other_kinds_run_on_one_rank_without_restart(tmp_path, capsys):
     assert cli.main(["run", str(scene), "--out", str(tmp_path / "o"), "--np", "2"]) \
         == cli.BAD_INPUT
     assert "runs on one rank and without restart" in capsys.readouterr().err
+
+
+def test_shear_layer_writes_its_profile(tmp_path):
+    """The last state across the height: u1 is u1B at the base and 0 on top, the node
+    heights end at the current height h, the points lie inside; the figure is drawn."""
+    scene = tmp_path / "layer.toml"
+    scene.write_text(SHEAR)
+    out = tmp_path / "layer"
+    assert cli.main(["run", str(scene), "--out", str(out)]) == 0
+    cols, hist = _history(out)
+    last = dict(zip(cols, hist[-1]))
+    with (out / "profile_nodes.csv").open(newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["x2", "u1", "u2", "omega"]
+    nodes = np.array(rows[1:], dtype=float)
+    assert nodes[0, 0] == pytest.approx(0.0, abs=1e-15)   # the base, moved by round-off
+    assert nodes[0, 1] == pytest.approx(last["u1B"], rel=1e-12)
+    assert nodes[-1, 0] == pytest.approx(last["h"], rel=1e-12)
+    assert nodes[-1, 1] == pytest.approx(0.0, abs=1e-15)
+    assert np.all(np.diff(nodes[:, 0]) > 0)
+    with (out / "profile_points.csv").open(newline="") as f:
+        rows = list(csv.reader(f))
+    points = np.array(rows[1:], dtype=float)
+    assert rows[0][:3] == ["x2", "e", "e_c"]
+    assert len(points) == len(nodes) - 1   # 2 points per cell, 2 n + 1 nodes of P2
+    assert 0 < points[:, 0].min() and points[:, 0].max() < last["h"]
+    assert last["e_max"] == pytest.approx(points[:, 1].max(), rel=1e-12)
+    assert (out / "profile_points.units.csv").is_file()
+    assert (out / "profile.png").stat().st_size > 10_000
+
+
+def test_an_interrupted_shear_layer_keeps_every_state_done(tmp_path):
+    """SIGINT during a long shear: exit 128 + 2 after the current increment, history.csv
+    holds every state up to it (streamed), the summary says why, the profile is there."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    scene = tmp_path / "long.toml"
+    scene.write_text(SHEAR.replace("u1B_end = 0.002", "u1B_end = 0.05")
+                     .replace("du_max = 4.0e-4", "du_max = 2.0e-5"))
+    out = tmp_path / "long"
+    proc = subprocess.Popen([sys.executable, "-m", "soilbag_fenicsx.cli", "run", str(scene),
+                             "--out", str(out)], env=dict(os.environ, NUMBA_NUM_THREADS="1"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    history = out / "history.csv"
+    deadline = time.time() + 240
+    while time.time() < deadline and not (history.is_file()
+                                          and len(history.read_text().splitlines()) > 4):
+        time.sleep(0.1)
+    assert proc.poll() is None, "the run ended before the test could stop it"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGINT, err
+    assert "stopped by SIGINT" in err and "run it again" in err
+    cols, data = _history(out)
+    assert len(data) >= 4 and data[-1, cols.index("u1B")] < 0.05
+    assert np.all(np.diff(data[:, cols.index("u1B")]) > 0)
+    assert "stopped by SIGINT" in (out / "summary.txt").read_text()
+    assert (out / "profile_nodes.csv").is_file()

@@ -343,11 +343,13 @@ class ShearLayer:
         return g
 
     def run(self, u1B_end: float, control: StepControl | None = None, profiles_at=(),
-            echo=None) -> ShearResult:
+            echo=None, on_record=None) -> ShearResult:
         """Shear from the current u1B to ``u1B_end`` (m). ``profiles_at``: u1B values (m)
         at which to keep a `Profile` (increments are cut to land on them); the final
         state is always kept. ``control`` defaults to steps of h0/1000 (0.001 of u1B/h0)
-        with cut-back down to h0 * 1e-7 (larger steps: see docs/shear_layer.md)."""
+        with cut-back down to h0 * 1e-7 (larger steps: see docs/shear_layer.md).
+        ``on_record(history)``: called after each converged increment is added to the
+        history (streamed output; an exception raised there ends the run)."""
         if not u1B_end > self.u1B:
             raise ValueError(f"u1B_end must exceed the current u1B = {self.u1B} m (monotonic "
                              f"shearing in +x1), got {u1B_end}")
@@ -367,6 +369,8 @@ class ShearLayer:
             self._rate = np.abs(kin[:, 2] + kin[:, 3]) / dl
             self._record(rec.iterations)
             steps.append(dl)
+            if on_record is not None:
+                on_record(self.history)
 
         for t in targets:
             # continue with the recent step size (the last one may be cut to land on t)
