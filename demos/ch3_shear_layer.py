@@ -55,7 +55,9 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from soilbag_fenicsx.fem.output import strain_rate_measures
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
 from soilbag_fenicsx.pictures import contour_figure, problem_grid
-from soilbag_fenicsx.scenes.shear_layer import ShearColumn, stratified_e0, thesis_law
+from soilbag_fenicsx.scene_file import resolve_scene
+from soilbag_fenicsx.scenes.kinds import build_shear_layer
+from soilbag_fenicsx.scenes.shear_layer import stratified_e0, thesis_law
 from soilbag_fenicsx.scenes.shear_strip import ShearStrip
 
 H0 = 0.04
@@ -131,7 +133,11 @@ def run_scene(scene, end, steps_per_h0, echo=None):
 
 
 def run_case(e0, d50, p0, end, steps_per_h0, element_size, K0, echo=None):
-    scene = ShearColumn(thesis_law(d50), e0, p0, h0=H0, element_size=element_size, K0=K0)
+    """One 1D case, built through its scene (`scenes.kinds.build_shear_layer`, the path of
+    ``soilbag run`` on a shear_layer scene file)."""
+    scene = build_shear_layer(resolve_scene({
+        "kind": "shear_layer", "material": {"e0": e0, "d50": d50, "p_init": p0},
+        "layer": {"h0": H0, "element_size": element_size, "K0": 0.0 if K0 is None else K0}}))
     return dict(e0=e0, d50=d50, p0=p0, **run_scene(scene, end, steps_per_h0, echo))
 
 

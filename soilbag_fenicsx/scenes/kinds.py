@@ -143,20 +143,30 @@ def write_profile(out, profile, h0: float, title: str) -> None:
     plt.close(fig)
 
 
-def run_shear_layer(scene: dict, out, record, stop=None, echo=None):
-    """The sheared layer of a resolved ``shear_layer`` scene (the law with the rk23
-    tolerance 1e-7 of `scenes.shear_layer.thesis_law`); its profile at the last state
-    (`write_profile`), also after a stop."""
-    from ..fem.stepping import StepControl, StepSizeError
+def build_shear_layer(scene: dict, comm=None):
+    """The `scenes.shear_layer.ShearColumn` of a resolved ``shear_layer`` scene: the
+    material card with the rk23 settings of `scenes.shear_layer.thesis_law` (tolerance
+    1e-7), e0 and the top pressure p_init of the card, the layer section (K0 = 0: Jaky's
+    1 - sin phi_c). Collective on ``comm`` (default COMM_WORLD)."""
     from .shear_layer import ShearColumn, thesis_law
 
-    m, lay, ld = scene["material"], scene["layer"], scene["loading"]
+    m, lay = scene["material"], scene["layer"]
     settings = dataclasses.asdict(thesis_law().settings)
     settings["polar"] = m["polar"]
     law = HypoplasticLaw(material_parameters(scene), IntegratorSettings(**settings))
-    column = ShearColumn(law, m["e0"], m["p_init"], h0=lay["h0"],
-                         element_size=lay["element_size"], K0=lay["K0"] or None,
-                         base=lay["base"])
+    extra = {} if comm is None else {"comm": comm}
+    return ShearColumn(law, m["e0"], m["p_init"], h0=lay["h0"],
+                       element_size=lay["element_size"], K0=lay["K0"] or None,
+                       base=lay["base"], **extra)
+
+
+def run_shear_layer(scene: dict, out, record, stop=None, echo=None):
+    """The sheared layer of a resolved ``shear_layer`` scene (`build_shear_layer`); its
+    profile at the last state (`write_profile`), also after a stop."""
+    from ..fem.stepping import StepControl, StepSizeError
+
+    lay, ld = scene["layer"], scene["loading"]
+    column = build_shear_layer(scene)
     cols = list(SHEAR_LAYER_UNITS)
 
     def on_record(history):
