@@ -265,6 +265,21 @@ def test_stiffness_floor_is_off_by_default_and_exact_in_its_jacobian():
     assert_blocks_close(floored.C[0], C_fd, KERNEL_BLOCKS, 1e-7)    # measured <= 1.2e-9
 
 
+def _sheared_fd_tangent(D, **kw):
+    """Central differences dS/dD of the update from S_SHEARED, e = 0.62 (step 1e-7 |D|,
+    curvature components scaled by 1/d50); ``kw`` go to `update`."""
+    h = 1e-7 * np.linalg.norm(D[:5])
+    C = np.zeros((7, 7))
+    for j in range(7):
+        sc = 1.0 if j < 5 else 1.0 / QUARTZ_SAND.d50
+        dp, dm = D.copy(), D.copy()
+        dp[j] += h * sc
+        dm[j] -= h * sc
+        C[:, j] = (update(S_SHEARED, 0.62, dp, tangent=False, **kw).S[0]
+                   - update(S_SHEARED, 0.62, dm, tangent=False, **kw).S[0]) / (2 * h * sc)
+    return C
+
+
 @pytest.mark.parametrize("scale", [1.0, 30.0, 300.0])
 def test_tangent_exact_when_the_update_takes_several_substeps(scale):
     """Regression: continuous rk23 step-size control made the schedule depend smoothly on
@@ -273,16 +288,7 @@ def test_tangent_exact_when_the_update_takes_several_substeps(scale):
     D = D_POLAR * scale
     res = update(S_SHEARED, 0.62, D, 0.0)
     assert res.ok
-    h = 1e-7 * np.linalg.norm(D[:5])
-    C = np.zeros((7, 7))
-    for j in range(7):
-        sc = 1.0 if j < 5 else 1.0 / QUARTZ_SAND.d50
-        dp, dm = D.copy(), D.copy()
-        dp[j] += h * sc
-        dm[j] -= h * sc
-        C[:, j] = (update(S_SHEARED, 0.62, dp, tangent=False).S[0]
-                   - update(S_SHEARED, 0.62, dm, tangent=False).S[0]) / (2 * h * sc)
-    assert_blocks_close(res.C[0], C, KERNEL_BLOCKS, 1e-6)    # measured <= 1e-7
+    assert_blocks_close(res.C[0], _sheared_fd_tangent(D), KERNEL_BLOCKS, 1e-6)   # <= 1e-7
 
 
 # ---- tension cut-off (HypoplasticParameters.p_cut) ----
@@ -469,17 +475,8 @@ def test_a_followed_schedule_makes_the_update_smooth_where_adaptive_switches():
     # step of the bracket 1e-9 relative)
     assert rem_follow < 1e-2 * rem_adapt, (rem_follow, rem_adapt)
     # the tangent of a followed update is its derivative (schedule held)
-    h = 1e-7 * np.linalg.norm(right[:5])
-    C = np.zeros((7, 7))
-    for j in range(7):
-        sc = 1.0 if j < 5 else 1.0 / QUARTZ_SAND.d50
-        dp, dm = right.copy(), right.copy()
-        dp[j] += h * sc
-        dm[j] -= h * sc
-        C[:, j] = (update(S_SHEARED, 0.62, dp, tangent=False, schedule=base.schedule).S[0]
-                   - update(S_SHEARED, 0.62, dm, tangent=False,
-                            schedule=base.schedule).S[0]) / (2 * h * sc)
-    assert_blocks_close(follow.C[0], C, KERNEL_BLOCKS, 1e-6)
+    assert_blocks_close(follow.C[0], _sheared_fd_tangent(right, schedule=base.schedule),
+                        KERNEL_BLOCKS, 1e-6)
 
 
 def test_a_schedule_that_misses_the_tolerance_is_adapted_again():
