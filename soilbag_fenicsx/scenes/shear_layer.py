@@ -171,9 +171,13 @@ def _zone_length(x, f, level, length):
 
 def thesis_law(d50: float = 1.0e-3, polar: bool = True, **settings) -> HypoplasticLaw:
     """Quartz sand (section 2.3.3) with the given d50 (m; chapter 3 base case 1 mm) and the
-    rk23 tolerance 1e-7: with the default 1e-5 the sub-step sizes, which the consistent
-    tangent holds fixed, vary enough with the increment that Newton converges only
-    linearly in the band (7-11 iterations instead of 3-4; docs/shear_layer.md)."""
+    rk23 tolerance 1e-7: with 1e-5 the sub-step sizes, which the consistent tangent holds
+    fixed, once varied enough with the increment that Newton converged only linearly in
+    the band (7-11 iterations instead of 3-4; docs/shear_layer.md). Measured now, with the
+    schedule kept within an increment (`fem.material_points.MaterialPoints`), the base
+    case to u1B/h0 = 1.4 takes 3049 Newton iterations at 1e-7 and 3050 at 1e-5
+    (`benchmarks/schedule_reuse.py --layer-tol`); the tolerance stays, so that the
+    chapter-3 results do not move."""
     settings = dict(dict(tol=1e-7, polar=polar), **settings)
     return HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, d50=d50),
                           IntegratorSettings(**settings))
