@@ -9,6 +9,7 @@ from hypoplastic_reference import integrate_path, to_kernel_layout
 from tangent_blocks import KERNEL_BLOCKS, KERNEL_SPIN_BLOCKS, assert_blocks_close
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticParameters, IntegratorSettings,
                                       update, update_plane_strain)
+from soilbag_fenicsx.material.integrators import SCHEDULE_H0
 from soilbag_fenicsx.material.hypoplastic import (BELOW_ED_FAR, BELOW_ED_NEAR_APEX,
                                                   DENSE_CUTOFF_FACTOR, E_ABOVE_EI, E_BELOW_ED,
                                                   NOT_FINITE, OK, TENSION)
@@ -423,7 +424,7 @@ def test_loose_stress_free_point_compacts_without_stress_until_e_i():
 # ---- the sub-step schedule kept within an increment (point_update.update(schedule=...)) ----
 def _schedule_of(res):
     m = int(res.schedule[0, 0])
-    return tuple(res.schedule[0, 1:m + 1])
+    return tuple(res.schedule[0, SCHEDULE_H0:SCHEDULE_H0 + m])
 
 
 def _first_switch(S, e, D, scales):
@@ -480,16 +481,31 @@ def test_a_followed_schedule_makes_the_update_smooth_where_adaptive_switches():
 
 
 def test_a_schedule_that_misses_the_tolerance_is_adapted_again():
-    """The one-sub-step schedule of a small increment, given to a large one: the point
-    re-adapts from the start, bitwise the adaptive update, and returns its schedule."""
-    small = update(S_SHEARED, 0.62, D_POLAR, 0.0)
-    assert _schedule_of(small) == (1.0,)
+    """One sub-step over the whole increment, given as the schedule of that very
+    increment (so within reach) where rk23 needs several: the point re-adapts from the
+    start, bitwise the adaptive update, and returns the adaptive schedule."""
     large = D_POLAR * 300.0
     adaptive = update(S_SHEARED, 0.62, large, 0.0)
     assert adaptive.substeps[0] > 1
-    given = update(S_SHEARED, 0.62, large, 0.0, schedule=small.schedule)
+    one_step = adaptive.schedule.copy()
+    one_step[0, 0] = 1.0
+    one_step[0, SCHEDULE_H0] = 1.0
+    given = update(S_SHEARED, 0.62, large, 0.0, schedule=one_step)
     for name in ("S", "e", "C", "C_spin", "substeps", "schedule"):
         assert np.array_equal(getattr(given, name), getattr(adaptive, name)), name
+
+
+def test_a_schedule_is_followed_only_near_the_increment_it_was_made_for():
+    """The one-sub-step schedule of a small increment is not followed at 300 times that
+    increment (out of reach: the point adapts), and is followed 1 % away (in reach)."""
+    small = update(S_SHEARED, 0.62, D_POLAR, 0.0)
+    assert _schedule_of(small) == (1.0,)
+    far = update(S_SHEARED, 0.62, D_POLAR * 300.0, 0.0, schedule=small.schedule)
+    assert np.array_equal(far.S, update(S_SHEARED, 0.62, D_POLAR * 300.0, 0.0).S)
+    assert far.substeps[0] > 1
+    near = update(S_SHEARED, 0.62, D_POLAR * 1.01, 0.0, schedule=small.schedule)
+    assert near.substeps[0] == 1 and _schedule_of(near) == (1.0,)
+    assert np.array_equal(near.schedule[0, 1:SCHEDULE_H0], small.schedule[0, 1:SCHEDULE_H0])
 
 
 def test_a_schedule_of_the_wrong_shape_is_refused():

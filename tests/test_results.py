@@ -14,7 +14,7 @@ from soilbag_fenicsx.results import FieldSeries
 from soilbag_fenicsx.soilbag_report import read_history
 
 # curved cells (the default degree 2); a low sigma_limit is reached at the second of
-# three increments (0.25, 0.375, 0.375 mm); fields_every keeps its default
+# of the increments (0.25, 0.375 mm, then to 1 mm); fields_every keeps its default
 SCENE = ("[geometry]\nh = 0.02\n[bag]\nsigma_limit = 0.8e6\n"
          "[loading]\nu2_end = 0.001\ndu_first = 2.5e-4\n")
 
@@ -31,9 +31,15 @@ def test_field_series_has_initial_limit_and_final_frames(run):
     series = FieldSeries(run)
     hist = read_history(run / "history.csv")
     assert [f.labels for f in series.frames] == [("initial",), ("sigma_limit",), ("final",)]
-    assert [f.increment for f in series.frames] == [0, 2, 3]
-    np.testing.assert_array_equal(series.u2, hist["u2"][[0, 2, 3]])
-    assert series.at(0.0009) == 2 and series.labelled("sigma_limit") == 1
+    # the increments of the frames: the first one with the bag at sigma_limit (the second,
+    # 0.25 + 0.375 mm), the last one (how many steps the yielded bag takes to 1 mm depends
+    # on Newton's path there)
+    yielded = int(np.argmax(hist["sigma_bag"] >= 0.8e6 * (1 - 1e-9)))
+    final = hist["u2"].size - 1
+    assert yielded == 2 and final > yielded
+    assert [f.increment for f in series.frames] == [0, yielded, final]
+    np.testing.assert_array_equal(series.u2, hist["u2"][[0, yielded, final]])
+    assert series.at(0.00099) == 2 and series.labelled("sigma_limit") == 1
     for i in range(len(series)):
         grid = series.mesh(i)
         assert set(cell_field_names(HypoplasticLaw())) <= set(grid.cell_data), i

@@ -54,13 +54,19 @@ NS = 7           # stress components in S
 ND = 7           # components of the increment D
 NDIR = 8         # tangent directions: D (7) and dW
 SPIN_FD = 1.0e-6  # central-difference step of the (smooth) rotation in dW, rad
-#: length of a point's sub-step schedule [m, h_1, ..., h_m] (`_rk23`): schedules of more
-#: than SCHEDULE_LEN - 1 sub-steps are not kept (the point stays adaptive)
-SCHEDULE_LEN = 32
-#: a sub-step of a followed schedule is accepted up to SCHEDULE_SLACK times the tolerance:
-#: the schedule of the first Newton iterate of an increment is kept while the later
-#: iterates (near it) meet the error control within this margin, so that the update is a
-#: smooth function of the iterate there; beyond it the point re-adapts
+#: a point's sub-step schedule (`_rk23`): [m, D_ref (7), h_1, ..., h_m], the increment D
+#: it was adapted to and its m sub-step sizes; schedules of more than
+#: SCHEDULE_LEN - SCHEDULE_H0 sub-steps are not kept (the point stays adaptive)
+SCHEDULE_LEN = 40
+SCHEDULE_H0 = 8
+#: a schedule is followed only for an increment within SCHEDULE_REACH of its D_ref
+#: (relative, in the norm of the error control, curvatures times d50): near the
+#: converged increment, where Newton's iterates move little, the update is then smooth;
+#: far from it (large Newton corrections) the point adapts afresh, so that a schedule
+#: made fine by a wild iterate does not stay (the sub-steps would only ratchet up)
+SCHEDULE_REACH = 0.05
+#: a sub-step of a followed schedule is accepted up to SCHEDULE_SLACK times the tolerance;
+#: beyond it the point re-adapts
 SCHEDULE_SLACK = 2.0
 SCHEDULE_MISS = -1   # `_rk23` in follow mode: the schedule does not meet the tolerance
 
@@ -158,9 +164,9 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     (status, accepted sub-steps). With the tension cut-off p_cut > 0 a point reaching
     the apex is handled as described in the module docstring.
 
-    ``sched`` (SCHEDULE_LEN,) is the sub-step schedule: [m, h_1, ..., h_m]. Adaptive
+    ``sched`` (SCHEDULE_LEN,) is the sub-step schedule (see SCHEDULE_LEN). Adaptive
     (``follow`` False): the accepted sizes are written there (m = 0 if there were more
-    than SCHEDULE_LEN - 1, or the apex was reached). ``follow``: the m sizes given are
+    than fit, or the apex was reached). ``follow``: the m sizes given are
     taken as they are, each accepted up to SCHEDULE_SLACK tol; the first one that is not
     (or the apex) returns SCHEDULE_MISS, and the caller starts again adaptively.
     """
@@ -187,7 +193,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     if follow:
         if apex:
             return SCHEDULE_MISS, n
-        h = sched[1]
+        h = sched[SCHEDULE_H0]
         accept_tol = SCHEDULE_SLACK * tol
     else:
         sched[0] = 0.0
@@ -268,8 +274,8 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
             for k in range(NS):
                 y[k] = ytmp[k]
                 k1[k] = k4[k]
-            if not follow and n < SCHEDULE_LEN - 1:
-                sched[n + 1] = h
+            if not follow and SCHEDULE_H0 + n < SCHEDULE_LEN:
+                sched[SCHEDULE_H0 + n] = h
             tau += h
             gt *= q4
             n += 1
@@ -279,7 +285,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
             if follow:
                 if n == int(sched[0]):
                     break
-                h = sched[n + 1]
+                h = sched[SCHEDULE_H0 + n]
                 if apex:
                     return SCHEDULE_MISS, n
                 continue
@@ -295,7 +301,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
         _set_apex(y, pcut, Y, tangent)     # the last sub-step ended below p_cut
         recorded = False
     if not follow:
-        sched[0] = float(n) if recorded and n < SCHEDULE_LEN else 0.0
+        sched[0] = float(n) if recorded and SCHEDULE_H0 + n <= SCHEDULE_LEN else 0.0
     return OK, n
 
 
@@ -405,6 +411,19 @@ def _half_spin_derivative(S, dW, out, rp, rm):
 
 
 @numba.njit(cache=True, inline="always")
+def _within_reach(D, sched, d50):
+    """True if the increment D lies within SCHEDULE_REACH of the D_ref of ``sched``."""
+    acc = ref = 0.0
+    for k in range(ND):
+        w = d50 if k >= 5 else 1.0
+        dk = (D[k] - sched[1 + k]) * w
+        rk = sched[1 + k] * w
+        acc += dk * dk
+        ref += rk * rk
+    return acc <= SCHEDULE_REACH * SCHEDULE_REACH * ref
+
+
+@numba.njit(cache=True, inline="always")
 def _start(S, dW, want_tangent, Sb, Y, col, rp, rm):
     """Sb = S after the first half spin; Y = its derivative (zero in D, the half-spin
     derivative in dW)."""
@@ -431,9 +450,9 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     `hypoplastic.BELOW_ED_FAR`) of a rate evaluated at a state denser than e_d(p) with
     f_d = 0 (tension cut-off on).
     ws (10, 7), wj (4, 7, 15), wt (6, 16, 8) are work arrays. ``sched`` is the point's
-    rk23 sub-step schedule (`_rk23`): with ``follow`` and a schedule in it (m > 0) it is
-    followed, else (or if it misses the tolerance) the point is integrated adaptively
-    and its schedule written there.
+    rk23 sub-step schedule (`_rk23`): with ``follow``, a schedule in it (m > 0) and D
+    within SCHEDULE_REACH of its D_ref it is followed; else (or if it misses the
+    tolerance) the point is integrated adaptively and its schedule and D written there.
     """
     rw = wt[4]               # the rate work array of every objective_rate call below
     rw[W_BELOW_ED, 0] = 0.0
@@ -476,7 +495,7 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     else:
         if rk23:
             status = SCHEDULE_MISS
-            if follow and sched[0] > 0.0:
+            if follow and sched[0] > 0.0 and _within_reach(D, sched, p[P_D50]):
                 status, n = _rk23(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt, sched, True)
                 if status == SCHEDULE_MISS:
                     _start(S, dW, want_tangent, Sb, Y, col, rp, rm)
@@ -484,6 +503,8 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
             if status == SCHEDULE_MISS:
                 status, n = _rk23(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt, sched,
                                   False)
+                for k in range(ND):
+                    sched[1 + k] = D[k]
         else:
             status, n = _theta(Sb, e, D, p, st, want_tangent, Y, ws, wj, wt)
         if status != OK:

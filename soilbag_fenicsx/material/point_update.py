@@ -39,7 +39,8 @@ class PointUpdate:
     `hypoplastic.BELOW_ED_NEAR_APEX` (mean pressure up to DENSE_CUTOFF_FACTOR p_cut) or
     `hypoplastic.BELOW_ED_FAR` (beyond: counted and reported by a run).
     schedule (n, `integrators.SCHEDULE_LEN`) float32: the rk23 sub-step schedule each
-    point used (row [m, h_1, ..., h_m]; m = 0: none kept), to be passed back to the next
+    point used (row [m, D_ref (7), h_1, ..., h_m]: the sub-step sizes and the increment
+    they were adapted to; m = 0: none kept), to be passed back to the next
     update of the same increment (`update`), or None.
     """
 
@@ -91,9 +92,10 @@ def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
     S (n, 7) = [s11, s22, s33, s12, s21, m31, m32] (Pa, N/m), e (n,),
     D (n, 7) = [d11, d22, d33, d12, d21, k31, k32] (-, 1/m), dW scalar or (n,) (rad).
     ``schedule``: the ``schedule`` of an earlier update of the same increment from the
-    same state (rk23): each point follows its sub-step sizes while they meet the
+    same state (rk23): each point whose D lies within `integrators.SCHEDULE_REACH` of the
+    D its schedule was adapted to follows those sub-step sizes while they meet the
     tolerance (to `integrators.SCHEDULE_SLACK` tol), so that the update is smooth in D
-    near that earlier D; None: every point adapts its sub-steps.
+    there; the other points, and None, adapt their sub-steps.
     """
     if params.p_cut > 0.0 and settings.scheme != "rk23":
         raise ValueError(f"p_cut (tension cut-off) needs scheme 'rk23', got {settings.scheme!r}")
