@@ -13,8 +13,8 @@ from soilbag_fenicsx.material import HypoplasticLaw
 from soilbag_fenicsx.results import FieldSeries
 from soilbag_fenicsx.soilbag_report import read_history
 
-# curved cells (the default degree 2); a low sigma_limit is reached at the second of
-# of the increments (0.25, 0.375 mm, then to 1 mm); fields_every keeps its default
+# curved cells (the default degree 2); a low sigma_limit is reached at the second
+# increment (0.25, 0.375 mm, then on to 1 mm); fields_every keeps its default
 SCENE = ("[geometry]\nh = 0.02\n[bag]\nsigma_limit = 0.8e6\n"
          "[loading]\nu2_end = 0.001\ndu_first = 2.5e-4\n")
 
