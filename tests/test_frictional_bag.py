@@ -251,3 +251,35 @@ def test_soilbag_on_two_ranks_equals_serial(delta):
                 "friction_max", "p_n_min"):
         assert par[key] == pytest.approx(serial[key], rel=1e-6, abs=1e-9), key
     assert par["stick_fraction"] == serial["stick_fraction"]
+
+
+def test_the_friction_limit_of_a_committed_state_has_its_own_external_pressure():
+    """Intermediate delta (10 degrees) on the coarse soilbag: the run passes the second
+    increment (it stopped there while the limit took the platens' pressure of the last
+    converged state: the first residual of the next increment jumped by its change) and
+    at every commit the limit's p_ext,n is the p_ext of the committed state, to the
+    active-set tolerance, at the slipping points."""
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
+                         IntegratorSettings(polar=True))
+    sm = build_mesh("rounded", h=0.02, geometry_degree=2)
+    scene = Soilbag(sm, law, p_init=1e4, contact="penalty", confinement_release=5e-3,
+                    interface="frictional", friction_angle=10.0)
+    bag = scene.bag
+    mu = math.tan(math.radians(10.0))
+    excess, slipping_points = [], []
+    commit = bag.commit
+
+    def checked_commit(problem):
+        used = bag.p_ext_n.x.array.copy()
+        slipping = bag.stick_set.x.array < 0.5
+        commit(problem)     # takes the p_ext of the committed state, and its friction
+        moved = mu * np.abs(bag.p_ext_n.x.array - used)
+        tol = 1e-2 * np.maximum(np.abs(bag.fields["bag_friction_stress"].x.array), mu * 1e3)
+        excess.append(float(np.max((moved / tol)[slipping], initial=0.0)))
+        slipping_points.append(int(np.sum(slipping)))
+
+    bag.commit = checked_commit
+    hist, _ = scene.run(1.5e-3, StepControl(5e-4, 1e-6, 5e-4))
+    assert hist[-1].u2 == pytest.approx(1.5e-3)
+    assert sum(n > 0 for n in slipping_points) >= 3     # the check sees slipping points
+    assert max(excess) <= 1.0 + 1e-9, excess

@@ -25,12 +25,19 @@ two facet normals).
 
 Friction (Coulomb): the normal pressure on the interface is p_n = p + p_ext, with p_ext
 the external pressures that reach the soil through the zero-thickness bag (the platens,
-the confinement; `add_normal_pressure`). In the friction limit p_ext is taken from the
-last converged state (p_ext,n, explicit; p itself is implicit): with the penalty platens
-(1e12 Pa/m) the implicit limit couples the friction of a slipping node to its vertical
+the confinement; `add_normal_pressure`). Within a Newton solve the friction limit takes
+p_ext as a given field p_ext,n (p itself is implicit): with the penalty platens
+(1e12 Pa/m) an implicit p_ext couples the friction of a slipping node to its vertical
 displacement with tan(delta) 1e12 Pa/m, and Newton diverged as soon as points slipped
-(measured, h = 2 cm, delta = 20: at u2 = 0.31 mm implicit, 0.91 mm explicit; fully
-explicit p_n: 0.71 mm). A regularised stick stiffness k_t (Pa/m) and the return map at
+(measured, h = 2 cm, delta = 20: at u2 = 0.31 mm implicit, 0.91 mm with p_ext,n of the
+last converged state; fully explicit p_n: 0.71 mm). p_ext,n is brought to the p_ext of
+the converged iterate by further passes of the increment, like the active set
+(`accept`), so that the committed state satisfies Coulomb's law with its own pressures.
+With p_ext,n of the last converged state instead, the limit took the new p_ext only at
+the next increment; the first residual of that increment then jumped by the change
+(h = 2 cm, delta = 10: 6.4e3 N/m whatever the step, after 2e-7 at the end of the
+increment before), Newton diverged at every step size, and the run stopped at
+u2 = 0.5 mm; with the passes it runs on. A regularised stick stiffness k_t (Pa/m) and the return map at
 the nodes (Simo & Laursen 1992, Wriggers 2006 ch. 5):
 
     tau_trial = k_t (g_T - s_n),   limit = tan(delta) <p + p_ext,n>
@@ -106,6 +113,10 @@ ACTIVE_SET_TOLERANCE = 1.0e-2
 #: switches of one point within one increment before it is kept in stick: the set still
 #: cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with the tolerance alone
 MAX_SWITCHES = 2
+#: passes of one increment that bring the friction limit's external pressure p_ext,n to
+#: the converged iterate's p_ext (`FrictionalBag._external_pressure_settled`); the
+#: change shrinks 4-70x per pass, 1-5 passes measured (h = 2 cm, delta = 10)
+EXTERNAL_PRESSURE_PASSES = 8
 ACTIVE_SET_PRESSURE = 1.0e3     # Pa
 
 
@@ -192,6 +203,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.stick_set.x.array[:] = 1.0
         self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
         self._flips = np.zeros(self.stick_set.x.array.size, dtype=np.int64)
+        self._pressure_passes = 0
         self._resolving = False
         self._committed = False
         self.fields = {name: fem.Function(D, name=name) for name in (
@@ -316,9 +328,31 @@ class FrictionalBag(BoundaryTruss, Coupling):
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         changed = int(np.sum(flips[:owned]))
         if self.comm.allreduce(changed) == 0:
-            return True
+            return self._external_pressure_settled(stick, tol, owned)
         stick[:] = new_stick
         sign[:] = new_sign
+        self._resolving = True
+        return False
+
+    def _external_pressure_settled(self, stick, tol, owned) -> bool:
+        """With the active set settled: True if the external pressure p_ext of the
+        converged iterate moves no slipping point's friction limit by more than ``tol``
+        from the one solved with (p_ext,n); else p_ext,n becomes that p_ext and the
+        increment is solved again (at most `EXTERNAL_PRESSURE_PASSES` times; collective).
+        Without these passes the limit took the new p_ext only at the next increment, and
+        its first residual jumped by the change (h = 2 cm, delta = 10: 6.4e3 N/m whatever
+        its step, against 2e-7 at the end of the increment before), which Newton did not
+        survive."""
+        if self._pressure_passes >= EXTERNAL_PRESSURE_PASSES:
+            return True
+        current = self._points(sum(self._p_ext) + 0.0 * self.g_T)
+        mu = math.tan(math.radians(self.friction_angle))
+        moved = mu * np.abs(current - self.p_ext_n.x.array)   # bounds the limit's change
+        moved[stick > 0.5] = 0.0
+        if self.comm.allreduce(int(np.sum(moved[:owned] > tol[:owned]))) == 0:
+            return True
+        self.p_ext_n.x.array[:] = current
+        self._pressure_passes += 1
         self._resolving = True
         return False
 
@@ -353,6 +387,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.stick_set.x.array[:], self.slip_sign.x.array[:] = (
             a.copy() for a in self._committed_set)
         self._flips[:] = 0
+        self._pressure_passes = 0
         self.dG.x.array[:] = 0.0
         for bc in self.dirichlet:
             bc.set(self.dG.x.array)
