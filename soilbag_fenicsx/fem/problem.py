@@ -50,8 +50,10 @@ VI_ZERO_TOLERANCE = 1.0e-8
 #: +-PETSc.INFINITY: with a finite 1e300 the Fischer-Burmeister function of vinewtonssls
 #: is not finite.
 UNBOUNDED = 1.0e300
-#: passes of one increment over a coupling's active set (see `solve_increment`)
-MAX_ACTIVE_SET_PASSES = 12
+#: passes of one increment over a coupling's active set (see `solve_increment`); the
+#: frictional bag's passes over its external pressure count here too (12 stopped
+#: delta = 10 at h = 2 cm at u2 = 5.8 mm with "not settled")
+MAX_ACTIVE_SET_PASSES = 20
 
 
 @dataclass
