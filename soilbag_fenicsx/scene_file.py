@@ -11,7 +11,8 @@ u2_end = 2.5 cm)::
                 interface = "frictionless"|"interlocked"|"frictional",
                 coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty",
                 friction_angle (degrees, 0..90, frictional interface; 90 = full stick),
-                rotation_penalty (N/m, 0 = 100 E t), stick_stiffness (Pa/m, frictional)
+                rotation_penalty (N/m, 0 = 100 E t), stick_stiffness (Pa/m, frictional),
+                slip_rotation = "tied"|"free" (frictional)
     [platens]   contact = "vi"|"penalty", penalty, tangential_penalty,
                 friction = "frictionless"|"coulomb"|"rough", friction_angle
     [loading]   u2_end, du_first, du_max, residual_tolerance, confinement_release,
@@ -112,6 +113,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "rotation_tie": ("lagrange", "str", ("lagrange", "penalty")),
         "rotation_penalty": (0.0, "float", "nonneg"),
         "stick_stiffness": (1.0e11, "float", "positive"),
+        "slip_rotation": ("tied", "str", ("tied", "free")),
     },
     "platens": {
         "contact": ("vi", "str", ("vi", "penalty")),
@@ -225,9 +227,12 @@ DESCRIPTIONS = {
                         "bag facets; not used by a frictionless bag",
     "bag.rotation_penalty": "stiffness k (N/m) of the penalty tie of the Cosserat rotation "
                             "(interlocked bag with rotation_tie = 'penalty', frictional bag "
-                            "in stick); 0 = 100 E t",
+                            "in stick, and in slip with slip_rotation = 'tied'); 0 = 100 E t",
     "bag.stick_stiffness": "frictional interface: stick and normal-tie stiffness k_t (Pa/m); "
                            "a sticking point slips elastically by tau / k_t",
+    "bag.slip_rotation": "frictional interface: the Cosserat rotation of slipping grains, "
+                         "tied to the boundary's rotation as in stick (no rolling on the "
+                         "bag) or free (couple-stress free, as the frictionless bag)",
     "platens.contact": "normal contact: exact SNES VI bounds (frictionless, displacement "
                        "control) or a penalty (friction, force control)",
     "platens.penalty": "normal contact penalty stiffness (Pa/m)",

@@ -11,9 +11,11 @@
   each block against its own norm: on the soilbag in full stick (delta = 90 degrees)
   and with stick and slip points (delta = 5 degrees), and on the strip while it slips
   everywhere (the friction stress then follows the interface pressure).
-* The limits on a coarse soilbag (h = 2 cm): delta = 0 against the frictionless
-  `UniformTensionBag`, full stick against the `InterlockedBag` with the penalty
-  rotation tie (the same tie), both with the penalty platens.
+* The limits on a coarse soilbag (h = 2 cm): delta = 0 with free rotation in slip
+  against the frictionless `UniformTensionBag`, full stick against the `InterlockedBag`
+  with the penalty rotation tie (the same tie), both with the penalty platens.
+* An intermediate delta through the release of the start pressure, where the run with
+  free rotation in slip stopped.
 """
 
 import dataclasses
@@ -31,7 +33,7 @@ from mpi4py import MPI
 
 from soilbag_fenicsx.fem.frictional_bag import FrictionalBag
 from soilbag_fenicsx.fem.problem import CosseratProblem
-from soilbag_fenicsx.fem.stepping import StepControl
+from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSettings,
                                       LinearCosseratElastic)
 from soilbag_fenicsx.material.truss import BagParameters
@@ -107,13 +109,13 @@ RTOL = 1e-6
 W_STEP = 1e-9
 
 
-def _soilbag(delta, stick_stiffness=1e11):
+def _soilbag(delta, stick_stiffness=1e11, slip_rotation="tied"):
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
                          IntegratorSettings(polar=True))
     sm = build_mesh("rounded", h=0.04, geometry_degree=2)
     return Soilbag(sm, law, p_init=1e4, confinement_release=None, interface="frictional",
                    friction_angle=delta, contact="penalty", stick_stiffness=stick_stiffness,
-                   bag=BagParameters(sigma_limit=1e6))
+                   slip_rotation=slip_rotation, bag=BagParameters(sigma_limit=1e6))
 
 
 def _compare(scene, u2, dlam=1e-5, seed=0):
@@ -146,9 +148,10 @@ def _assert_blocks(errors, floor=1e-12):
     assert not bad, "blocks off (rel error, |Jfd|, |J|): " + repr(bad)
 
 
-@pytest.mark.parametrize("delta", [90.0, 5.0])
-def test_soilbag_jacobian(delta):
-    errors, st = _compare(_soilbag(delta), 4e-4)
+@pytest.mark.parametrize("delta, slip_rotation", [(90.0, "tied"), (5.0, "tied"),
+                                                   (5.0, "free")])
+def test_soilbag_jacobian(delta, slip_rotation):
+    errors, st = _compare(_soilbag(delta, slip_rotation=slip_rotation), 4e-4)
     print(delta, {k: f"{v[0]:.1e}" for k, v in errors.items()}, st["stick_fraction"])
     assert {("W", "W"), ("W", "bag_dG"), ("bag_dG", "W"), ("bag_dG", "bag_dG")} <= set(errors)
     if delta < 90:
@@ -210,7 +213,8 @@ def _limit_run(**kw):
     (dict(interface="frictionless"), 0.0),
     (dict(interface="interlocked", rotation_tie="penalty"), 90.0)])
 def test_limits(reference, delta):
-    """delta = 0 is the frictionless bag, full stick the interlocked one (F_v, p_v, the
+    """delta = 0 with free rotation in slip is the frictionless bag, full stick the
+    interlocked one (F_v, p_v, the
     mean and largest bag stress, the bag length at u2 = 1.5 mm); the other limit is
     far off, so the comparison can tell them apart. (u2 at sigma_limit: the study,
     docs/frictional_interface.md.)"""
@@ -218,7 +222,7 @@ def test_limits(reference, delta):
         return _limit_case(tuple(sorted(kw.items())))
 
     ref = run(**reference)
-    got = run(interface="frictional", friction_angle=delta)
+    got = run(interface="frictional", friction_angle=delta, slip_rotation="free")
     other = run(**(dict(interface="interlocked", rotation_tie="penalty")
                    if delta == 0 else dict(interface="frictionless")))
     print(f"delta = {delta}: {got}\n  reference {ref}\n  other limit {other}")
@@ -283,3 +287,31 @@ def test_the_friction_limit_of_a_committed_state_has_its_own_external_pressure()
     assert hist[-1].u2 == pytest.approx(1.5e-3)
     assert sum(n > 0 for n in slipping_points) >= 3     # the check sees slipping points
     assert max(excess) <= 1.0 + 1e-9, excess
+
+
+@pytest.mark.parametrize("slip_rotation, reaches", [("tied", True), ("free", False)])
+def test_intermediate_delta_runs_through_the_release_of_the_start_pressure(
+        slip_rotation, reaches):
+    """delta = 20 degrees on the scene defaults at h = 2 cm (the start pressure released
+    over the first mm), to u2 = 2.5 mm with points in slip: with the rotation tied in
+    slip the run gets there; with the tie switched off at slipping points it stops
+    within the release (measured: at u2 = 0.97 mm), so this test tells them apart."""
+    from soilbag_fenicsx.scene_file import resolve_scene
+    from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
+
+    built = build_soilbag(resolve_scene({
+        "geometry": {"h": 0.02}, "platens": {"contact": "penalty"},
+        "bag": {"interface": "frictional", "friction_angle": 20.0,
+                "slip_rotation": slip_rotation}}))
+    scene = built.scene
+    u2 = 2.5e-3
+    try:
+        hist, _ = scene.run(u2, built.control)
+        last = hist[-1]
+    except StepSizeError:
+        last = scene.history[-1]
+    assert (last.u2 == pytest.approx(u2)) is reaches, last.u2
+    if reaches:
+        st = scene.bag.state()
+        assert 0.0 < st["stick_fraction"] < 0.99
+        assert st["slip_max"] > 100 * 2e5 / 1e11      # beyond the elastic slip

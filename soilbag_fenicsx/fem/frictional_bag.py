@@ -66,15 +66,29 @@ by the penalty energy k_w/2 m^2 (k_w = ``rotation_penalty``, N/m, default 100 E 
 the gradient of the elastic slip. (A tie on the rotation of t_b itself acts on the bag's
 own transverse motion, and its moment then reached the soil as normal pressures of
 +-30 kPa on single nodes, measured at h = 2 cm, u2 = 0.3 mm, where Newton failed.) In
-slip the grains slide along the bag, which resists no rotation, so the couple stress
-vanishes (mu . n = 0, as for the frictionless bag). The tie is switched per point by the
-active set. Both limits are then the existing bags: delta = 0 slips everywhere
-(frictionless: uniform tension, free rotation), full stick is the interlocked bag with
-the penalty rotation tie.
+slip the rotation is a property of the interface of its own (``slip_rotation``), as the
+thesis separates the sliding and the rotation resistance of the grains at a rough
+surface (section 3.1: grains may rotate with or without a relative displacement):
+
+    "tied" (default)  the grains slide along the bag without rolling on it: the tie
+                      m = 0 holds in slip as in stick (a rough fabric that resists the
+                      rotation of the grains it rubs);
+    "free"            the bag resists no rotation of sliding grains: zero couple stress
+                      (mu . n = 0, as the frictionless bag), the tie switched per point
+                      by the active set.
+
+With "free" the switch of the tie at a point that starts to slip made Newton fail as
+soon as points slipped under the platens (h = 2 cm, release of the start pressure over
+5 mm: delta = 20 stopped at u2 = 1.25 mm, 30 at 0.73 mm, 40 at 0.88 mm); with "tied"
+the same cases run to 22 mm. The limits: delta = 0 with "free" slips everywhere with free
+rotation (the frictionless bag: uniform tension); full stick is the interlocked bag with
+the penalty rotation tie, whatever ``slip_rotation``.
 
 The virtual work of the coupling (residual of the soil field W and of dG):
 
-    int_Gamma_n [ T d|t_b| - p dg_N + tau dg_T + chi k_w m dm ] ds_n,   chi = stick_set.
+    int_Gamma_n [ T d|t_b| - p dg_N + tau dg_T + chi k_w m dm ] ds_n,
+
+chi = 1 (full stick, or ``slip_rotation`` "tied") or the stick set ("free").
 
 Node to node: the bag node is tied to the tangent line of its soil node, not searched
 along the boundary, so the relative slip must stay small against the element size (it
@@ -118,6 +132,8 @@ MAX_SWITCHES = 2
 #: change shrinks 4-70x per pass, 1-5 passes measured (h = 2 cm, delta = 10)
 EXTERNAL_PRESSURE_PASSES = 8
 ACTIVE_SET_PRESSURE = 1.0e3     # Pa
+#: the Cosserat rotation at slipping points (module docstring)
+SLIP_ROTATIONS = ("tied", "free")
 
 
 class FrictionalBag(BoundaryTruss, Coupling):
@@ -132,10 +148,14 @@ class FrictionalBag(BoundaryTruss, Coupling):
                      by symmetry), increment ``pin_rate`` * d_lambda (m)
     stick_stiffness  k_t (Pa/m), also the stiffness of the normal tie
     rotation_penalty k_w (N/m)
+    slip_rotation    the Cosserat rotation at slipping points, "tied" to the boundary's
+                     rotation (default) or "free" (couple-stress free), see the module
+                     docstring
     """
 
     def __init__(self, problem, ds, bag, friction_angle, *, pin_vertices=None, pin_rate=0.0,
-                 stick_stiffness=DEFAULT_STICK_STIFFNESS, rotation_penalty=None):
+                 stick_stiffness=DEFAULT_STICK_STIFFNESS, rotation_penalty=None,
+                 slip_rotation="tied"):
         if not problem.large:
             raise ValueError("the frictional bag is an updated-Lagrangian coupling: it "
                              "needs large=True")
@@ -144,11 +164,15 @@ class FrictionalBag(BoundaryTruss, Coupling):
                              f"{friction_angle!r}")
         if not stick_stiffness > 0:
             raise ValueError(f"stick_stiffness must be > 0 (Pa/m), got {stick_stiffness}")
+        if slip_rotation not in SLIP_ROTATIONS:
+            raise ValueError(f"slip_rotation must be one of {SLIP_ROTATIONS}, got "
+                             f"{slip_rotation!r}")
         if problem.Vu.ufl_element().embedded_superdegree != 2:
             raise ValueError("the frictional bag's nodal rule needs a P2 displacement")
         self.material = bag
         self.friction_angle = float(friction_angle)
         self.full_stick = self.friction_angle == 90.0
+        self.slip_rotation = slip_rotation
         self.ds = nodal_boundary_measure(ds)
         msh = problem.mesh
         self.comm = msh.comm
@@ -248,13 +272,18 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return -self._k_t * self.g_N
 
     def _return_map(self):
-        """(friction stress tau in Pa, stick indicator chi) of the current iterate on the
-        current active set (`accept` checks it against the return map)."""
+        """(friction stress tau in Pa, weight chi of the rotation tie) of the current
+        iterate on the current active set (`accept` checks it against the return map)."""
         trial = self._k_t * (self.g_T - self.slip_n)
         if self.full_stick:
             return trial, 1.0
         chi = self.stick_set
-        return chi * trial + (1.0 - chi) * self._limit() * self.slip_sign, chi
+        tau = chi * trial + (1.0 - chi) * self._limit() * self.slip_sign
+        return tau, (chi if self.slip_rotation == "free" else 1.0)
+
+    def _stick(self):
+        """UFL stick indicator of the active set (1 stick, 0 slip)."""
+        return (1.0 if self.full_stick else self.stick_set) + 0.0 * self.g_T
 
     def _limit(self):
         """tan(delta) <p + p_ext,n> (Pa), the external pressures of the last converged
@@ -412,7 +441,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         exprs = {"bag_relative_tangential_displacement": self.g_T,
                  "bag_friction_stress": self._friction,
                  "bag_interface_pressure": self.interface_pressure(),
-                 "bag_stick": self._chi + 0.0 * self.g_T}
+                 "bag_stick": self._stick()}
         for name, expr in exprs.items():
             f = self.fields[name]
             f.x.array[:] = self._points(expr)

@@ -151,7 +151,9 @@ class Soilbag:
     friction_angle
                 frictional bag: the interface friction angle delta (degrees, 90 = full
                 stick), see `FrictionalBag`; needs ``contact="penalty"``;
-                ``stick_stiffness`` its stick and normal-tie stiffness (Pa/m)
+                ``stick_stiffness`` its stick and normal-tie stiffness (Pa/m),
+                ``slip_rotation`` the Cosserat rotation at slipping points ("tied" or
+                "free")
     rotation_penalty, rotation_tie
                 interlocked bag: the tie of the Cosserat rotation to the bag rotation,
                 "lagrange" (default: a multiplier on the bag facets) or "penalty"
@@ -177,7 +179,7 @@ class Soilbag:
     def __init__(self, sm, law, *, e0=0.60, p_init=1.0e4, initial="confined",
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
                  rotation_penalty=None, rotation_tie=None, friction_angle=None,
-                 stick_stiffness=DEFAULT_STICK_STIFFNESS,
+                 stick_stiffness=DEFAULT_STICK_STIFFNESS, slip_rotation="tied",
                  confinement_release=DEFAULT_CONFINEMENT_RELEASE,
                  contact="vi", contact_penalty=1.0e12, platen_friction="frictionless",
                  platen_friction_angle=0.0, force_control=False, tangential_penalty=1.0e10,
@@ -252,7 +254,8 @@ class Soilbag:
             self.bag = FrictionalBag(P, sm.ds("bag"), bag, friction_angle,
                                      pin_vertices=sm.vertex_tags.find(sm.tags["bottom_centre"]),
                                      rotation_penalty=rotation_penalty,
-                                     stick_stiffness=stick_stiffness)
+                                     stick_stiffness=stick_stiffness,
+                                     slip_rotation=slip_rotation)
         else:
             raise ValueError(f"interface must be 'frictionless', 'interlocked' or "
                              f"'frictional', got {interface!r}")
