@@ -13,8 +13,9 @@ use the penalty platens (the frictional bag needs the platen pressure as a field
 
 Writes into ``--out``: ``<case>/history.csv`` per run, ``<case>/interface.csv`` (the
 points of the interface at sigma_limit or at the end: x1, x2 in m, relative tangential
-displacement in m, friction stress in Pa, interface pressure in Pa, stick 0/1 and the
-bag stress along the bag), ``summary.csv`` (per case: u2 at sigma_limit, F_v, p_v,
+displacement in m, friction stress in Pa, interface pressure in Pa, stick 0/1),
+``<case>/bag_stress.csv`` (the bag stress per boundary cell there: x1, x2 in m, sigma_bag
+in Pa; not for the frictionless bag, whose tension is uniform), ``summary.csv`` (per case: u2 at sigma_limit, F_v, p_v,
 sigma_bag there, and F_v, p_v at ``--u2-compare``; the last u2 reached and why a run
 stopped; gathered from ``<case>/summary.json`` of every case in ``--out``, so cases can
 be run by separate calls) and ``frictional_study.png``.
@@ -88,16 +89,18 @@ def run_case(case, args, echo=print):
     limit = LIMIT_FRACTION * scene.bag.material.sigma_limit
     state = {}
 
-    frictional = hasattr(scene.bag, "interface_distribution")
+    truss = hasattr(scene.bag, "distribution")
     record_contact = scene._before_commit
 
     def keep_interface(lam, rec):
-        """The interface at the first increment at sigma_limit (before the mesh moves)."""
+        """The interface and the bag stress at the first increment at sigma_limit (before
+        the mesh moves)."""
         record_contact(lam, rec)
         if "interface" not in state and scene.bag._truss_state()["sigma_bag_max"] >= limit:
             state["interface"] = interface_rows(scene)
+            state["bag_stress"] = bag_stress_rows(scene)
 
-    if frictional:
+    if truss:
         scene._before_commit = keep_interface
     t0 = time.perf_counter()
     stopped = ""
@@ -112,6 +115,9 @@ def run_case(case, args, echo=print):
     if rows is None:
         rows = interface_rows(scene)
     write_csv(out / "interface.csv", INTERFACE_COLUMNS, rows)
+    if truss:
+        write_csv(out / "bag_stress.csv", ("x1", "x2", "sigma_bag"),
+                  state.get("bag_stress") or bag_stress_rows(scene))
     at_limit = first_at(hist, lambda st: st.sigma_bag_max >= limit)
     at_cmp = first_at(hist, lambda st: st.u2 >= args.u2_compare * (1 - 1e-9))
     nan = math.nan
@@ -135,6 +141,11 @@ def interface_rows(scene):
     return bag.interface_distribution().tolist()
 
 
+def bag_stress_rows(scene):
+    """(x1, x2, sigma_bag) per boundary cell of a truss bag, on the current mesh."""
+    return np.column_stack(scene.bag.distribution()).tolist()
+
+
 def write_csv(path, columns, rows):
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
@@ -149,12 +160,18 @@ def read_history(path):
 
 
 def figure(args, cases):
+    """frictional_study.png: p_v, F_v and the largest bag stress against u2 for every case;
+    u2 and F_v at sigma_limit against delta (the references as lines); the bag stress
+    along the bag at sigma_limit (or at the end) against the polar angle about the
+    soilbag's centre (0 = the middle of the right side, 90 degrees = top middle)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 4, figsize=(19, 4.5))
+    fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
+    ax = axes.ravel()
+    angles, at_limit = [], {}
     for case in cases:
         path = args.out / case / "history.csv"
         if not path.exists():
@@ -162,19 +179,38 @@ def figure(args, cases):
         h = read_history(path)
         u = h["u2"] * 100
         ax[0].plot(u, h["p_v"] / 1e3, label=case)
-        ax[1].plot(u, h["sigma_bag_max"] / 1e6, label=case)
-        ax[2].plot(u, h["F_v"] / 1e3, label=case)
-        early = u <= 0.1
-        ax[3].plot(u[early], h["p_v"][early] / 1e3, ".-", label=case)
-    ax[0].set_ylabel("p_v (kPa)")
-    ax[1].set_ylabel("largest sigma_bag (MPa)")
-    ax[1].axhline(70.0, color="k", lw=0.5)
-    ax[2].set_ylabel("F_v (kN/m)")
-    ax[3].set_ylabel("p_v (kPa), first mm")
-    for a in ax:
-        a.set_xlabel("u2 (cm)")
-        a.grid(alpha=0.3)
+        ax[1].plot(u, h["F_v"] / 1e3, label=case)
+        ax[2].plot(u, h["sigma_bag_max"] / 1e6, label=case)
+        row = summary_of(args, case)
+        at_limit[case] = (row["u2_limit"] * 100, row["F_v_limit"] / 1e3)
+        if case.startswith("delta_"):
+            angles.append((float(case.split("_")[1]), case))
+        stress = args.out / case / "bag_stress.csv"
+        if stress.exists():
+            x1, x2, sig = np.loadtxt(stress, delimiter=",", skiprows=1, ndmin=2).T
+            theta = np.degrees(np.arctan2(x2 - x2.mean(), x1 - x1.mean())) % 360.0
+            order = np.argsort(theta)
+            ax[5].plot(theta[order], sig[order] / 1e6, ".-", ms=2, lw=0.8, label=case)
+    angles.sort()
+    for i, label in ((3, "u2 at sigma_limit (cm)"), (4, "F_v at sigma_limit (kN/m)")):
+        ax[i].plot([a for a, _ in angles], [at_limit[c][i - 3] for _, c in angles], "o-",
+                   label="frictional")
+        for ref, style in (("frictionless", "--"), ("interlocked", ":")):
+            if ref in at_limit:
+                ax[i].axhline(at_limit[ref][i - 3], color="k", ls=style, lw=1, label=ref)
+        ax[i].set_xlabel("interface friction angle delta (degrees; 90 = full stick)")
+        ax[i].set_ylabel(label)
+        ax[i].legend(fontsize=8)
+    for i, label in enumerate(("p_v (kPa)", "F_v (kN/m)", "largest sigma_bag (MPa)")):
+        ax[i].set_xlabel("u2 (cm)")
+        ax[i].set_ylabel(label)
+    ax[2].axhline(70.0, color="k", lw=0.5)
+    ax[5].set_xlabel("position along the bag: polar angle about the centre (degrees)")
+    ax[5].set_ylabel("sigma_bag at sigma_limit (MPa)")
+    ax[5].legend(fontsize=7)
     ax[0].legend(fontsize=8)
+    for a in ax:
+        a.grid(alpha=0.3)
     fig.suptitle(f"soilbag, frictional interface, h = {args.h * 100:g} cm")
     fig.tight_layout()
     fig.savefig(args.out / "frictional_study.png", dpi=120)

@@ -35,6 +35,9 @@ def test_demo_writes_histories_summary_and_figure(tmp_path):
     # were those of the initial mesh)
     points = list(csv.DictReader((tmp_path / "delta_20" / "interface.csv").open()))
     assert points and {float(r["stick"]) for r in points} <= {0.0, 1.0}
+    stress = list(csv.DictReader((tmp_path / "delta_20" / "bag_stress.csv").open()))
+    assert stress and max(float(r["sigma_bag"]) for r in stress) > 0   # pulled somewhere
+    assert not (tmp_path / "frictionless" / "bag_stress.csv").exists()  # uniform tension
     summary = list(csv.DictReader((tmp_path / "summary.csv").open()))
     assert sorted(r["case"] for r in summary) == ["delta_20", "frictionless"]
     assert (tmp_path / "frictional_study.png").stat().st_size > 0

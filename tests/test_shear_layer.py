@@ -159,6 +159,10 @@ def test_homogeneous_column_equals_simple_shear_element_test(polar):
     P.add_bc(U2, P.end_dofs(U2, "base")[0])
     P.add_bc(U1, P.end_dofs(U1, "top")[0])
     P.add_traction(lambda lam: -p0, "top")
+    # every Newton iterate adapts its own sub-steps, as the element test's Newton does:
+    # with the schedule of an increment's first iterate kept, the two Newton paths keep
+    # different schedules and agree only to the kernel tolerance (4.5e-9 p0 measured)
+    P.material_points.reuse_schedule = False
     states = []
     d = gamma * h0 / steps
     run_steps(P, gamma * h0, StepControl(d, d / 8, d, grow=1.0),

@@ -122,13 +122,18 @@ def test_soilbag_on_two_ranks_equals_serial():
 def test_lagrange_and_lagged_penalty_bag_couplings_agree():
     """Same increments, same solution; the lagged penalty converges only linearly.
     Both are solved to the tight floor tolerance (residual_tolerance = 0): with the
-    default 1e-6 F_v the linearly converging penalty stops 3e-6 away."""
+    default 1e-6 F_v the linearly converging penalty stops 3e-6 away. The point
+    integrator adapts at every iterate (the same law of the increment on both paths)."""
     out = {}
     for coupling in ("lagrange", "penalty"):
         sm = build_mesh("rounded", h=0.02)
         scene = Soilbag(sm, HypoplasticLaw(settings=IntegratorSettings(polar=False)),
                         p_init=1e4, confinement_release=None, bag_coupling=coupling,
                         residual_tolerance=0.0)
+        # sub-steps adapted afresh at every iterate: the two Newton paths differ, so kept
+        # schedules would differ too, and the two solutions agree only to the kernel
+        # tolerance (F_v 2.3e-5 apart measured)
+        scene.problem.material_points.reuse_schedule = False
         hist, log = scene.run(5e-4, StepControl(1e-4, 1e-7, 1e-4, grow=1.0))
         out[coupling] = (hist[-1], max(r["iterations"] for r in log.rows))
     (a, it_a), (b, it_b) = out["lagrange"], out["penalty"]
