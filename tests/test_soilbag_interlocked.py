@@ -103,7 +103,8 @@ def test_multiplier_tie_on_two_ranks_equals_serial(runs):
     # sub-steps. A kept schedule is followed only while the iterate's strain increment
     # stays within 5 % of the one it was adapted to (`material.integrators`): round-off
     # between the partitions can flip that test at a point, which then changes its
-    # update by up to the kernel tolerance (measured: F_v 6.5e-8 apart)
+    # update by up to the kernel tolerance (measured: F_v 6.5e-8 apart; 2e-14 with the
+    # sub-steps adapted at every iterate)
     for key in ("F_v", "F_v_bottom", "sigma_bag", "sigma_bag_max", "L", "dV_over_V0"):
         assert par[key] == pytest.approx(getattr(last, key), rel=1e-6), key
     assert par["bag"]["tie_mismatch_nodal"] < 1e-10
