@@ -18,7 +18,8 @@ displacement in m, friction stress in Pa, interface pressure in Pa, stick 0/1),
 in Pa; not for the frictionless bag, whose tension is uniform), ``summary.csv`` (per case: u2 at sigma_limit, F_v, p_v,
 sigma_bag there, and F_v, p_v at ``--u2-compare``; the last u2 reached and why a run
 stopped; gathered from ``<case>/summary.json`` of every case in ``--out``, so cases can
-be run by separate calls) and ``frictional_study.png``.
+be run by separate calls), ``table.md`` (the same cases as a Markdown table, see
+`markdown_table`) and ``frictional_study.png``.
 """
 
 from __future__ import annotations
@@ -228,7 +229,43 @@ def main(argv=None):
     done = sorted(p.parent.name for p in args.out.glob("*/summary.json"))
     rows = [summary_of(args, c) for c in done]
     write_csv(args.out / "summary.csv", SUMMARY, [[r[k] for k in SUMMARY] for r in rows])
+    (args.out / "table.md").write_text(markdown_table(args, done))
     figure(args, done)
+
+
+#: u2 (m) at which the table gives p_v and F_v
+TABLE_U2 = {"p_v": (0.001, 0.002, 0.005, 0.01, 0.015), "F_v": (0.005, 0.01)}
+
+
+def markdown_table(args, cases):
+    """The study as a Markdown table, one row per case from its history.csv: the last u2
+    reached; p_v and F_v at the u2 of `TABLE_U2` (interpolated between increments); u2,
+    F_v and p_v at the first increment with the largest bag stress at LIMIT_FRACTION
+    sigma_limit; for a frictional bag the largest slip, the smallest interface pressure
+    after the start and the stick fraction at the end."""
+    cm = lambda u: f"{u * 100:g} cm"   # noqa: E731
+    head = (["case", "last u2 (cm)"] + [f"p_v at {cm(u)} (kPa)" for u in TABLE_U2["p_v"]]
+            + [f"F_v at {cm(u)} (kN/m)" for u in TABLE_U2["F_v"]]
+            + ["u2 at σ_limit (cm)", "F_v there (kN/m)", "p_v there (kPa)",
+               "max slip (mm)", "min p_n (kPa)", "stick fraction"])
+    lines = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
+    for case in cases:
+        h = read_history(args.out / case / "history.csv")
+        u = h["u2"]
+
+        def at(v, key, scale):
+            return f"{np.interp(v, u, h[key]) / scale:.1f}" if u[-1] >= v * (1 - 1e-9) else "–"
+
+        hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * 70.0e6)
+        limit = ([f"{u[hit[0]] * 100:.3f}", f"{h['F_v'][hit[0]] / 1e3:.1f}",
+                  f"{h['p_v'][hit[0]] / 1e3:.0f}"] if hit.size else ["not reached", "–", "–"])
+        interface = ([f"{h['slip_max'].max() * 1e3:.2f}", f"{h['p_n_min'][1:].min() / 1e3:.0f}",
+                      f"{h['stick_fraction'][-1]:.2f}"]
+                     if np.isfinite(h.get("slip_max", [np.nan])).any() else ["–"] * 3)
+        cells = ([case, f"{u[-1] * 100:.3f}"] + [at(v, "p_v", 1e3) for v in TABLE_U2["p_v"]]
+                 + [at(v, "F_v", 1e3) for v in TABLE_U2["F_v"]] + limit + interface)
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def summary_of(args, case):

@@ -40,4 +40,6 @@ def test_demo_writes_histories_summary_and_figure(tmp_path):
     assert not (tmp_path / "frictionless" / "bag_stress.csv").exists()  # uniform tension
     summary = list(csv.DictReader((tmp_path / "summary.csv").open()))
     assert sorted(r["case"] for r in summary) == ["delta_20", "frictionless"]
+    table = (tmp_path / "table.md").read_text().splitlines()
+    assert [line.split(" | ")[0] for line in table[2:]] == ["| delta_20", "| frictionless"]
     assert (tmp_path / "frictional_study.png").stat().st_size > 0
