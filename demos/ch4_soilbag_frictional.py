@@ -12,7 +12,7 @@ stick limit of the frictional bag, the run fails in a factorization at 1 mm). Al
 use the penalty platens (the frictional bag needs the platen pressure as a field).
 
 Writes into ``--out``: ``<case>/history.csv`` per run, ``<case>/interface.csv`` (the
-points of the interface at sigma_limit or at the end: x1, x2 in m, relative tangential
+points of the interface at sigma_limit or at the last converged increment: x1, x2 in m, relative tangential
 displacement in m, friction stress in Pa, interface pressure in Pa, stick 0/1),
 ``<case>/bag_stress.csv`` (the bag stress per boundary cell there: x1, x2 in m, sigma_bag
 in Pa; not for the frictionless bag, whose tension is uniform), ``summary.csv`` (per case: u2 at sigma_limit, F_v, p_v,
@@ -94,12 +94,15 @@ def run_case(case, args, echo=print):
     record_contact = scene._before_commit
 
     def keep_interface(lam, rec):
-        """The interface and the bag stress at the first increment at sigma_limit (before
-        the mesh moves)."""
+        """The interface and the bag stress of each converged increment (before the mesh
+        moves) until the first one at sigma_limit: after a run that stops, the state of a
+        failed Newton attempt is not a result."""
         record_contact(lam, rec)
-        if "interface" not in state and scene.bag._truss_state()["sigma_bag_max"] >= limit:
+        if "at_limit" not in state:
             state["interface"] = interface_rows(scene)
             state["bag_stress"] = bag_stress_rows(scene)
+            if scene.bag._truss_state()["sigma_bag_max"] >= limit:
+                state["at_limit"] = True
 
     if truss:
         scene._before_commit = keep_interface
@@ -112,13 +115,10 @@ def run_case(case, args, echo=print):
     except PETSc.Error as err:       # a failed factorization
         stopped = f"PETSc error {err.ierr} after u2 = {scene.history[-1].u2:.6g}"
     hist = scene.history
-    rows = state.get("interface")
-    if rows is None:
-        rows = interface_rows(scene)
-    write_csv(out / "interface.csv", INTERFACE_COLUMNS, rows)
+    write_csv(out / "interface.csv", INTERFACE_COLUMNS, state.get("interface", []))
     if truss:
         write_csv(out / "bag_stress.csv", ("x1", "x2", "sigma_bag"),
-                  state.get("bag_stress") or bag_stress_rows(scene))
+                  state.get("bag_stress", []))
     at_limit = first_at(hist, lambda st: st.sigma_bag_max >= limit)
     at_cmp = first_at(hist, lambda st: st.u2 >= args.u2_compare * (1 - 1e-9))
     nan = math.nan
