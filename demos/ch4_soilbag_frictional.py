@@ -207,7 +207,7 @@ def figure(args, cases):
         ax[i].set_ylabel(label)
     ax[2].axhline(70.0, color="k", lw=0.5)
     ax[5].set_xlabel("position along the bag: polar angle about the centre (degrees)")
-    ax[5].set_ylabel("sigma_bag at sigma_limit (MPa)")
+    ax[5].set_ylabel("sigma_bag at sigma_limit, or at the last increment (MPa)")
     ax[5].legend(fontsize=7)
     ax[0].legend(fontsize=8)
     for a in ax:
