@@ -56,6 +56,9 @@ THESIS_FIGURES = {
     "interlocked": dict(bag="4.27", pv_volume="4.29", distribution="4.28", points="4.37",
                         bag_points="4.27(b)", deformed="4.34",
                         fields={"e": "4.35", "ddev_rate": "4.36"}),
+    # beyond the thesis: no figure to compare with
+    "frictional": dict(bag=None, pv_volume=None, distribution=None, points=None,
+                       bag_points=None, deformed=None, fields={}),
 }
 #: line styles of the states, as the thesis: solid, long dashed, short dashed, then more
 STYLES = ("-", (0, (8, 3)), (0, (3, 2)), "-.", ":")

@@ -19,6 +19,7 @@ import numpy as np
 
 from . import analytical, shear_report
 from .fem.bag import InterlockedBag
+from .fem.frictional_bag import FrictionalBag
 from .fem.stepping import StepSizeError
 from .scenes.soilbag import FIELD_STATES, LIMIT_FRACTION
 from .soilbag_figures import THESIS_FIGURES, title
@@ -30,6 +31,23 @@ THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u
                                       0.019: "52-53 deg"}),
     "interlocked": dict(u2_limit=0.014),
 }
+
+
+def thesis_limit_text(interface: str) -> str:
+    """The thesis's u2 at sigma_limit for ``interface``; the frictional interface is not
+    computed there, so both of its limits."""
+    if interface in THESIS:
+        return f"thesis {interface} FE: {THESIS[interface]['u2_limit'] * 100:.1f} cm"
+    return ("not computed in the thesis; its limits: frictionless "
+            f"{THESIS['frictionless']['u2_limit'] * 100:.1f} cm, interlocked "
+            f"{THESIS['interlocked']['u2_limit'] * 100:.1f} cm")
+
+
+def interface_of(bag) -> str:
+    """"frictionless", "interlocked" or "frictional": the interface of a scene's bag."""
+    if isinstance(bag, FrictionalBag):
+        return "frictional"
+    return "interlocked" if isinstance(bag, InterlockedBag) else "frictionless"
 #: u2 (m) of the thesis band measurements (frictionless bag, strain-rate fields)
 BAND_STATES = (0.002, 0.005, 0.019)
 
@@ -77,7 +95,7 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
-        interface = "interlocked" if isinstance(scene.bag, InterlockedBag) else "frictionless"
+        interface = interface_of(scene.bag)
         _figures(out, hist, scene.sm, interface, sigma_limit)
         field_pictures(out, interface)
         _bag_figures(out, hist, bag.rows, sigma_limit, scene.sm.H0, interface)
@@ -273,7 +291,7 @@ def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
              checkpoint=None, restarted=False, log_rows=()):
     last = hist[-1]
     u2_lim = history_limit_u2(hist, sigma_limit)
-    thesis = f"thesis {interface} FE: {THESIS[interface]['u2_limit'] * 100:.1f} cm"
+    thesis = thesis_limit_text(interface)
     lines = [
         f"run: {stop}",
         f"mesh: {stats['cells']} cells (h = {stats['h'] * 100:.2f} cm), wall time {wall:.0f} s"
@@ -368,7 +386,14 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
     not_reached = f"not reached (run ended at u2 = {_cm(last)})"
     rows = [("u2 at which sigma_bag (max) reaches sigma_limit",
              _cm(u2_lim) if u2_lim is not None else not_reached,
-             _cm(THESIS[interface]["u2_limit"]))]
+             _cm(THESIS[interface]["u2_limit"]) if interface in THESIS
+             else thesis_limit_text(interface))]
+
+    def expected(text):
+        """The thesis column: the interlocked FE's, which a frictional run can only be
+        set against."""
+        return text if interface == "interlocked" else f"not computed (interlocked: {text})"
+
     bands = key.get("bands") if key else None
     if interface == "frictionless":
         rows.append(("dV/V0 of largest magnitude" + (" up to sigma_limit" if u2_lim else ""),
@@ -387,10 +412,10 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
                      "not available" if at is None else
                      f"x1 = {_cm(at['x1'])}, x2 = {_cm(at['x2'])} "
                      f"({at['sigma_bag'] / 1e6:.1f} MPa; mid-length is x1 = 0)",
-                     "at mid-length"))
+                     expected("at mid-length")))
         rows.append(("shear bands (end of run)",
                      _band_text(bands[-1], key) if bands else "not available",
-                     "no discrete shear band"))
+                     expected("no discrete shear band")))
         if against is None:
             pv = (f"{hist['p_v'][-1] / 1e3:.0f} kPa at {_cm(last)} (M&L {pv_ml / 1e3:.0f} "
                   "kPa); no frictionless run given (soilbag report DIR --against DIR2)")
@@ -400,8 +425,10 @@ def thesis_table(hist: dict, key: dict | None, sigma_limit: float, interface: st
             other = float(np.interp(u, against["u2"], against["p_v"]))
             pv = (f"{mine / 1e3:.0f} kPa against {other / 1e3:.0f} kPa frictionless at "
                   f"u2 = {_cm(u)} ({'higher' if mine > other else 'not higher'})")
-        rows.append(("p_v", pv, "higher than frictionless"))
-    lines = [f"| quantity | this run | thesis ({interface} FE) |", "|---|---|---|"]
+        rows.append(("p_v", pv, expected("higher than frictionless")))
+    thesis = (f"thesis ({interface} FE)" if interface in THESIS
+              else "thesis (frictionless and interlocked FE only)")
+    lines = [f"| quantity | this run | {thesis} |", "|---|---|---|"]
     lines += [f"| {q} | {v} | {t} |" for q, v, t in rows]
     return lines
 
@@ -445,7 +472,7 @@ def _figures(out, hist, sm, interface, sigma_limit):
     ax[0].plot(ua * 100, sc.dL_over_L0, "g:", label="semicircle A")
     ax[0].set(xlabel="u2 (cm)", ylabel="dL/L0", title="(a) perimeter")
     ax[1].plot(u2 * 100, [s.sigma_bag / 1e6 for s in hist], "k-o", ms=3, label="FE mean")
-    if interface == "interlocked":
+    if interface != "frictionless":     # the tension varies along the bag
         ax[1].plot(u2 * 100, [s.sigma_bag_max / 1e6 for s in hist], "k--", label="FE max")
     ax[1].axhline(sigma_limit / 1e6, color="r", ls="--", lw=1, label="sigma_limit")
     u2_lim = history_limit_u2(hist, sigma_limit)

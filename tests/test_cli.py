@@ -266,6 +266,24 @@ def test_history_units_cover_every_column():
     assert list(cli.LOG_UNITS) == list(log.rows[0])
 
 
+def test_report_of_a_frictional_run_names_the_thesis_limits(tmp_path):
+    """The thesis computes no frictional interface: the summary and the report give its two
+    limits instead of a thesis value (they once compared a frictional run with the
+    frictionless thesis, and `soilbag report` stopped with a KeyError)."""
+    scene = tmp_path / "frictional.toml"
+    scene.write_text('[geometry]\nh = 0.04\n[bag]\ninterface = "frictional"\n'
+                     'friction_angle = 20.0\n[platens]\ncontact = "penalty"\n'
+                     '[loading]\nu2_end = 5.0e-4\n[output]\nfields_every = 0\n')
+    out = tmp_path / "run"
+    assert cli.main(["run", str(scene), "--out", str(out)]) == 0
+    limits = "not computed in the thesis; its limits: frictionless 1.9 cm, interlocked 1.4 cm"
+    assert limits in (out / "summary.txt").read_text()
+    assert cli.main(["report", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "| thesis (frictionless and interlocked FE only) |" in report
+    assert limits in report and "not computed (interlocked: at mid-length)" in report
+
+
 def test_run_smoke_scene_and_report(tmp_path, capsys):
     out = tmp_path / "run"
     assert cli.main(["run", str(SMOKE), "--out", str(out)]) == 0
