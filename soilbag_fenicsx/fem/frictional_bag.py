@@ -77,8 +77,8 @@ surface (section 3.1: grains may rotate with or without a relative displacement)
                       (mu . n = 0, as the frictionless bag), the tie switched per point
                       by the active set.
 
-With "free" the switch of the tie at a point that starts to slip made Newton fail as
-soon as points slipped under the platens (h = 2 cm, release of the start pressure over
+With "free" the switch of the tie at points that start to slip made Newton fail within
+the first mm or two (h = 2 cm, release of the start pressure over
 5 mm: delta = 20 stopped at u2 = 1.25 mm, 30 at 0.73 mm, 40 at 0.88 mm); with "tied"
 the same cases run to 22 mm. The limits: delta = 0 with "free" slips everywhere with free
 rotation (the frictionless bag: uniform tension); full stick is the interlocked bag with
@@ -91,8 +91,9 @@ The virtual work of the coupling (residual of the soil field W and of dG):
 chi = 1 (full stick, or ``slip_rotation`` "tied") or the stick set ("free").
 
 Node to node: the bag node is tied to the tangent line of its soil node, not searched
-along the boundary, so the relative slip must stay small against the element size (it
-does in the soilbag runs: ``slip_max`` in the history).
+along the boundary, so the relative slip must stay small against the element size
+(``slip_max`` in the history: at most 5 mm for delta >= 10 degrees at h = 1 cm, but 12 mm
+for delta = 0, whose tension is then no longer uniform).
 """
 
 from __future__ import annotations
