@@ -13,6 +13,7 @@ at the origin).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,8 @@ TRACKED_POINTS = {"EL.A": (0.0, 0.05), "EL.B": (SECTIONS["1-1"], 0.05),
 #: bag points at the top ends of the sections 0-0, 3-3 and 4-4: name -> (X1, X2) (m)
 BAG_POINTS = {"Bag.0": (0.0, 0.10), "Bag.3": (3 * FLAT_HALF_WIDTH / 4, 0.10),
               "Bag.4": (FLAT_HALF_WIDTH, 0.10)}
-#: profile figures: file stem -> (thesis figure of each interface, fields); a field is
+#: profile figures: file stem -> (thesis figure of each interface, none for the
+#: frictional one, fields); a field is
 #: cell or point data name -> (axis label, factor to the drawn unit)
 PROFILE_GROUPS = {
     "state": ({"frictionless": "4.16", "interlocked": "4.30"},
@@ -107,7 +109,7 @@ def profile_figures(out, frames, interface):
         for ax in axes[:, 0]:
             ax.set_ylabel("x2 (cm)")
         axes[0, 0].legend(fontsize=8)
-        fig.suptitle(title(interface, "profiles across the sections", figure[interface]))
+        fig.suptitle(title(interface, "profiles across the sections", figure.get(interface)))
         fig.tight_layout()
         paths.append(_save(fig, Path(out) / f"profiles_{stem}.png"))
     return paths
@@ -167,6 +169,37 @@ def bag_distribution(path, states, sigma_limit, H0, interface):
                        THESIS_FIGURES[interface]["distribution"]), fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def interface_along_bag(path, states, friction_angle, H0):
+    """The frictional interface against the position angle around the centre, one curve
+    per ``states`` entry (label, rows (n, 6): x1, x2 in m, relative tangential
+    displacement g_T in m, friction stress tau in Pa, interface pressure p_n in Pa,
+    stick 0/1): g_T (mm), tau with the friction limit tan(delta) p_n (kPa, dotted), p_n."""
+    plt = pyplot_agg()
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    mu = math.tan(math.radians(friction_angle)) if friction_angle < 90.0 else None
+    for (label, rows), style in zip(states, STYLES):
+        a = angle(rows[:, :2], H0)
+        o = np.argsort(a)
+        ax[0].plot(a[o], rows[o, 2] * 1e3, color="k", ls=style, label=label)
+        ax[1].plot(a[o], rows[o, 3] / 1e3, color="k", ls=style, label=label)
+        if mu is not None:
+            ax[1].plot(a[o], mu * np.maximum(rows[o, 4], 0.0) / 1e3, color="r", ls=style,
+                       lw=0.7)
+        ax[2].plot(a[o], rows[o, 4] / 1e3, color="k", ls=style, label=label)
+    ax[0].set(ylabel="relative tangential\ndisplacement g_T (mm)")
+    ax[1].set(ylabel="friction stress tau (kPa)\n(red: tan(delta) p_n)")
+    ax[2].set(ylabel="interface pressure p_n (kPa)", xlim=(-180, 180),
+              xlabel="position angle around the centre (deg; 0 = right side, 90 = top)")
+    for a_ in ax:
+        a_.grid(alpha=0.3)
+    ax[0].legend(fontsize=8)
+    delta = "full stick" if mu is None else f"delta = {friction_angle:g} deg"
+    fig.suptitle(title("frictional", f"the interface along the bag ({delta})", None),
+                 fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
 

@@ -74,6 +74,7 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     stop = ("reached the final displacement" if n_stages == 1
             else f"completed the load program of {n_stages} stages")
     bag = BagRecord(scene)
+    along_bag = InterfaceRecord(scene) if isinstance(scene.bag, FrictionalBag) else None
     probe = BandProbe(scene, checkpoint, bag)
     try:
         hist, _ = scene.run(program, control, out_dir=out, fields_every=fields_every,
@@ -95,6 +96,8 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
+        if along_bag is not None:
+            along_bag.write(out, scene.sm.H0)
         interface = interface_of(scene.bag)
         _figures(out, hist, scene.sm, interface, sigma_limit)
         field_pictures(out, interface)
@@ -233,6 +236,64 @@ class BagRecord:
         if scene.comm.rank == 0:
             self.rows.append((u2, np.concatenate([p[0] for p in parts]),
                               np.concatenate([p[1] for p in parts])))
+
+
+class InterfaceRecord:
+    """The frictional interface along the bag (`FrictionalBag.interface_distribution`:
+    x1, x2 in m, g_T in m, tau and p_n in Pa, stick 0/1 per point) of the first converged
+    increment at or beyond each u2 of FIELD_STATES, of the first one whose largest bag
+    stress reaches sigma_limit, and of the last one. Recorded before each commit (the
+    scene's ``_before_commit``, wrapped: the values need the mesh of the increment's
+    start), collective; ``states`` [(label, u2 in m, rows)] on rank 0. After a restart
+    it holds the states after the restart only."""
+
+    COLUMNS = ("x1", "x2", "g_T", "tau", "p_n", "stick")
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.states = []
+        self.last = None
+        done = scene.history[-1].u2 if scene.history else -1.0
+        self._pending = [u for u in FIELD_STATES if u > done]
+        self._limit = False
+        self._wrapped = scene._before_commit
+        scene._before_commit = self
+
+    def __call__(self, lam, rec):
+        self._wrapped(lam, rec)
+        scene = self.scene
+        u2 = scene._contact["u2"]
+        sigma_max = scene.bag._truss_state()["sigma_bag_max"]
+        parts = scene.comm.gather(scene.bag.interface_distribution(), root=0)
+        if scene.comm.rank != 0:
+            return
+        rows = np.concatenate(parts)
+        self.last = (f"end, u2 = {u2 * 100:.2f} cm", u2, rows)
+        while self._pending and u2 >= self._pending[0] * (1 - 1e-9):
+            self._pending.pop(0)
+            self.states.append((f"u2 = {u2 * 100:.2f} cm", u2, rows))
+        if not self._limit and sigma_max >= LIMIT_FRACTION * scene.bag.material.sigma_limit:
+            self._limit = True
+            self.states.append((f"sigma_limit, u2 = {u2 * 100:.2f} cm", u2, rows))
+
+    def write(self, out: Path, H0: float):
+        """interface_along_bag.csv (label, u2 in m and the COLUMNS per point) and
+        interface_along_bag.png (rank 0; nothing before the first increment)."""
+        from . import soilbag_figures
+
+        states = list(self.states)
+        if self.last is not None and (not states or states[-1][1] != self.last[1]):
+            states.append(self.last)
+        if not states:
+            return
+        with (out / "interface_along_bag.csv").open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["state", "u2", *self.COLUMNS])
+            for label, u2, rows in states:
+                w.writerows([label, u2, *r] for r in rows)
+        soilbag_figures.interface_along_bag(out / "interface_along_bag.png",
+                                            [(label, rows) for label, _, rows in states],
+                                            self.scene.bag.friction_angle, H0)
 
 
 def bag_states(hist, rows, sigma_limit):

@@ -1,5 +1,6 @@
 """The ``soilbag`` command line, the scene files, the results folder and the material card."""
 
+import csv
 import dataclasses
 import os
 import signal
@@ -276,6 +277,15 @@ def test_report_of_a_frictional_run_names_the_thesis_limits(tmp_path):
                      '[loading]\nu2_end = 5.0e-4\n[output]\nfields_every = 0\n')
     out = tmp_path / "run"
     assert cli.main(["run", str(scene), "--out", str(out)]) == 0
+    # the interface along the bag: the first increment beyond 0.2 cm is not reached here,
+    # so the last one only, every point of the bag
+    with (out / "interface_along_bag.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert {r["state"] for r in rows} == {"end, u2 = 0.05 cm"}
+    assert rows and len(rows) % 3 == 0       # the 3 Gauss-Lobatto points of each bag facet
+    assert {float(r["stick"]) for r in rows} <= {0.0, 1.0}
+    assert max(abs(float(r["tau"])) for r in rows) > 0
+    assert (out / "interface_along_bag.png").stat().st_size > 0
     limits = "not computed in the thesis; its limits: frictionless 1.9 cm, interlocked 1.4 cm"
     assert limits in (out / "summary.txt").read_text()
     assert cli.main(["report", str(out)]) == 0
