@@ -190,6 +190,18 @@ def interface_along_bag(path, states, friction_angle, H0):
             ax[1].plot(a[o], mu * np.maximum(rows[o, 4], 0.0) / 1e3, color="r", ls=style,
                        lw=0.7)
         ax[2].plot(a[o], rows[o, 4] / 1e3, color="k", ls=style, label=label)
+    # the penalty platens concentrate the pressure at the node next to each contact edge
+    # (peaks 10-50 times the pressure under the platen): clip those panels, say by how much
+    for i, col, scale in ((1, 3, 1e3), (2, 4, 1e3)):
+        values = np.concatenate([rows[:, col] for _, rows in states]) / scale
+        lo, hi = np.percentile(values, [5, 95])
+        span = max(hi - lo, 1e-12)
+        top, bottom = hi + span, lo - 0.5 * span
+        if values.max() > top or values.min() < bottom:
+            ax[i].set_ylim(bottom, top)
+            ax[i].text(0.01, 0.97, f"clipped: {values.min():.0f} .. {values.max():.0f} kPa "
+                       "(single nodes at the platen edges)", transform=ax[i].transAxes,
+                       va="top", fontsize=7)
     ax[0].set(ylabel="relative tangential\ndisplacement g_T (mm)")
     ax[1].set(ylabel="friction stress tau (kPa)\n(red: tan(delta) p_n)")
     ax[2].set(ylabel="interface pressure p_n (kPa)", xlim=(-180, 180),
