@@ -238,7 +238,8 @@ def test_limits(reference, delta):
 def test_soilbag_on_two_ranks_equals_serial(delta):
     """The frictional soilbag (tests/mpi/soilbag_short.py: h = 2 cm, u2 = 1 mm) on 1 and
     2 ranks: the bag's parent-mesh field, the history on the facet submesh (ghosts), the
-    active-set check (delta = 0: every point slips) and the interface extremes."""
+    active-set check (delta = 0 with free rotation in slip: every point slips) and the
+    interface extremes."""
     import sys
     from pathlib import Path
 
@@ -247,6 +248,10 @@ def test_soilbag_on_two_ranks_equals_serial(delta):
     from soilbag_short import run
 
     args = dict(interface="frictional", friction_angle=delta, contact="penalty")
+    if delta == 0.0:
+        # the frictionless limit; with the rotation tied in slip this case (confinement
+        # kept, the law's default tension cut-off) stops at u2 = 0.625 mm, serially too
+        args["slip_rotation"] = "free"
     serial = run(**args)
     par = run_on_ranks([here / "mpi" / "soilbag_short.py",
                         *[f"{k}={v}" for k, v in args.items()]], timeout=900)
