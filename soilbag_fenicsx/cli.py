@@ -188,14 +188,15 @@ def _watch_launcher(pid: int, poll: float = 0.5) -> None:
     (SIGTERM to this rank) and kills the rank if it has not ended LAUNCHER_GRACE s later.
     mpirun also gets SIGTERM when the launcher dies (`_die_with_parent`); the watchdog
     makes the end of the ranks independent of how the MPI launcher passes that on and of
-    what the rank is doing."""
+    what the rank is doing. In its own session, so that signals to this rank's process
+    group do not reach it."""
     from soilbag_fenicsx import launcher_watchdog
 
     global _watchdog
     _watchdog = subprocess.Popen([sys.executable, "-S", launcher_watchdog.__file__, str(pid),
                       str(os.getpid()), str(LAUNCHER_GRACE), str(poll)],
                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                     stderr=subprocess.DEVNULL)
+                     stderr=subprocess.DEVNULL, start_new_session=True)
 
 
 def _relaunch(args, out: Path) -> int:

@@ -9,6 +9,14 @@ rank is still there. It exits as soon as the rank is gone.
 It is a process and not a thread of the rank because a thread needs the GIL to act, and a
 rank can hold the GIL for long inside a compiled call (a factorization, a blocking
 collective whose partner is gone); a killed launcher must not leave ranks behind.
+
+It runs in a session of its own (`cli._watch_launcher`) and ignores SIGTERM, SIGINT and
+SIGHUP: an MPI launcher that is told to stop passes the signal on to its ranks and their
+process groups, and a watchdog stopped with them is no backstop for a rank whose graceful
+stop then hangs (a second SIGTERM stops a rank at once, wherever it is, and its partner
+waits in a collective for ever). The killed-launcher test of the CLI failed so in two full
+CI runs, mpirun and both ranks still there 30 s after the launcher, while the watchdog was
+in the rank's process group and had the default handlers.
 """
 
 import os
@@ -56,5 +64,7 @@ def watch(launcher: int, rank: int, grace: float, poll: float) -> int:
 
 
 if __name__ == "__main__":
+    for signum in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_IGN)
     launcher_pid, rank_pid, grace_s, poll_s = sys.argv[1:5]
     sys.exit(watch(int(launcher_pid), int(rank_pid), float(grace_s), float(poll_s)))

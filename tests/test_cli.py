@@ -451,24 +451,34 @@ def test_run_np2_subprocess(tmp_path):
 
 def _watched_pair(rank_code: str, grace: float):
     """A stand-in launcher (``sleep``), a stand-in rank running ``rank_code`` and the
-    rank's watchdog (`launcher_watchdog`, polling every 0.05 s)."""
+    rank's watchdog (`launcher_watchdog`, polling every 0.05 s); ``rank_code`` prints
+    "ready" once its signal handlers are in place."""
     from soilbag_fenicsx import launcher_watchdog
 
     launcher = subprocess.Popen(["sleep", "60"])
-    rank = subprocess.Popen([sys.executable, "-c", rank_code])
-    time.sleep(0.3)   # the rank has installed its handlers
+    # the rank says when its handlers are in place: a fixed wait (0.3 s) was not always
+    # enough for the interpreter to start on a loaded machine
+    rank = subprocess.Popen([sys.executable, "-c", rank_code], stdout=subprocess.PIPE,
+                            text=True)
+    assert rank.stdout.readline().strip() == "ready"
     dog = subprocess.Popen([sys.executable, "-S", launcher_watchdog.__file__,
-                            str(launcher.pid), str(rank.pid), str(grace), "0.05"])
+                            str(launcher.pid), str(rank.pid), str(grace), "0.05"],
+                           start_new_session=True)
     return launcher, rank, dog
 
 
 def test_watchdog_kills_a_rank_that_ignores_the_stop_request():
     """Launcher gone: SIGTERM to the rank, SIGKILL after the grace time if it stays."""
     launcher, rank, dog = _watched_pair(
-        "import signal, time\nsignal.signal(signal.SIGTERM, signal.SIG_IGN)\ntime.sleep(60)",
+        "import signal, time\nsignal.signal(signal.SIGTERM, signal.SIG_IGN)\n"
+        "print('ready', flush=True)\ntime.sleep(60)",
         grace=1.0)
     time.sleep(0.3)
     assert rank.poll() is None and dog.poll() is None   # nothing happens while it lives
+    for signum in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):   # what a launcher that
+        dog.send_signal(signum)                     # stops sends to its ranks' groups
+    time.sleep(0.3)
+    assert dog.poll() is None and rank.poll() is None
     launcher.kill()
     launcher.wait()
     start = time.monotonic()
@@ -480,13 +490,15 @@ def test_watchdog_kills_a_rank_that_ignores_the_stop_request():
 def test_watchdog_gives_the_graceful_stop_and_ends_with_its_rank():
     """A rank that stops on SIGTERM ends by itself; a rank that ends leaves no watchdog."""
     stopping = ("import signal, sys, time\n"
-                "signal.signal(signal.SIGTERM, lambda *a: sys.exit(3))\ntime.sleep(60)")
+                "signal.signal(signal.SIGTERM, lambda *a: sys.exit(3))\n"
+                "print('ready', flush=True)\ntime.sleep(60)")
     launcher, rank, dog = _watched_pair(stopping, grace=30.0)
     launcher.kill()
     launcher.wait()
     assert rank.wait(timeout=10) == 3   # its own graceful stop, not the SIGKILL
     assert dog.wait(timeout=5) == 0
-    launcher, rank, dog = _watched_pair("import time\ntime.sleep(0.5)", grace=30.0)
+    launcher, rank, dog = _watched_pair("import time\nprint('ready', flush=True)\n"
+                                        "time.sleep(0.5)", grace=30.0)
     assert rank.wait(timeout=10) == 0
     assert dog.wait(timeout=5) == 0
     assert launcher.poll() is None   # the watchdog never touches its launcher
