@@ -40,6 +40,12 @@ from soilbag_fenicsx.fem.stepping import StepSizeError
 from soilbag_fenicsx.scene_file import resolve_scene
 from soilbag_fenicsx.scenes.soilbag import DEFAULT_CONFINEMENT_RELEASE, LIMIT_FRACTION
 from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
+from soilbag_fenicsx.soilbag_figures import angle
+
+#: the scene defaults every case shares: the bag strength (Pa) and the soilbag height (m)
+_DEFAULTS = resolve_scene({})
+SIGMA_LIMIT = _DEFAULTS["bag"]["sigma_limit"]
+H0 = _DEFAULTS["geometry"]["H0"]
 
 SUMMARY = ("case", "u2_limit", "F_v_limit", "p_v_limit", "sigma_bag_limit", "u2_cmp",
            "F_v_cmp", "p_v_cmp", "sigma_bag_cmp", "u2_last", "stopped", "seconds")
@@ -189,7 +195,7 @@ def figure(args, cases):
         stress = args.out / case / "bag_stress.csv"
         if stress.exists():
             x1, x2, sig = np.loadtxt(stress, delimiter=",", skiprows=1, ndmin=2).T
-            theta = np.degrees(np.arctan2(x2 - x2.mean(), x1 - x1.mean())) % 360.0
+            theta = angle(np.column_stack([x1, x2]), H0) % 360.0
             order = np.argsort(theta)
             ax[5].plot(theta[order], sig[order] / 1e6, ".-", ms=2, lw=0.8, label=case)
     angles.sort()
@@ -256,7 +262,7 @@ def markdown_table(args, cases):
         def at(v, key, scale):
             return f"{np.interp(v, u, h[key]) / scale:.1f}" if u[-1] >= v * (1 - 1e-9) else "–"
 
-        hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * 70.0e6)
+        hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * SIGMA_LIMIT)
         limit = ([f"{u[hit[0]] * 100:.3f}", f"{h['F_v'][hit[0]] / 1e3:.1f}",
                   f"{h['p_v'][hit[0]] / 1e3:.0f}"] if hit.size else ["not reached", "–", "–"])
         interface = ([f"{h['slip_max'].max() * 1e3:.2f}", f"{h['p_n_min'][1:].min() / 1e3:.0f}",
@@ -274,8 +280,7 @@ def summary_of(args, case):
     run did not get there), plus why it stopped (summary.json)."""
     row = json.loads((args.out / case / "summary.json").read_text())
     h = read_history(args.out / case / "history.csv")
-    sigma_limit = 70.0e6
-    hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * sigma_limit)
+    hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * SIGMA_LIMIT)
     for key, col in (("u2_limit", "u2"), ("F_v_limit", "F_v"), ("p_v_limit", "p_v"),
                      ("sigma_bag_limit", "sigma_bag")):
         row[key] = float(h[col][hit[0]]) if hit.size else math.nan

@@ -48,6 +48,8 @@ def interface_of(bag) -> str:
     if isinstance(bag, FrictionalBag):
         return "frictional"
     return "interlocked" if isinstance(bag, InterlockedBag) else "frictionless"
+
+
 #: u2 (m) of the thesis band measurements (frictionless bag, strain-rate fields)
 BAND_STATES = (0.002, 0.005, 0.019)
 
