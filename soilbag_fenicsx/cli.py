@@ -84,6 +84,8 @@ LOG_UNITS = {   # log.csv: one row per attempted increment
     "law_seconds": ("s", "of which in the material law"),
     "residual_seconds": ("s", "of which in residual assembly"),
     "jacobian_seconds": ("s", "of which in Jacobian assembly"),
+    "passes": ("1", "solves of the increment over the couplings' active sets (the "
+               "frictional bag's stick/slip set)"),
     "points_below_e_d_far": ("1", "quadrature points evaluated below e_d beyond 10 p_cut"),
     "message": ("text", "solver outcome"),
 }

@@ -261,6 +261,7 @@ def test_history_units_cover_every_column():
         converged, iterations, residuals, seconds, message = True, 1, [1.0], 0.1, "ok"
         timers = {"law": 0, "residual": 0, "jacobian": 0}
         points_below_e_d_far = 0
+        pass_iterations = [1]
 
     log = StepLog()
     log.add(0.0, 1e-4, Rec())

@@ -130,6 +130,13 @@ class IncrementRecord:
     points_below_e_d_far: int = 0   # points of the last law evaluation (all ranks) that
                                     # the law flagged as evaluated below e_d far from its
                                     # tension cut-off apex (`PointUpdate.n_below_e_d_far`)
+    pass_iterations: list = None    # Newton iterations of each pass over the couplings'
+                                    # active sets (`CosseratProblem.solve_increment`);
+                                    # default: one pass, [iterations]
+
+    def __post_init__(self):
+        if self.pass_iterations is None:
+            self.pass_iterations = [self.iterations]
 
 
 def stagnating(residuals, window: int = STAGNATION_WINDOW, ratio: float = STAGNATION_RATIO,

@@ -206,7 +206,7 @@ class CosseratProblem(QuadratureLawProblem):
         """Solve the increment (`QuadratureLawProblem.solve_increment`) until every
         coupling accepts the converged iterate (`Coupling.accept`), at most
         ``MAX_ACTIVE_SET_PASSES`` times, each pass from the iterate of the last; the record
-        sums the passes (``passes`` counts them)."""
+        sums the passes (``pass_iterations`` lists their Newton iterations)."""
         rec = super().solve_increment(lam0, dlam, guess)
         passes = 1
         while rec.converged and not all([c.accept(self) for c in self.couplings]):
@@ -223,7 +223,7 @@ class CosseratProblem(QuadratureLawProblem):
             for k, v in again.timers.items():
                 rec.timers[k] += v
             rec.points_below_e_d_far = again.points_below_e_d_far
-        rec.passes = passes
+            rec.pass_iterations.append(again.iterations)
         return rec
 
     def _set_bounds(self, lam0, dlam):

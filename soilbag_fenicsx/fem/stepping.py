@@ -21,7 +21,11 @@ class StepControl:
     d_lambda      first step
     d_min, d_max  smallest step before giving up, largest step
     cut           factor on failure (SNES divergence or a failed material point)
-    grow          factor after an easy step (at most ``easy_iterations`` Newton iterations)
+    grow          factor after an easy step (at most ``easy_iterations`` Newton iterations
+                  in each pass over the couplings' active sets: a frictional bag solves an
+                  increment again after each change of its stick/slip set, and the sum of
+                  its passes kept every step at the size of its last cut-back, measured
+                  7.8 um steps of 7-10 iterations in 2-4 passes at h = 0.5 cm)
     """
 
     d_lambda: float
@@ -55,6 +59,7 @@ class StepLog:
                    residual_last=_last(rec.residuals), seconds=rec.seconds,
                    law_seconds=rec.timers["law"], residual_seconds=rec.timers["residual"],
                    jacobian_seconds=rec.timers["jacobian"],
+                   passes=len(rec.pass_iterations),
                    points_below_e_d_far=rec.points_below_e_d_far, message=rec.message)
         self.rows.append(row)
         if self.echo_failures is not None and not rec.converged:
@@ -139,7 +144,7 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
         problem.commit()
         prev = (problem.dw.x.array.copy(), dlam)
         lam += dlam
-        if rec.iterations <= control.easy_iterations:
+        if max(rec.pass_iterations) <= control.easy_iterations:
             dlam = min(dlam * control.grow, control.d_max)
         state.lam, state.d_lambda, state.prev_dlam = lam, dlam, prev[1]
         if on_commit is not None:
