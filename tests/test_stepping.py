@@ -25,12 +25,13 @@ class PassesProblem:
         pass
 
 
-@pytest.mark.parametrize("passes, grows", [([3], True), ([5], False), ([3, 2, 1, 1], True),
-                                           ([3, 5], False)])
+@pytest.mark.parametrize("passes, grows", [([3], True), ([5], False), ([3, 2], True),
+                                           ([3, 5], False), ([2, 1, 1], False)])
 def test_a_step_grows_when_each_pass_is_easy(passes, grows):
     """Easy = at most ``easy_iterations`` (4) Newton iterations in every pass over the
-    active sets, whatever their sum: four easy passes (7 iterations in all) grow the
-    step, one hard pass among easy ones does not."""
+    active sets, whatever their sum, and at most ``easy_passes`` (2) passes: two easy
+    passes (5 iterations in all) grow the step; one hard pass among easy ones, or a
+    third pass, does not."""
     problem = PassesProblem(passes)
     log = run_steps(problem, 1.0, StepControl(0.01, 1e-6, 0.1))
     assert problem.steps[1] == pytest.approx(0.015 if grows else 0.01)

@@ -21,11 +21,12 @@ class StepControl:
     d_lambda      first step
     d_min, d_max  smallest step before giving up, largest step
     cut           factor on failure (SNES divergence or a failed material point)
-    grow          factor after an easy step (at most ``easy_iterations`` Newton iterations
-                  in each pass over the couplings' active sets: a frictional bag solves an
-                  increment again after each change of its stick/slip set, and the sum of
-                  its passes kept every step at the size of its last cut-back, measured
-                  7.8 um steps of 7-10 iterations in 2-4 passes at h = 0.5 cm)
+    grow          factor after an easy step: at most ``easy_iterations`` Newton
+                  iterations in each pass over the couplings' active sets, and at most
+                  ``easy_passes`` passes (a frictional bag solves an increment again after
+                  each change of its stick/slip set; the sum of the passes' iterations
+                  kept every step at the size of its last cut-back, measured 7.8 um steps
+                  of 7-10 iterations in 2-4 passes at h = 0.5 cm)
     """
 
     d_lambda: float
@@ -34,6 +35,7 @@ class StepControl:
     cut: float = 0.5
     grow: float = 1.5
     easy_iterations: int = 4
+    easy_passes: int = 2
 
     def __post_init__(self):
         if not 0 < self.d_min <= self.d_lambda <= self.d_max:
@@ -144,7 +146,8 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
         problem.commit()
         prev = (problem.dw.x.array.copy(), dlam)
         lam += dlam
-        if max(rec.pass_iterations) <= control.easy_iterations:
+        if (max(rec.pass_iterations) <= control.easy_iterations
+                and len(rec.pass_iterations) <= control.easy_passes):
             dlam = min(dlam * control.grow, control.d_max)
         state.lam, state.d_lambda, state.prev_dlam = lam, dlam, prev[1]
         if on_commit is not None:
