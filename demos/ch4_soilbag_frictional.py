@@ -97,21 +97,19 @@ def run_case(case, args, echo=print):
     state = {}
 
     truss = hasattr(scene.bag, "distribution")
-    record_contact = scene._before_commit
 
-    def keep_interface(lam, rec):
+    def keep_interface(lam, rec, contact):
         """The interface and the bag stress of each converged increment (before the mesh
         moves) until the first one at sigma_limit: after a run that stops, the state of a
         failed Newton attempt is not a result."""
-        record_contact(lam, rec)
         if "at_limit" not in state:
             state["interface"] = interface_rows(scene)
             state["bag_stress"] = bag_stress_rows(scene)
-            if scene.bag._truss_state()["sigma_bag_max"] >= limit:
+            if scene.bag.truss_state()["sigma_bag_max"] >= limit:
                 state["at_limit"] = True
 
     if truss:
-        scene._before_commit = keep_interface
+        scene.observe_before_commit(keep_interface)
     t0 = time.perf_counter()
     stopped = ""
     try:

@@ -244,10 +244,10 @@ class InterfaceRecord:
     """The frictional interface along the bag (`FrictionalBag.interface_distribution`:
     x1, x2 in m, g_T in m, tau and p_n in Pa, stick 0/1 per point) of the first converged
     increment at or beyond each u2 of FIELD_STATES, of the first one whose largest bag
-    stress reaches sigma_limit, and of the last one. Recorded before each commit (the
-    scene's ``_before_commit``, wrapped: the values need the mesh of the increment's
-    start), collective; ``states`` [(label, u2 in m, rows)] on rank 0. After a restart
-    it holds the states after the restart only."""
+    stress reaches sigma_limit, and of the last one. Recorded before each commit (an
+    observer of `Soilbag.observe_before_commit`: the values need the mesh of the
+    increment's start), collective; ``states`` [(label, u2 in m, rows)] on rank 0. After
+    a restart it holds the states after the restart only."""
 
     COLUMNS = ("x1", "x2", "g_T", "tau", "p_n", "stick")
 
@@ -258,14 +258,12 @@ class InterfaceRecord:
         done = scene.history[-1].u2 if scene.history else -1.0
         self._pending = [u for u in FIELD_STATES if u > done]
         self._limit = False
-        self._wrapped = scene._before_commit
-        scene._before_commit = self
+        scene.observe_before_commit(self)
 
-    def __call__(self, lam, rec):
-        self._wrapped(lam, rec)
+    def __call__(self, lam, rec, contact):
         scene = self.scene
-        u2 = scene._contact["u2"]
-        sigma_max = scene.bag._truss_state()["sigma_bag_max"]
+        u2 = contact["u2"]
+        sigma_max = scene.bag.truss_state()["sigma_bag_max"]
         parts = scene.comm.gather(scene.bag.interface_distribution(), root=0)
         if scene.comm.rank != 0:
             return

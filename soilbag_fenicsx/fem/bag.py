@@ -261,7 +261,7 @@ class BoundaryTruss:
         x = dmesh.compute_midpoints(msh, msh.topology.dim, cells.astype(np.int32))[:, :2]
         return x, values
 
-    def _truss_state(self) -> dict:
+    def truss_state(self) -> dict:
         """L, dL/L0, T and sigma_bag (mean over the length, min, max) and T_max / T_limit
         of the current increment iterate (evaluate before the mesh moves)."""
         L = self.comm.allreduce(fem.assemble_scalar(self._L_form))
@@ -427,7 +427,7 @@ class InterlockedBag(BoundaryTruss, Coupling):
 
     def _measure(self) -> dict:
         """`state` of the current increment iterate (evaluate before the mesh moves)."""
-        return dict(self._truss_state(), **self.tie_mismatch())
+        return dict(self.truss_state(), **self.tie_mismatch())
 
 
 def _measure_facets(ds, msh):

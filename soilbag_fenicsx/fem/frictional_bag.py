@@ -527,7 +527,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._last = dict(state["scalars"])
 
     def _measure(self) -> dict:
-        return dict(self._truss_state(), **self.interface_state())
+        return dict(self.truss_state(), **self.interface_state())
 
     def state(self) -> dict:
         """Bag quantities after the last commit (SI): those of `BoundaryTruss` and of

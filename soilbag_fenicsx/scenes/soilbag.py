@@ -232,6 +232,7 @@ class Soilbag:
                              "(confinement_release=None)")
         self.confinement_release = confinement_release
         self.history: list[SoilbagState] = []
+        self._observers = []
         self._p_confine = p_init if initial == "confined" else 0.0
         T0 = p_init * sm.r if initial == "pretensioned" else 0.0
         if interface == "frictionless":
@@ -303,8 +304,19 @@ class Soilbag:
         return max(self.residual_tolerance * F_v, self._atol_floor)
 
     # -- running ---------------------------------------------------------------------------
+    def observe_before_commit(self, observer) -> None:
+        """Call ``observer(lam, record, contact)`` on the initial equilibrium and on every
+        converged increment before it is committed, while the mesh is still the one of the increment's start (the bag
+        and interface quantities need it): lam the load parameter at its end, record the
+        `IncrementRecord`, contact the platen reactions of the increment (the dict of
+        `RigidPlatens.reactions`: u2 in m, F_v in N/m, ...). Observers run in the order they
+        were added, on every rank (they may be collective)."""
+        self._observers.append(observer)
+
     def _before_commit(self, lam, rec):
         self._contact = self.platens.reactions(lam)
+        for observer in self._observers:
+            observer(lam, rec, self._contact)
 
     def _record(self, lam, rec, stage=0):
         c = self._contact
