@@ -31,7 +31,7 @@ from dolfinx import fem
 from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
-from soilbag_fenicsx.fem.frictional_bag import FrictionalBag
+from soilbag_fenicsx.fem.frictional_bag import FrictionalBag, switch_active_set
 from soilbag_fenicsx.fem.problem import CosseratProblem
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSettings,
@@ -320,3 +320,31 @@ def test_intermediate_delta_runs_through_the_release_of_the_start_pressure(
         st = scene.bag.state()
         assert 0.0 < st["stick_fraction"] < 0.99
         assert st["slip_max"] > 100 * 2e5 / 1e11      # beyond the elastic slip
+
+
+def test_the_active_set_check_at_the_points():
+    """`switch_active_set` on one point of each kind (limit 100 Pa, tolerance 1 Pa): a
+    stick point over the limit slips in the direction of its trial friction, one within
+    it stays; a slip point whose trial falls below the limit in its direction sticks
+    again, also on a reversal, but not where the limit vanishes; and a point that has
+    switched twice in the increment, cycling between stick and slip at the limit, stays
+    in slip in its direction (its friction at the limit: kept in stick it grew past it,
+    and the next increment released the excess at once)."""
+    stick = np.array([True, True, True, False, False, False, False, True])
+    sign = np.array([0.0, 0.0, 0.0, 1.0, 1.0, -1.0, 1.0, 0.0])
+    trial = np.array([150.0, -150.0, 99.5, 50.0, -200.0, -120.0, 50.0, 150.0])
+    limit = np.array([100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 0.5, 100.0])
+    switches = np.array([0, 0, 0, 0, 0, 0, 0, 0])
+    new_stick, new_sign, flips = switch_active_set(stick, sign, trial, limit, 1.0, switches)
+    assert new_stick.tolist() == [False, False, True, True, True, False, False, False]
+    assert new_sign.tolist() == [1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 1.0]
+    assert flips.tolist() == [True, True, False, True, True, False, False, True]
+    # the same slip point that wants to stick, after two switches: kept in slip
+    cycled = np.array([2])
+    kept = switch_active_set(np.array([False]), np.array([-1.0]), np.array([-50.0]),
+                             np.array([100.0]), 1.0, cycled)
+    assert [a.tolist() for a in kept] == [[False], [-1.0], [False]]
+    # and a stick point after two switches may still start to slip
+    slips = switch_active_set(np.array([True]), np.array([0.0]), np.array([-150.0]),
+                              np.array([100.0]), 1.0, cycled)
+    assert [a.tolist() for a in slips] == [[False], [-1.0], [True]]

@@ -125,8 +125,12 @@ COMPRESSION_STIFFNESS = 1.0e-3
 #: front (stick overshooting the limit by 0.6 %, slip then reversing), even at 1 um
 #: steps (h = 2 cm, u2 = 0.29 mm)
 ACTIVE_SET_TOLERANCE = 1.0e-2
-#: switches of one point within one increment before it is kept in stick: the set still
-#: cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with the tolerance alone
+#: switches of one point within one increment after which it may still start to slip but
+#: no longer stick again: the set still cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with
+#: the tolerance alone. A cycling point is at the friction limit, and kept in slip its
+#: friction is the limit; kept in stick (the rule before) its friction grew past the
+#: limit (by up to 70 %, h = 0.5 cm, delta = 20, u2 = 2.66 mm), the next increment
+#: released the excess at once, whatever its step, and the run stopped there
 MAX_SWITCHES = 2
 #: passes of one increment that bring the friction limit's external pressure p_ext,n to
 #: the converged iterate's p_ext (`FrictionalBag._external_pressure_settled`); the
@@ -135,6 +139,26 @@ EXTERNAL_PRESSURE_PASSES = 8
 ACTIVE_SET_PRESSURE = 1.0e3     # Pa
 #: the Cosserat rotation at slipping points (module docstring)
 SLIP_ROTATIONS = ("tied", "free")
+
+
+def switch_active_set(stick, sign, trial, limit, tol, switches, max_switches=MAX_SWITCHES):
+    """The return map's check of an active set at the points (arrays, Pa): a stick point
+    (``stick`` True) whose trial friction |trial| exceeds limit + tol slips in the
+    direction of trial; a slip point of direction ``sign`` (+-1) sticks again when
+    trial * sign falls below limit - tol (reversal included), unless the limit vanishes
+    (limit <= tol: it slips freely whatever the direction). A point that has switched
+    ``max_switches`` times (``switches``, this increment) does not stick again: it stays
+    in slip in its direction, its friction at the limit (`MAX_SWITCHES`). Returns the new
+    stick set (bool), the new slip directions (0 where stick) and the points that
+    switched (bool)."""
+    new_stick = np.where(stick, np.abs(trial) <= limit + tol,
+                         (trial * sign < limit - tol) & (limit > tol))
+    new_sign = np.where(new_stick, 0.0, np.sign(trial))
+    flips = new_stick != stick
+    kept = flips & new_stick & (switches >= max_switches)
+    new_stick[kept] = False
+    new_sign[kept] = sign[kept]
+    return new_stick, new_sign, flips & ~kept
 
 
 class FrictionalBag(BoundaryTruss, Coupling):
@@ -330,7 +354,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The return map at the points of a converged iterate against its active set:
         a stick point with |tau_trial| >= tan(delta) <p_n> slips (in the direction of
         tau_trial), a slip point whose tau_trial no longer exceeds the limit in its slip
-        direction sticks. True if no point changed (the increment satisfies Coulomb's
+        direction sticks (`switch_active_set`). True if no point changed (the increment satisfies Coulomb's
         law exactly at the points); else the set is updated and the increment must be
         solved again, from the current iterate (collective)."""
         if self.full_stick:
@@ -341,19 +365,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         sign = self.slip_sign.x.array
         tol = ACTIVE_SET_TOLERANCE * np.maximum(limit, math.tan(math.radians(
             self.friction_angle)) * ACTIVE_SET_PRESSURE)
-        # a slip point sticks again when its trial stress falls below the limit in its
-        # slip direction (reversal included), unless the limit vanishes (p_n <= 0: it
-        # slips freely whatever the direction)
-        new_stick = np.where(stick > 0.5, np.abs(trial) <= limit + tol,
-                             (trial * sign < limit - tol) & (limit > tol))
-        new_sign = np.where(new_stick, 0.0, np.sign(trial))
-        # a point that would switch a third time in this increment stays in stick (its
-        # friction may then exceed the limit: ``mobilisation_max`` in the history)
-        flips = new_stick != (stick > 0.5)
-        frozen = flips & (self._flips >= MAX_SWITCHES)
-        new_stick[frozen] = True
-        new_sign[frozen] = 0.0
-        flips &= ~frozen
+        new_stick, new_sign, flips = switch_active_set(stick > 0.5, sign, trial, limit, tol,
+                                                       self._flips)
         self._flips += flips
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         changed = int(np.sum(flips[:owned]))
