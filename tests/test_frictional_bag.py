@@ -327,24 +327,22 @@ def test_the_active_set_check_at_the_points():
     stick point over the limit slips in the direction of its trial friction, one within
     it stays; a slip point whose trial falls below the limit in its direction sticks
     again, also on a reversal, but not where the limit vanishes; and a point that has
-    switched twice in the increment, cycling between stick and slip at the limit, stays
-    in slip in its direction (its friction at the limit: kept in stick it grew past it,
-    and the next increment released the excess at once)."""
+    switched twice in the increment and would switch again is kept in stick, uncounted
+    (so that the passes end)."""
     stick = np.array([True, True, True, False, False, False, False, True])
     sign = np.array([0.0, 0.0, 0.0, 1.0, 1.0, -1.0, 1.0, 0.0])
     trial = np.array([150.0, -150.0, 99.5, 50.0, -200.0, -120.0, 50.0, 150.0])
     limit = np.array([100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 0.5, 100.0])
-    switches = np.array([0, 0, 0, 0, 0, 0, 0, 0])
+    switches = np.zeros(8, dtype=int)
     new_stick, new_sign, flips = switch_active_set(stick, sign, trial, limit, 1.0, switches)
     assert new_stick.tolist() == [False, False, True, True, True, False, False, False]
     assert new_sign.tolist() == [1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 1.0]
     assert flips.tolist() == [True, True, False, True, True, False, False, True]
-    # the same slip point that wants to stick, after two switches: kept in slip
-    cycled = np.array([2])
-    kept = switch_active_set(np.array([False]), np.array([-1.0]), np.array([-50.0]),
-                             np.array([100.0]), 1.0, cycled)
-    assert [a.tolist() for a in kept] == [[False], [-1.0], [False]]
-    # and a stick point after two switches may still start to slip
-    slips = switch_active_set(np.array([True]), np.array([0.0]), np.array([-150.0]),
-                              np.array([100.0]), 1.0, cycled)
-    assert [a.tolist() for a in slips] == [[False], [-1.0], [True]]
+    # after two switches: a stick point over the limit stays in stick, a slip point that
+    # wants to stick sticks, neither counted; a point that keeps its state is unaffected
+    cycled = np.array([2, 2, 2])
+    kept = switch_active_set(np.array([True, False, False]), np.array([0.0, -1.0, 1.0]),
+                             np.array([-150.0, -50.0, 150.0]), np.array([100.0] * 3), 1.0,
+                             cycled)
+    assert [a.tolist() for a in kept] == [[True, True, False], [0.0, 0.0, 1.0],
+                                          [False, False, False]]

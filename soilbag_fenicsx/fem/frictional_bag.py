@@ -125,12 +125,13 @@ COMPRESSION_STIFFNESS = 1.0e-3
 #: front (stick overshooting the limit by 0.6 %, slip then reversing), even at 1 um
 #: steps (h = 2 cm, u2 = 0.29 mm)
 ACTIVE_SET_TOLERANCE = 1.0e-2
-#: switches of one point within one increment after which it may still start to slip but
-#: no longer stick again: the set still cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with
-#: the tolerance alone. A cycling point is at the friction limit, and kept in slip its
-#: friction is the limit; kept in stick (the rule before) its friction grew past the
-#: limit (by up to 70 %, h = 0.5 cm, delta = 20, u2 = 2.66 mm), the next increment
-#: released the excess at once, whatever its step, and the run stopped there
+#: switches of one point within one increment before it is kept in stick: the set still
+#: cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with the tolerance alone. Kept in stick,
+#: its friction may exceed the limit (``mobilisation_max`` in the history; up to 1.7 at
+#: h = 0.5 cm, delta = 20, u2 = 2.66 mm), and the next increment releases the excess at
+#: once. Kept in slip instead (tried): delta = 10 at h = 1 cm passed the end of the
+#: release of the start pressure and reached sigma_limit, but delta = 40 stopped there
+#: (0.996 mm), and h = 0.5 cm, delta = 20 stopped at 2.64 mm as before
 MAX_SWITCHES = 2
 #: passes of one increment that bring the friction limit's external pressure p_ext,n to
 #: the converged iterate's p_ext (`FrictionalBag._external_pressure_settled`); the
@@ -147,19 +148,17 @@ def switch_active_set(stick, sign, trial, limit, tol, switches, max_switches=MAX
     direction of trial; a slip point of direction ``sign`` (+-1) sticks again when
     trial * sign falls below limit - tol (reversal included), unless the limit vanishes
     (limit <= tol: it slips freely whatever the direction). A point that has switched
-    ``max_switches`` times (``switches``, this increment) does not stick again: it stays
-    in slip in its direction, its friction at the limit (`MAX_SWITCHES`). Returns the new
-    stick set (bool), the new slip directions (0 where stick) and the points that
-    switched (bool)."""
+    ``max_switches`` times (``switches``, this increment) and would switch again is kept
+    in stick (`MAX_SWITCHES`) and not counted as switched. Returns the new stick set
+    (bool), the new slip directions (0 where stick) and the points that switched (bool)."""
     new_stick = np.where(stick, np.abs(trial) <= limit + tol,
                          (trial * sign < limit - tol) & (limit > tol))
     new_sign = np.where(new_stick, 0.0, np.sign(trial))
     flips = new_stick != stick
-    kept = flips & new_stick & (switches >= max_switches)
-    new_stick[kept] = False
-    new_sign[kept] = sign[kept]
-    return new_stick, new_sign, flips & ~kept
-
+    frozen = flips & (switches >= max_switches)
+    new_stick[frozen] = True
+    new_sign[frozen] = 0.0
+    return new_stick, new_sign, flips & ~frozen
 
 class FrictionalBag(BoundaryTruss, Coupling):
     """Coupling of a frictional bag to a `CosseratProblem` (see module docstring).
