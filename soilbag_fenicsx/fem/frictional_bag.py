@@ -160,6 +160,7 @@ def switch_active_set(stick, sign, trial, limit, tol, switches, max_switches=MAX
     new_sign[frozen] = 0.0
     return new_stick, new_sign, flips & ~frozen
 
+
 class FrictionalBag(BoundaryTruss, Coupling):
     """Coupling of a frictional bag to a `CosseratProblem` (see module docstring).
 
@@ -353,9 +354,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The return map at the points of a converged iterate against its active set:
         a stick point with |tau_trial| >= tan(delta) <p_n> slips (in the direction of
         tau_trial), a slip point whose tau_trial no longer exceeds the limit in its slip
-        direction sticks (`switch_active_set`). True if no point changed (the increment satisfies Coulomb's
-        law exactly at the points); else the set is updated and the increment must be
-        solved again, from the current iterate (collective)."""
+        direction sticks (`switch_active_set`). True if no point changed (the increment
+        satisfies Coulomb's law exactly at the points); else the set is updated and the
+        increment must be solved again, from the current iterate (collective)."""
         if self.full_stick:
             return True
         trial = self._points(self._k_t * (self.g_T - self.slip_n))

@@ -306,11 +306,12 @@ class Soilbag:
     # -- running ---------------------------------------------------------------------------
     def observe_before_commit(self, observer) -> None:
         """Call ``observer(lam, record, contact)`` on the initial equilibrium and on every
-        converged increment before it is committed, while the mesh is still the one of the increment's start (the bag
-        and interface quantities need it): lam the load parameter at its end, record the
-        `IncrementRecord`, contact the platen reactions of the increment (the dict of
-        `RigidPlatens.reactions`: u2 in m, F_v in N/m, ...). Observers run in the order they
-        were added, on every rank (they may be collective)."""
+        converged increment before it is committed, while the mesh is still the one of
+        the increment's start (the bag and interface quantities need it): lam the load
+        parameter at its end, record the `IncrementRecord`, contact the platen reactions
+        of the increment (the dict of `RigidPlatens.reactions`: u2 in m, F_v in N/m, ...).
+        Observers run in the order they were added, on every rank (they may be
+        collective)."""
         self._observers.append(observer)
 
     def _before_commit(self, lam, rec):
