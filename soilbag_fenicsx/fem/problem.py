@@ -208,14 +208,12 @@ class CosseratProblem(QuadratureLawProblem):
         ``MAX_ACTIVE_SET_PASSES`` times, each pass from the iterate of the last; the record
         sums the passes (``pass_iterations`` lists their Newton iterations)."""
         rec = super().solve_increment(lam0, dlam, guess)
-        passes = 1
         while rec.converged and not all([c.accept(self) for c in self.couplings]):
-            if passes == MAX_ACTIVE_SET_PASSES:
+            if len(rec.pass_iterations) == MAX_ACTIVE_SET_PASSES:
                 rec.converged = False
-                rec.message = f"active set not settled after {passes} passes"
+                rec.message = f"active set not settled after {MAX_ACTIVE_SET_PASSES} passes"
                 break
             again = super().solve_increment(lam0, dlam, self.dw.x.array.copy())
-            passes += 1
             rec.converged, rec.reason, rec.message = again.converged, again.reason, again.message
             rec.iterations += again.iterations
             rec.residuals += again.residuals
