@@ -150,7 +150,9 @@ def _facet_point_arrays(comm, comp, facet_points) -> dict:
 
 def _load_facet_points(arrays, comp, facet_points, directory) -> None:
     """Set the Functions of ``facet_points`` from the stored values, point by point by
-    their keys (the partition may differ from the checkpoint's)."""
+    their keys (the partition may differ from the checkpoint's). A function named in
+    ``facet_points["optional"]`` that the checkpoint lacks (written before it existed) is
+    set to zero."""
     prefix = f"facet_points.{comp}."
     if prefix + "keys" not in arrays:
         raise CheckpointError(f"checkpoint in {directory} lacks {prefix}keys")
@@ -160,7 +162,11 @@ def _load_facet_points(arrays, comp, facet_points, directory) -> None:
     except KeyError as err:
         raise CheckpointError(f"checkpoint in {directory}: no stored point of {comp} at "
                               f"{err.args[0]} (another bag?)") from None
+    optional = facet_points.get("optional", ())
     for name, f in facet_points["functions"].items():
+        if prefix + name not in arrays and name in optional:
+            f.x.array[:] = 0.0
+            continue
         if prefix + name not in arrays:
             raise CheckpointError(f"checkpoint in {directory} lacks {prefix}{name}")
         f.x.array[:] = arrays[prefix + name][rows]

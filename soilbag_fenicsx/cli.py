@@ -72,6 +72,8 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "p_n_min": ("Pa", "frictional bag: smallest soil-bag interface pressure"),
     "stick_fraction": ("1", "frictional bag: fraction of the interface points in stick"),
     "mobilisation_max": ("1", "frictional bag: largest friction stress over its limit"),
+    "blend_fraction": ("1", "frictional bag: fraction of the interface points blended "
+                       "(cycling between stick and slip: friction 0.9-1 times the limit)"),
 }
 LOG_UNITS = {   # log.csv: one row per attempted increment
     "lambda0": ("m", "platen travel (u2 of a compression) at the start of the attempt"),

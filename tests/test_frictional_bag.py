@@ -31,7 +31,9 @@ from dolfinx import fem
 from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
-from soilbag_fenicsx.fem.frictional_bag import FrictionalBag, switch_active_set
+from soilbag_fenicsx.fem.frictional_bag import (FrictionalBag, blend_excess,
+                                              blended_friction, committed_active_set,
+                                              switch_active_set)
 from soilbag_fenicsx.fem.problem import CosseratProblem
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSettings,
@@ -118,13 +120,19 @@ def _soilbag(delta, stick_stiffness=1e11, slip_rotation="tied"):
                    slip_rotation=slip_rotation, bag=BagParameters(sigma_limit=1e6))
 
 
-def _compare(scene, u2, dlam=1e-5, seed=0):
+def _compare(scene, u2, dlam=1e-5, seed=0, blend_all=False, w_step=W_STEP, g_step=1e-11):
     """Block errors at the converged increment after a run to u2 plus a small random
-    perturbation, and the interface state. (Not at the predictor: it puts the boundary
-    nodes exactly on the platens, at the kink of the penalty contact.)"""
+    perturbation, and the interface state (``blend_all``: the increment with every point
+    blended; ``w_step``, ``g_step``: the difference steps of the soil's and the bag's
+    unknowns, m). (Not at the predictor: it puts the boundary nodes exactly on the platens,
+    at the kink of the penalty contact.)"""
     hist, _ = scene.run(u2, StepControl(2.5e-4, 1e-6, 2.5e-4))
     P = scene.problem
     lam0 = hist[-1].u2
+    if blend_all:
+        stick, sign, blend = (a.copy() for a in scene.bag._committed_set)
+        stick[:], sign[:], blend[:] = 0.0, 0.0, 1.0
+        scene.bag._committed_set = (stick, sign, blend)
     x0, sizes, names, fixed = solved_increment(scene, lam0, dlam)
     rng = np.random.default_rng(seed)
     noise = 1e-8 * rng.standard_normal(x0.size)
@@ -134,8 +142,8 @@ def _compare(scene, u2, dlam=1e-5, seed=0):
     noise[scene.platens.contact_dofs] = 0.0
     noise[fixed] = 0.0
     x0 += noise
-    steps = np.full(x0.size, W_STEP)
-    steps[sizes[0]:] = 1e-11
+    steps = np.full(x0.size, w_step)
+    steps[sizes[0]:] = g_step
     J, Jfd = assembled_and_fd(P, x0, steps)
     return block_errors(J, Jfd, sizes, names, skip=fixed), scene.bag.interface_state()
 
@@ -156,6 +164,28 @@ def test_soilbag_jacobian(delta, slip_rotation):
     assert {("W", "W"), ("W", "bag_dG"), ("bag_dG", "W"), ("bag_dG", "bag_dG")} <= set(errors)
     if delta < 90:
         assert 0 < st["stick_fraction"] < 1      # stick and slip points
+    _assert_blocks(errors)
+
+
+def test_soilbag_jacobian_with_blended_points():
+    """Every point blended, on the increment of the delta = 5 case: the points that
+    stuck lie on the stick branch of the blend, and some of those that slipped on its
+    tanh branch (between 0.9 and 1 times the limit, not yet rounded to it)."""
+    scene = _soilbag(5.0)
+    # a short increment, so that slipping points stay near the limit; the tanh's
+    # curvature (its width is 0.1 L, a few hundred Pa, against k_t 1e-11 m = 1 Pa per
+    # step) needs 4x shorter difference steps (measured: the bag block 1.1e-6 with the
+    # default steps, 7e-8 with these)
+    errors, st = _compare(scene, 4e-4, dlam=3e-7, blend_all=True, w_step=2.5e-10,
+                          g_step=2.5e-12)
+    bag = scene.bag
+    trial = bag._points(bag._k_t * (bag.g_T - bag.slip_n))
+    limit = bag._points(bag._limit())
+    excess = blend_excess(trial, limit)
+    print({k: f"{v[0]:.1e}" for k, v in errors.items()}, np.sum(excess > 0),
+          np.sum((excess > 0) & (excess < 4.6)))
+    assert np.all(bag.blend_set.x.array == 1.0)
+    assert np.sum(excess <= 0) > 0 and np.sum((excess > 0) & (excess < 4.6)) > 0
     _assert_blocks(errors)
 
 
@@ -326,23 +356,61 @@ def test_the_active_set_check_at_the_points():
     """`switch_active_set` on one point of each kind (limit 100 Pa, tolerance 1 Pa): a
     stick point over the limit slips in the direction of its trial friction, one within
     it stays; a slip point whose trial falls below the limit in its direction sticks
-    again, also on a reversal, but not where the limit vanishes; and a point that has
-    switched twice in the increment and would switch again is kept in stick, uncounted
-    (so that the passes end)."""
-    stick = np.array([True, True, True, False, False, False, False, True])
-    sign = np.array([0.0, 0.0, 0.0, 1.0, 1.0, -1.0, 1.0, 0.0])
-    trial = np.array([150.0, -150.0, 99.5, 50.0, -200.0, -120.0, 50.0, 150.0])
-    limit = np.array([100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 0.5, 100.0])
-    switches = np.zeros(8, dtype=int)
-    new_stick, new_sign, flips = switch_active_set(stick, sign, trial, limit, 1.0, switches)
-    assert new_stick.tolist() == [False, False, True, True, True, False, False, False]
-    assert new_sign.tolist() == [1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 1.0]
-    assert flips.tolist() == [True, True, False, True, True, False, False, True]
-    # after two switches: a stick point over the limit stays in stick, a slip point that
-    # wants to stick sticks, neither counted; a point that keeps its state is unaffected
+    again, also on a reversal, but not where the limit vanishes; a blended point stays
+    blended; and a point that has switched twice in the increment and would switch again
+    is blended, uncounted (so that the passes end)."""
+    stick = np.array([True, True, True, False, False, False, False, True, False])
+    sign = np.array([0.0, 0.0, 0.0, 1.0, 1.0, -1.0, 1.0, 0.0, 0.0])
+    blend = np.array([False] * 8 + [True])
+    trial = np.array([150.0, -150.0, 99.5, 50.0, -200.0, -120.0, 50.0, 150.0, 500.0])
+    limit = np.array([100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 0.5, 100.0, 100.0])
+    switches = np.zeros(9, dtype=int)
+    new_stick, new_sign, new_blend, flips = switch_active_set(stick, sign, blend, trial,
+                                                              limit, 1.0, switches)
+    assert new_stick.tolist() == [False, False, True, True, True, False, False, False, False]
+    assert new_sign.tolist() == [1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 1.0, 0.0]
+    assert new_blend.tolist() == [False] * 8 + [True]
+    assert flips.tolist() == [True, True, False, True, True, False, False, True, False]
+    # after two switches: a stick point over the limit and a slip point that wants to
+    # stick are blended, neither counted; a point that keeps its state is unaffected
     cycled = np.array([2, 2, 2])
     kept = switch_active_set(np.array([True, False, False]), np.array([0.0, -1.0, 1.0]),
-                             np.array([-150.0, -50.0, 150.0]), np.array([100.0] * 3), 1.0,
-                             cycled)
-    assert [a.tolist() for a in kept] == [[True, True, False], [0.0, 0.0, 1.0],
-                                          [False, False, False]]
+                             np.zeros(3, dtype=bool), np.array([-150.0, -50.0, 150.0]),
+                             np.array([100.0] * 3), 1.0, cycled)
+    assert [a.tolist() for a in kept] == [[False, False, False], [0.0, 0.0, 1.0],
+                                          [True, True, False], [False, False, False]]
+
+
+def test_blended_friction():
+    """The friction of a blended point (limit 100 Pa): the stick friction up to 90 Pa,
+    then increasing towards the limit and never above it, with a continuous slope (C1),
+    odd in the trial, and zero where the limit vanishes."""
+    trial = np.linspace(-400.0, 400.0, 80001)
+    tau = blended_friction(trial, np.full_like(trial, 100.0))
+    below = np.abs(trial) <= 90.0
+    assert np.array_equal(tau[below], trial[below])
+    assert np.all(np.abs(tau) <= 100.0)
+    assert np.all(np.diff(tau) >= 0.0)
+    assert np.all(np.diff(tau[np.abs(trial) < 150.0]) > 0.0)     # tanh not yet 1 - 1e-5
+    slope = np.diff(tau) / np.diff(trial)
+    assert np.max(np.abs(np.diff(slope))) < 1e-3          # no kink at the onset
+    assert np.allclose(tau, -tau[::-1])
+    assert tau[-1] == pytest.approx(100.0, abs=1e-4 * 100.0)
+    assert np.all(blended_friction(trial, np.zeros_like(trial)) == 0.0)
+
+
+def test_the_active_set_a_commit_passes_on():
+    """`committed_active_set` (limit 100 Pa): a blended point in the stick range sticks,
+    one within 1e-4 of the limit slips in the direction of its trial, one in between
+    stays blended; stick and slip points keep their state."""
+    stick = np.array([False, False, False, True, False])
+    sign = np.array([0.0, 0.0, 0.0, 0.0, -1.0])
+    blend = np.array([True, True, True, False, False])
+    trial = np.array([80.0, -200.0, 95.0, 50.0, -300.0])
+    limit = np.full(5, 100.0)
+    new_stick, new_sign, new_blend = committed_active_set(stick, sign, blend, trial, limit)
+    assert new_stick.tolist() == [True, False, False, True, False]
+    assert new_sign.tolist() == [0.0, -1.0, 0.0, 0.0, -1.0]
+    assert new_blend.tolist() == [False, False, True, False, False]
+    tau = blended_friction(trial[1:2], limit[1:2])
+    assert abs(tau[0]) == pytest.approx(100.0, rel=2e-5)

@@ -37,8 +37,8 @@ With p_ext,n of the last converged state instead, the limit took the new p_ext o
 the next increment; the first residual of that increment then jumped by the change
 (h = 2 cm, delta = 10: 6.4e3 N/m whatever the step, after 2e-7 at the end of the
 increment before), Newton diverged at every step size, and the run stopped at
-u2 = 0.5 mm; with the passes it runs on. A regularised stick stiffness k_t (Pa/m) and the return map at
-the nodes (Simo & Laursen 1992, Wriggers 2006 ch. 5):
+u2 = 0.5 mm; with the passes it runs on. A regularised stick stiffness k_t (Pa/m) and
+the return map at the nodes (Simo & Laursen 1992, Wriggers 2006 ch. 5):
 
     tau_trial = k_t (g_T - s_n),   limit = tan(delta) <p + p_ext,n>
     stick (|tau_trial| < limit): tau = tau_trial
@@ -54,7 +54,14 @@ an increment on a fixed set, with the exact (UFL) Jacobian of that smooth proble
 `accept` evaluates the return map at the points and, where it disagrees, switches them and
 the increment is solved again (`CosseratProblem.solve_increment`), until the set settles
 (to `ACTIVE_SET_TOLERANCE`). The return map inside Newton instead (a conditional of the
-iterate) cycled between stick and slip states. In stick the elastic slip is tau / k_t;
+iterate) cycled between stick and slip states. A point that still cycles between the
+passes of an increment (`MAX_SWITCHES`) is blended (`blend_set`): its friction follows
+a smooth, monotone blend of the stick line into the limit (`blended_friction`, from
+`BLEND_ONSET` times the limit), never above it, which Newton solves without a switch;
+Coulomb's law holds there to 1 - `BLEND_ONSET` (the point slips from 0.9 times the
+limit), and the point rejoins stick or slip at a commit where the blend is exactly one of
+them (`committed_active_set`); ``blend_fraction`` in the history counts such points.
+In stick the elastic slip is tau / k_t;
 k_t = ``stick_stiffness`` (default 1e11 Pa/m: 1.5 um at 150 kPa). delta = 90 degrees is
 full stick (no slip criterion).
 
@@ -99,6 +106,7 @@ for delta = 0, whose tension is then no longer uniform).
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import ufl
@@ -125,14 +133,23 @@ COMPRESSION_STIFFNESS = 1.0e-3
 #: front (stick overshooting the limit by 0.6 %, slip then reversing), even at 1 um
 #: steps (h = 2 cm, u2 = 0.29 mm)
 ACTIVE_SET_TOLERANCE = 1.0e-2
-#: switches of one point within one increment before it is kept in stick: the set still
-#: cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with the tolerance alone. Kept in stick,
-#: its friction may exceed the limit (``mobilisation_max`` in the history; up to 1.7 at
-#: h = 0.5 cm, delta = 20, u2 = 2.66 mm), and the next increment releases the excess at
-#: once. Kept in slip instead (tried): delta = 10 at h = 1 cm passed the end of the
-#: release of the start pressure and reached sigma_limit, but delta = 40 stopped there
-#: (0.996 mm), and h = 0.5 cm, delta = 20 stopped at 2.64 mm as before
+#: switches of one point within one increment before it is blended (`BLEND_ONSET`): the
+#: set still cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with the tolerance alone. Kept
+#: in stick instead, its friction exceeded the limit (up to 48.6 times at h = 1 cm,
+#: delta = 20, at points of a near-zero limit) and the next increment released the
+#: excess at once; kept in slip (tau = limit whatever the motion), delta = 40 stopped at
+#: the end of the release of the start pressure (h = 1 cm, 0.996 mm)
 MAX_SWITCHES = 2
+#: a point that cycles between stick and slip within an increment is "blended": its
+#: friction follows the trial friction up to BLEND_ONSET times the limit and then tends
+#: smoothly to the limit, tau = sign(tau_trial) L (a + (1 - a) tanh((|tau_trial| / L - a)
+#: / (1 - a))), a = BLEND_ONSET (C1, monotone in the trial, never above the limit), so
+#: that Newton solves it without a switch; its slip starts at a L
+BLEND_ONSET = 0.9
+#: a blended point rejoins stick or slip at a commit where its friction is exactly the
+#: stick one (|tau_trial| <= a L) or within 2e-5 L of the limit (the tanh argument past
+#: BLEND_SATURATION), so that the next increment starts without a jump of its friction
+BLEND_SATURATION = 4.6
 #: passes of one increment that bring the friction limit's external pressure p_ext,n to
 #: the converged iterate's p_ext (`FrictionalBag._external_pressure_settled`); the
 #: change shrinks 4-70x per pass, 1-5 passes measured (h = 2 cm, delta = 10)
@@ -142,23 +159,69 @@ ACTIVE_SET_PRESSURE = 1.0e3     # Pa
 SLIP_ROTATIONS = ("tied", "free")
 
 
-def switch_active_set(stick, sign, trial, limit, tol, switches, max_switches=MAX_SWITCHES):
+def switch_active_set(stick, sign, blend, trial, limit, tol, switches,
+                      max_switches=MAX_SWITCHES):
     """The return map's check of an active set at the points (arrays, Pa): a stick point
     (``stick`` True) whose trial friction |trial| exceeds limit + tol slips in the
     direction of trial; a slip point of direction ``sign`` (+-1) sticks again when
     trial * sign falls below limit - tol (reversal included), unless the limit vanishes
-    (limit <= tol: it slips freely whatever the direction). A point that has switched
-    ``max_switches`` times (``switches``, this increment) and would switch again is kept
-    in stick (`MAX_SWITCHES`) and not counted as switched. Returns the new stick set
-    (bool), the new slip directions (0 where stick) and the points that switched (bool)."""
+    (limit <= tol: it slips freely whatever the direction). A blended point (``blend``
+    True) satisfies its law by construction and stays blended. A point that has switched
+    ``max_switches`` times (``switches``, this increment) and would switch again is
+    blended (`BLEND_ONSET`) and not counted as switched. Returns the new stick set, slip
+    directions (0 where stick or blended) and blended set, and the points that switched
+    (bool)."""
     new_stick = np.where(stick, np.abs(trial) <= limit + tol,
-                         (trial * sign < limit - tol) & (limit > tol))
-    new_sign = np.where(new_stick, 0.0, np.sign(trial))
-    flips = new_stick != stick
-    frozen = flips & (switches >= max_switches)
-    new_stick[frozen] = True
-    new_sign[frozen] = 0.0
-    return new_stick, new_sign, flips & ~frozen
+                         (trial * sign < limit - tol) & (limit > tol)) & ~blend
+    new_sign = np.where(new_stick | blend, 0.0, np.sign(trial))
+    flips = (new_stick != stick) & ~blend
+    cycling = flips & (switches >= max_switches)
+    new_stick[cycling] = False
+    new_sign[cycling] = 0.0
+    return new_stick, new_sign, blend | cycling, flips & ~cycling
+
+
+def committed_active_set(stick, sign, blend, trial, limit):
+    """The active set a committed state passes to the next increment (arrays, Pa): a
+    blended point becomes stick where its friction is the stick one (|trial| <= a
+    limit, a = `BLEND_ONSET`), slip in the direction of trial where its friction is
+    within 2e-5 of the limit (`BLEND_SATURATION`), and stays blended in between."""
+    excess = blend_excess(trial, limit)
+    to_stick = blend & (excess <= 0.0)
+    to_slip = blend & (excess >= BLEND_SATURATION)
+    new_stick = stick | to_stick
+    new_sign = np.where(to_slip, np.sign(trial), sign)
+    return new_stick, new_sign, blend & ~(to_stick | to_slip)
+
+
+#: the operations `blended_friction` needs, on arrays and on UFL expressions
+NUMPY_OPS = SimpleNamespace(sign=np.sign, tanh=np.tanh, abs=np.abs, where=np.where,
+                            maximum=np.maximum, minimum=np.minimum)
+UFL_OPS = SimpleNamespace(sign=ufl.sign, tanh=ufl.tanh, abs=abs, where=ufl.conditional,
+                          maximum=ufl.max_value, minimum=ufl.min_value)
+#: the tanh argument is capped there (tanh = 1 in double precision): UFL's derivative of
+#: tanh, 4 cosh(x)^2 / (cosh(2x) + 1)^2, is inf / inf past x = 355
+BLEND_CAP = 20.0
+
+
+def blend_excess(trial, limit, ops=NUMPY_OPS):
+    """(|trial| - a L) / ((1 - a) L), a = `BLEND_ONSET`: where the blend of a point
+    stands (<= 0 on the stick line); trial and L in Pa, on arrays or (``ops=UFL_OPS``)
+    UFL expressions. The width (1 - a) L has a floor of 1 uPa, so that where the limit
+    vanishes the form and its derivative stay finite."""
+    a = BLEND_ONSET
+    return (ops.abs(trial) - a * limit) / ops.maximum((1.0 - a) * limit, 1e-6)
+
+
+def blended_friction(trial, limit, ops=NUMPY_OPS):
+    """Friction (Pa) of a blended point (`BLEND_ONSET`) for the trial friction and the
+    limit (Pa), on arrays or (``ops=UFL_OPS``) UFL expressions (zero where the limit
+    vanishes)."""
+    a = BLEND_ONSET
+    excess = blend_excess(trial, limit, ops)
+    return ops.where(excess <= 0.0, trial,
+                     ops.sign(trial) * (a * limit + (1.0 - a) * limit
+                                        * ops.tanh(ops.minimum(excess, BLEND_CAP))))
 
 
 class FrictionalBag(BoundaryTruss, Coupling):
@@ -249,8 +312,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.p_ext_n = fem.Function(D, name="bag_external_pressure_n")   # Pa
         self.stick_set = fem.Function(D, name="bag_stick_set")
         self.slip_sign = fem.Function(D, name="bag_slip_sign")
+        self.blend_set = fem.Function(D, name="bag_blend_set")         # 1 blended
         self.stick_set.x.array[:] = 1.0
-        self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
+        self._commit_set()
         self._flips = np.zeros(self.stick_set.x.array.size, dtype=np.int64)
         self._pressure_passes = 0
         self._resolving = False
@@ -302,8 +366,12 @@ class FrictionalBag(BoundaryTruss, Coupling):
         trial = self._k_t * (self.g_T - self.slip_n)
         if self.full_stick:
             return trial, 1.0
-        chi = self.stick_set
-        tau = chi * trial + (1.0 - chi) * self._limit() * self.slip_sign
+        chi, beta, limit = self.stick_set, self.blend_set, self._limit()
+        blended = blended_friction(trial, limit, UFL_OPS)
+        # a conditional, not a weight: the blend of a point with a vanishing limit is
+        # finite but its products with a zero weight would still be evaluated
+        tau = ufl.conditional(ufl.gt(beta, 0.5), blended,
+                              chi * trial + (1.0 - chi) * limit * self.slip_sign)
         return tau, (chi if self.slip_rotation == "free" else 1.0)
 
     def _stick(self):
@@ -354,8 +422,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The return map at the points of a converged iterate against its active set:
         a stick point with |tau_trial| >= tan(delta) <p_n> slips (in the direction of
         tau_trial), a slip point whose tau_trial no longer exceeds the limit in its slip
-        direction sticks (`switch_active_set`). True if no point changed (the increment
-        satisfies Coulomb's law exactly at the points); else the set is updated and the
+        direction sticks, a point that keeps cycling is blended (`switch_active_set`).
+        True if no point changed (the increment satisfies Coulomb's law at the points, to
+        the blend at blended ones); else the set is updated and the
         increment must be solved again, from the current iterate (collective)."""
         if self.full_stick:
             return True
@@ -363,17 +432,20 @@ class FrictionalBag(BoundaryTruss, Coupling):
         limit = self._points(self._limit())
         stick = self.stick_set.x.array
         sign = self.slip_sign.x.array
+        blend = self.blend_set.x.array
         tol = ACTIVE_SET_TOLERANCE * np.maximum(limit, math.tan(math.radians(
             self.friction_angle)) * ACTIVE_SET_PRESSURE)
-        new_stick, new_sign, flips = switch_active_set(stick > 0.5, sign, trial, limit, tol,
-                                                       self._flips)
+        new_stick, new_sign, new_blend, flips = switch_active_set(
+            stick > 0.5, sign, blend > 0.5, trial, limit, tol, self._flips)
         self._flips += flips
         owned = self.slip_n.function_space.dofmap.index_map.size_local
-        changed = int(np.sum(flips[:owned]))
+        # a point blended now changes its law too (once per increment: it stays blended)
+        changed = int(np.sum((flips | (new_blend & (blend < 0.5)))[:owned]))
         if self.comm.allreduce(changed) == 0:
             return self._external_pressure_settled(stick, tol, owned)
         stick[:] = new_stick
         sign[:] = new_sign
+        blend[:] = new_blend
         self._resolving = True
         return False
 
@@ -391,7 +463,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         current = self._points(sum(self._p_ext) + 0.0 * self.g_T)
         mu = math.tan(math.radians(self.friction_angle))
         moved = mu * np.abs(current - self.p_ext_n.x.array)   # bounds the limit's change
-        moved[stick > 0.5] = 0.0
+        moved[(stick > 0.5) | (self.blend_set.x.array > 0.5)] = 0.0
         if self.comm.allreduce(int(np.sum(moved[:owned] > tol[:owned]))) == 0:
             return True
         self.p_ext_n.x.array[:] = current
@@ -427,8 +499,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
             return
         if not self._committed:
             self._commit_external_pressure()
-        self.stick_set.x.array[:], self.slip_sign.x.array[:] = (
-            a.copy() for a in self._committed_set)
+        for f, a in zip(self._active_set, self._committed_set):
+            f.x.array[:] = a
         self._flips[:] = 0
         self._pressure_passes = 0
         self.dG.x.array[:] = 0.0
@@ -442,11 +514,26 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._point_values()
         g_T = self.fields["bag_relative_tangential_displacement"].x.array
         tau = self.fields["bag_friction_stress"].x.array
+        trial = self._points(self._k_t * (self.g_T - self.slip_n))
+        limit = self._points(self._limit())
         self.slip_n.x.array[:] = g_T - tau / float(self._k_t.value)
         self._commit_external_pressure()
         self.G_n.x.array[:] += self.dG.x.array
-        self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
+        stick, sign, blend = (f.x.array for f in self._active_set)
+        new_stick, sign[:], new_blend = committed_active_set(
+            stick > 0.5, sign, blend > 0.5, trial, limit)
+        stick[:], blend[:] = new_stick, new_blend
+        self._commit_set()
         self._commit_plastic_strain()
+
+    @property
+    def _active_set(self):
+        return (self.stick_set, self.slip_sign, self.blend_set)
+
+    def _commit_set(self):
+        """The active set of the current iterate becomes the one each later increment
+        starts from."""
+        self._committed_set = tuple(f.x.array.copy() for f in self._active_set)
 
     # -- quantities ------------------------------------------------------------------------------
     def _point_values(self):
@@ -465,7 +552,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """Extremes of the interface fields of the current iterate (SI): the largest
         relative tangential displacement |g_T| and slip |s| (m), the largest friction
         stress and its largest mobilisation |tau| / (tan(delta) p_n), the smallest and
-        largest interface pressure p_n (Pa), the stick fraction of the points."""
+        largest interface pressure p_n (Pa), the stick and the blended fractions of the
+        points."""
         self._point_values()
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         f = {k: v.x.array[:owned] for k, v in self.fields.items()}
@@ -481,13 +569,18 @@ class FrictionalBag(BoundaryTruss, Coupling):
                                        op=_mpi_max() if op is np.max else _mpi_min())
 
         n_points = self.comm.allreduce(pn.size)
+
+        def fraction(indicator):
+            return self.comm.allreduce(int(np.sum(indicator > 0.5))) / max(n_points, 1)
+
         return dict(
             slip_max=red(np.abs(s), np.max, 0.0),
             g_T_max=red(np.abs(f["bag_relative_tangential_displacement"]), np.max, 0.0),
             friction_max=red(np.abs(f["bag_friction_stress"]), np.max, 0.0),
             mobilisation_max=red(mob, np.max, 0.0),
             p_n_min=red(pn, np.min, 1e300), p_n_max=red(pn, np.max, -1e300),
-            stick_fraction=self.comm.allreduce(int(np.sum(f["bag_stick"] > 0.5))) / max(n_points, 1))
+            stick_fraction=fraction(f["bag_stick"]),
+            blend_fraction=fraction(self.blend_set.x.array[:owned]))
 
     def interface_distribution(self):
         """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m, tau in Pa,
@@ -511,12 +604,16 @@ class FrictionalBag(BoundaryTruss, Coupling):
         mesh (per cell) the plastic strain and the committed relative displacement G_n
         (m); ``facet_points`` the point values on the bag's facet submesh, the committed
         slip (m), the external pressure of the next friction limit (Pa) and the active
-        set, with `facet_point_keys` to find them again on any partition; ``scalars`` the
+        set, with `facet_point_keys` to find them again on any partition (``optional``:
+        those a checkpoint may lack, read as zero); ``scalars`` the
         `state` of the last commit (none before it)."""
         functions = {"bag_committed_slip": self.slip_n, "bag_external_pressure_n": self.p_ext_n,
-                     "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign}
+                     "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign,
+                     "bag_blend_set": self.blend_set}
         return {"functions": {"eps_p": self.eps_p, "G": self.G_n},
-                "facet_points": {"keys": self.facet_point_keys(), "functions": functions},
+                "facet_points": {"keys": self.facet_point_keys(), "functions": functions,
+                                 # none blended: what the code before the blended state had
+                                 "optional": ("bag_blend_set",)},
                 "scalars": dict(self._last or {})}
 
     def facet_point_keys(self) -> np.ndarray:
@@ -535,7 +632,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The committed state of a checkpoint: the parent and the submesh functions are
         loaded in place (`state_arrays`); the active set of the next increment is the
         committed one, and the external pressure is committed."""
-        self._committed_set = (self.stick_set.x.array.copy(), self.slip_sign.x.array.copy())
+        self._commit_set()
         self._committed = True
         self._last = dict(state["scalars"])
 
