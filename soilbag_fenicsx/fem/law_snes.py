@@ -175,13 +175,14 @@ def weak_callback(method):
 
 def nonlinear_problem(F, u, J, bcs, prefix, options, kind=None,
                       entity_maps=None) -> NonlinearProblem:
-    """`NonlinearProblem` whose factor-matrix options (``mat_mumps_*``) survive: they are
-    read at the first PC set-up, after NonlinearProblem has removed its options again, so
-    they are kept in the database under the prefix. ``entity_maps``: for forms with
-    unknowns on a submesh (see `dolfinx.fem.form`)."""
+    """`NonlinearProblem` whose factor-matrix options (``mat_mumps_*``) and the options of
+    the sub-solvers of a field split (``fieldsplit_*``) survive: they are read at the
+    first PC set-up, after NonlinearProblem has removed its options again, so they are
+    kept in the database under the prefix. ``entity_maps``: for forms with unknowns on a
+    submesh (see `dolfinx.fem.form`)."""
     options = dict(options)
     db = PETSc.Options()
-    for key in [k for k in options if k.startswith("mat_mumps")]:
+    for key in [k for k in options if k.startswith(("mat_mumps", "fieldsplit_"))]:
         db[f"{prefix}{key}"] = options.pop(key)
     return NonlinearProblem(F, u, bcs=bcs, J=J, kind=kind, petsc_options_prefix=prefix,
                             petsc_options=options, entity_maps=entity_maps)
@@ -475,10 +476,7 @@ class QuadratureLawProblem:
         fem.petsc.assign(problem.x, self._u_ctx)
         converged = reason > 0
         if reason == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE:
-            # a failed factorization (e.g. a singular matrix: law points at zero stiffness)
-            # leaves MUMPS in an error state that the next solve raises as error 76 in
-            # MatSolve; a reset makes the next increment factorize afresh
-            snes.getKSP().getPC().reset()
+            self._reset_linear_solver(snes)
         if converged and not self._evaluated_at(problem.x):
             # the stored trial state must belong to the converged iterate
             converged = self._evaluate_law(problem.x, tangent=False)
@@ -493,6 +491,13 @@ class QuadratureLawProblem:
                                list(self._residuals),
                                reason, message, time.perf_counter() - t0, dict(self.timers),
                                self.points_below_e_d_far)
+
+    def _reset_linear_solver(self, snes):
+        """After a failed linear solve: a failed factorization (e.g. a singular matrix:
+        law points at zero stiffness) leaves MUMPS in an error state that the next solve
+        raises as error 76 in MatSolve; a reset of the PC makes the next increment
+        factorize afresh."""
+        snes.getKSP().getPC().reset()
 
     def _retry_with_line_search(self, snes, problem, start):
         """Newton again from ``start`` with the `RETRY_LINE_SEARCH` line search on the SNES

@@ -27,6 +27,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from .field_split import set_field_splits
 from .kinematics import (WEAK_FORM_COMPONENTS, follower_pressure_work,
                          generalized_strain_increment, stress_vector_work)
 from .law_snes import (DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, geometry_degree,
@@ -79,7 +80,9 @@ class CosseratProblem(QuadratureLawProblem):
     solved as ``bound_solver`` says (one of `BOUND_SOLVERS`; set it before the first
     increment);
     ``absolute_tolerance()`` the SNES absolute residual tolerance of the next increment
-    (e.g. relative to the current load level); None keeps the option value.
+    (e.g. relative to the current load level); None keeps the option value;
+    ``field_split`` the layout of the splits (`field_split.FIELD_SPLITS`) if the PETSc
+    options choose ``pc_type = fieldsplit`` (set it before the first increment).
     """
 
     def __init__(self, msh, law, S0, e0, *, u_degree=2, w_degree=1, quad_degree=2,
@@ -104,6 +107,7 @@ class CosseratProblem(QuadratureLawProblem):
         self._diagonal = None
         self._active_rows = None
         self.absolute_tolerance = None
+        self.field_split = "coupled"
         self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
         self.prefix = prefix
 
@@ -162,6 +166,11 @@ class CosseratProblem(QuadratureLawProblem):
             J = ufl.derivative(F, self.dw, ufl.TrialFunction(self.W)) + self._J_material
             problem = nonlinear_problem(F, self.dw, J, self._dirichlet, self.prefix, options)
             self._attach_snes(problem, self.dw)
+        if options["pc_type"] == "fieldsplit":
+            if options["snes_type"] != "newtonls":
+                raise ValueError("a field split needs the full system: bound_solver "
+                                 f"'active_set', not {options['snes_type']!r}")
+            set_field_splits(self, problem, self.field_split)
         self._lower = problem.x.duplicate()
         self._upper = problem.x.duplicate()
         self._bounded = None
@@ -246,6 +255,13 @@ class CosseratProblem(QuadratureLawProblem):
             arr[:nw] = np.where(np.abs(part) >= UNBOUNDED, np.sign(part) * big, part)
             vec.setArray(arr)
         problem.solver.setVariableBounds(self._lower, self._upper)
+
+    def _reset_linear_solver(self, snes):
+        """The PC reset (`QuadratureLawProblem._reset_linear_solver`) also drops the
+        index sets of a field split: they are given again."""
+        super()._reset_linear_solver(snes)
+        if self.petsc_options["pc_type"] == "fieldsplit":
+            set_field_splits(self, self._snes_problem, self.field_split)
 
     def _snes_solve(self, problem):
         """Newton; the active-set rows of "active_set" exist only within it, so that the
