@@ -23,7 +23,9 @@ omega = 1, the Cosserat rotation of a rigid rotation) for an algebraic multigrid
 (GAMG). The rigid motions are those of the mesh when the solver is built; the mesh moves
 in a large-deformation run, but the modes are only a hint to the coarsening (the
 updated-Lagrangian tangent with its geometric stiffness has no exact null space anyway).
-Measured on the frictionless soilbag (BENCHMARKS.md, "Fast Newton"): slower than MUMPS.
+Measured on the frictionless soilbag (BENCHMARKS.md, "A field-split preconditioner with
+GMRES"): GAMG on W needs about 95 GMRES iterations per Newton iteration, some solves
+fail, and the runs are 2.4x (h = 0.5 cm) and 4.7x (0.2 cm) slower than with MUMPS.
 """
 
 from __future__ import annotations
