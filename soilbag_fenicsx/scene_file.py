@@ -12,7 +12,8 @@ u2_end = 2.5 cm)::
                 coupling = "lagrange"|"penalty", rotation_tie = "lagrange"|"penalty",
                 friction_angle (degrees, 0..90, frictional interface; 90 = full stick),
                 rotation_penalty (N/m, 0 = 100 E t), stick_stiffness (Pa/m, frictional),
-                slip_rotation = "tied"|"free" (frictional)
+                slip_rotation = "tied"|"free", cycling_points = "stick"|"blend"
+                (frictional)
     [platens]   contact = "vi"|"penalty", penalty, tangential_penalty,
                 friction = "frictionless"|"coulomb"|"rough", friction_angle
     [loading]   u2_end, du_first, du_max, residual_tolerance, confinement_release,
@@ -114,6 +115,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "rotation_penalty": (0.0, "float", "nonneg"),
         "stick_stiffness": (1.0e11, "float", "positive"),
         "slip_rotation": ("tied", "str", ("tied", "free")),
+        "cycling_points": ("stick", "str", ("stick", "blend")),
     },
     "platens": {
         "contact": ("vi", "str", ("vi", "penalty")),
@@ -233,6 +235,10 @@ DESCRIPTIONS = {
     "bag.slip_rotation": "frictional interface: the Cosserat rotation of slipping grains, "
                          "tied to the boundary's rotation as in stick (no rolling on the "
                          "bag) or free (couple-stress free, as the frictionless bag)",
+    "bag.cycling_points": "frictional interface: a point that keeps switching between stick "
+                          "and slip within an increment is kept in stick (its friction may "
+                          "exceed the limit) or blended (friction from 0.9 times the limit "
+                          "smoothly into it, never above)",
     "platens.contact": "normal contact: exact SNES VI bounds (frictionless, displacement "
                        "control) or a penalty (friction, force control)",
     "platens.penalty": "normal contact penalty stiffness (Pa/m)",

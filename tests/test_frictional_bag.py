@@ -111,13 +111,14 @@ RTOL = 1e-6
 W_STEP = 1e-9
 
 
-def _soilbag(delta, stick_stiffness=1e11, slip_rotation="tied"):
+def _soilbag(delta, stick_stiffness=1e11, slip_rotation="tied", cycling_points="stick"):
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
                          IntegratorSettings(polar=True))
     sm = build_mesh("rounded", h=0.04, geometry_degree=2)
     return Soilbag(sm, law, p_init=1e4, confinement_release=None, interface="frictional",
                    friction_angle=delta, contact="penalty", stick_stiffness=stick_stiffness,
-                   slip_rotation=slip_rotation, bag=BagParameters(sigma_limit=1e6))
+                   slip_rotation=slip_rotation, cycling_points=cycling_points,
+                   bag=BagParameters(sigma_limit=1e6))
 
 
 def _compare(scene, u2, dlam=1e-5, seed=0, blend_all=False, w_step=W_STEP, g_step=1e-11):
@@ -171,7 +172,7 @@ def test_soilbag_jacobian_with_blended_points():
     """Every point blended, on the increment of the delta = 5 case: the points that
     stuck lie on the stick branch of the blend, and some of those that slipped on its
     tanh branch (between 0.9 and 1 times the limit, not yet rounded to it)."""
-    scene = _soilbag(5.0)
+    scene = _soilbag(5.0, cycling_points="blend")
     # a short increment, so that slipping points stay near the limit; the tanh's
     # curvature (its width is 0.1 L, a few hundred Pa, against k_t 1e-11 m = 1 Pa per
     # step) needs 4x shorter difference steps (measured: the bag block 1.1e-6 with the
@@ -358,7 +359,7 @@ def test_the_active_set_check_at_the_points():
     it stays; a slip point whose trial falls below the limit in its direction sticks
     again, also on a reversal, but not where the limit vanishes; a blended point stays
     blended; and a point that has switched twice in the increment and would switch again
-    is blended, uncounted (so that the passes end)."""
+    is kept in stick or blended, uncounted (so that the passes end)."""
     stick = np.array([True, True, True, False, False, False, False, True, False])
     sign = np.array([0.0, 0.0, 0.0, 1.0, 1.0, -1.0, 1.0, 0.0, 0.0])
     blend = np.array([False] * 8 + [True])
@@ -372,13 +373,18 @@ def test_the_active_set_check_at_the_points():
     assert new_blend.tolist() == [False] * 8 + [True]
     assert flips.tolist() == [True, True, False, True, True, False, False, True, False]
     # after two switches: a stick point over the limit and a slip point that wants to
-    # stick are blended, neither counted; a point that keeps its state is unaffected
+    # stick are kept in stick or blended, neither counted; a point that keeps its state
+    # is unaffected
     cycled = np.array([2, 2, 2])
-    kept = switch_active_set(np.array([True, False, False]), np.array([0.0, -1.0, 1.0]),
-                             np.zeros(3, dtype=bool), np.array([-150.0, -50.0, 150.0]),
-                             np.array([100.0] * 3), 1.0, cycled)
-    assert [a.tolist() for a in kept] == [[False, False, False], [0.0, 0.0, 1.0],
-                                          [True, True, False], [False, False, False]]
+    args = (np.array([True, False, False]), np.array([0.0, -1.0, 1.0]),
+            np.zeros(3, dtype=bool), np.array([-150.0, -50.0, 150.0]),
+            np.array([100.0] * 3), 1.0, cycled)
+    kept = switch_active_set(*args)
+    assert [a.tolist() for a in kept] == [[True, True, False], [0.0, 0.0, 1.0],
+                                          [False, False, False], [False, False, False]]
+    blended = switch_active_set(*args, cycling="blend")
+    assert [a.tolist() for a in blended] == [[False, False, False], [0.0, 0.0, 1.0],
+                                             [True, True, False], [False, False, False]]
 
 
 def test_blended_friction():

@@ -55,13 +55,25 @@ an increment on a fixed set, with the exact (UFL) Jacobian of that smooth proble
 the increment is solved again (`CosseratProblem.solve_increment`), until the set settles
 (to `ACTIVE_SET_TOLERANCE`). The return map inside Newton instead (a conditional of the
 iterate) cycled between stick and slip states. A point that still cycles between the
-passes of an increment (`MAX_SWITCHES`) is blended (`blend_set`): its friction follows
-a smooth, monotone blend of the stick line into the limit (`blended_friction`, from
-`BLEND_ONSET` times the limit), never above it, which Newton solves without a switch;
-Coulomb's law holds there to 1 - `BLEND_ONSET` (the point slips from 0.9 times the
-limit), and the point rejoins stick or slip at a commit where the blend is exactly one of
-them (`committed_active_set`); ``blend_fraction`` in the history counts such points.
-In stick the elastic slip is tau / k_t;
+passes of an increment (`MAX_SWITCHES`) is, by ``cycling_points``:
+
+    "stick" (default)  kept in stick for the rest of the increment; its friction may
+                       then exceed the limit (``mobilisation_max`` in the history);
+    "blend"            blended (`blend_set`): its friction follows a smooth, monotone
+                       blend of the stick line into the limit (`blended_friction`, from
+                       `BLEND_ONSET` times the limit), never above it, which Newton
+                       solves without a switch; Coulomb's law holds there to
+                       1 - `BLEND_ONSET` (the point slips from 0.9 times the limit),
+                       and the point rejoins stick or slip at a commit where the blend is
+                       exactly one of them (`committed_active_set`); ``blend_fraction``
+                       in the history counts such points.
+
+Measured at h = 1 cm (docs/frictional_interface.md): kept in stick, the friction reached
+48.6 times the limit at points of a near-zero limit (delta = 20), blended at most 3 times
+(the active-set tolerance at a small p_n); blended, delta = 20 and 30 reach 2.2 cm with
+u2 at sigma_limit within 1 % of the kept-in-stick runs, but delta = 40 stops at the end of
+the release of the start pressure (0.998 mm), which kept in stick it passes: hence the
+default. In stick the elastic slip is tau / k_t;
 k_t = ``stick_stiffness`` (default 1e11 Pa/m: 1.5 um at 150 kPa). delta = 90 degrees is
 full stick (no slip criterion).
 
@@ -133,13 +145,13 @@ COMPRESSION_STIFFNESS = 1.0e-3
 #: front (stick overshooting the limit by 0.6 %, slip then reversing), even at 1 um
 #: steps (h = 2 cm, u2 = 0.29 mm)
 ACTIVE_SET_TOLERANCE = 1.0e-2
-#: switches of one point within one increment before it is blended (`BLEND_ONSET`): the
-#: set still cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm) with the tolerance alone. Kept
-#: in stick instead, its friction exceeded the limit (up to 48.6 times at h = 1 cm,
-#: delta = 20, at points of a near-zero limit) and the next increment released the
-#: excess at once; kept in slip (tau = limit whatever the motion), delta = 40 stopped at
-#: the end of the release of the start pressure (h = 1 cm, 0.996 mm)
+#: switches of one point within one increment before the rule of ``cycling_points``
+#: takes it (`CYCLING_RULES`): the set still cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm)
+#: with the tolerance alone. Kept in slip instead (tau = limit whatever the motion, tried),
+#: delta = 40 stopped at the end of the release of the start pressure (h = 1 cm, 0.996 mm)
 MAX_SWITCHES = 2
+#: what becomes of a point that keeps cycling (module docstring)
+CYCLING_RULES = ("stick", "blend")
 #: a point that cycles between stick and slip within an increment is "blended": its
 #: friction follows the trial friction up to BLEND_ONSET times the limit and then tends
 #: smoothly to the limit, tau = sign(tau_trial) L (a + (1 - a) tanh((|tau_trial| / L - a)
@@ -160,25 +172,26 @@ SLIP_ROTATIONS = ("tied", "free")
 
 
 def switch_active_set(stick, sign, blend, trial, limit, tol, switches,
-                      max_switches=MAX_SWITCHES):
+                      max_switches=MAX_SWITCHES, cycling="stick"):
     """The return map's check of an active set at the points (arrays, Pa): a stick point
     (``stick`` True) whose trial friction |trial| exceeds limit + tol slips in the
     direction of trial; a slip point of direction ``sign`` (+-1) sticks again when
     trial * sign falls below limit - tol (reversal included), unless the limit vanishes
     (limit <= tol: it slips freely whatever the direction). A blended point (``blend``
     True) satisfies its law by construction and stays blended. A point that has switched
-    ``max_switches`` times (``switches``, this increment) and would switch again is
-    blended (`BLEND_ONSET`) and not counted as switched. Returns the new stick set, slip
-    directions (0 where stick or blended) and blended set, and the points that switched
-    (bool)."""
+    ``max_switches`` times (``switches``, this increment) and would switch again is, by
+    ``cycling`` (`CYCLING_RULES`), kept in stick or blended (`BLEND_ONSET`), and not
+    counted as switched. Returns the new stick set, slip directions (0 where stick or
+    blended) and blended set, and the points that switched (bool)."""
     new_stick = np.where(stick, np.abs(trial) <= limit + tol,
                          (trial * sign < limit - tol) & (limit > tol)) & ~blend
     new_sign = np.where(new_stick | blend, 0.0, np.sign(trial))
     flips = (new_stick != stick) & ~blend
-    cycling = flips & (switches >= max_switches)
-    new_stick[cycling] = False
-    new_sign[cycling] = 0.0
-    return new_stick, new_sign, blend | cycling, flips & ~cycling
+    cycles = flips & (switches >= max_switches)
+    blended = cycling == "blend"
+    new_stick[cycles] = not blended
+    new_sign[cycles] = 0.0
+    return new_stick, new_sign, blend | (cycles & blended), flips & ~cycles
 
 
 def committed_active_set(stick, sign, blend, trial, limit):
@@ -239,11 +252,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
     slip_rotation    the Cosserat rotation at slipping points, "tied" to the boundary's
                      rotation (default) or "free" (couple-stress free), see the module
                      docstring
+    cycling_points   what becomes of a point that keeps switching within an increment,
+                     "stick" (default) or "blend" (`CYCLING_RULES`, module docstring)
     """
 
     def __init__(self, problem, ds, bag, friction_angle, *, pin_vertices=None, pin_rate=0.0,
                  stick_stiffness=DEFAULT_STICK_STIFFNESS, rotation_penalty=None,
-                 slip_rotation="tied"):
+                 slip_rotation="tied", cycling_points="stick"):
         if not problem.large:
             raise ValueError("the frictional bag is an updated-Lagrangian coupling: it "
                              "needs large=True")
@@ -255,12 +270,16 @@ class FrictionalBag(BoundaryTruss, Coupling):
         if slip_rotation not in SLIP_ROTATIONS:
             raise ValueError(f"slip_rotation must be one of {SLIP_ROTATIONS}, got "
                              f"{slip_rotation!r}")
+        if cycling_points not in CYCLING_RULES:
+            raise ValueError(f"cycling_points must be one of {CYCLING_RULES}, got "
+                             f"{cycling_points!r}")
         if problem.Vu.ufl_element().embedded_superdegree != 2:
             raise ValueError("the frictional bag's nodal rule needs a P2 displacement")
         self.material = bag
         self.friction_angle = float(friction_angle)
         self.full_stick = self.friction_angle == 90.0
         self.slip_rotation = slip_rotation
+        self.cycling_points = cycling_points
         self.ds = nodal_boundary_measure(ds)
         msh = problem.mesh
         self.comm = msh.comm
@@ -366,12 +385,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
         trial = self._k_t * (self.g_T - self.slip_n)
         if self.full_stick:
             return trial, 1.0
-        chi, beta, limit = self.stick_set, self.blend_set, self._limit()
-        blended = blended_friction(trial, limit, UFL_OPS)
-        # a conditional, not a weight: the blend of a point with a vanishing limit is
-        # finite but its products with a zero weight would still be evaluated
-        tau = ufl.conditional(ufl.gt(beta, 0.5), blended,
-                              chi * trial + (1.0 - chi) * limit * self.slip_sign)
+        chi, limit = self.stick_set, self._limit()
+        tau = chi * trial + (1.0 - chi) * limit * self.slip_sign
+        if self.cycling_points == "blend":
+            # a conditional, not a weight: a blend's products with a zero weight would
+            # still be evaluated
+            tau = ufl.conditional(ufl.gt(self.blend_set, 0.5),
+                                  blended_friction(trial, limit, UFL_OPS), tau)
         return tau, (chi if self.slip_rotation == "free" else 1.0)
 
     def _stick(self):
@@ -436,7 +456,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         tol = ACTIVE_SET_TOLERANCE * np.maximum(limit, math.tan(math.radians(
             self.friction_angle)) * ACTIVE_SET_PRESSURE)
         new_stick, new_sign, new_blend, flips = switch_active_set(
-            stick > 0.5, sign, blend > 0.5, trial, limit, tol, self._flips)
+            stick > 0.5, sign, blend > 0.5, trial, limit, tol, self._flips,
+            cycling=self.cycling_points)
         self._flips += flips
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         # a point blended now changes its law too (once per increment: it stays blended)

@@ -154,7 +154,8 @@ class Soilbag:
                 stick), see `FrictionalBag`; needs ``contact="penalty"``;
                 ``stick_stiffness`` its stick and normal-tie stiffness (Pa/m),
                 ``slip_rotation`` the Cosserat rotation at slipping points ("tied" or
-                "free")
+                "free"), ``cycling_points`` the rule for points that keep switching
+                ("stick" or "blend")
     rotation_penalty, rotation_tie
                 interlocked bag: the tie of the Cosserat rotation to the bag rotation,
                 "lagrange" (default: a multiplier on the bag facets) or "penalty"
@@ -181,6 +182,7 @@ class Soilbag:
                  bag=BagParameters(), interface="frictionless", bag_coupling="lagrange",
                  rotation_penalty=None, rotation_tie=None, friction_angle=None,
                  stick_stiffness=DEFAULT_STICK_STIFFNESS, slip_rotation="tied",
+                 cycling_points="stick",
                  confinement_release=DEFAULT_CONFINEMENT_RELEASE,
                  contact="vi", contact_penalty=1.0e12, platen_friction="frictionless",
                  platen_friction_angle=0.0, force_control=False, tangential_penalty=1.0e10,
@@ -257,7 +259,8 @@ class Soilbag:
                                      pin_vertices=sm.vertex_tags.find(sm.tags["bottom_centre"]),
                                      rotation_penalty=rotation_penalty,
                                      stick_stiffness=stick_stiffness,
-                                     slip_rotation=slip_rotation)
+                                     slip_rotation=slip_rotation,
+                                     cycling_points=cycling_points)
         else:
             raise ValueError(f"interface must be 'frictionless', 'interlocked' or "
                              f"'frictional', got {interface!r}")

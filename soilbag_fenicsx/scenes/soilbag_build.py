@@ -82,6 +82,7 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
                  friction_angle=b["friction_angle"] if frictional else None,
                  rotation_penalty=b["rotation_penalty"] or None,
                  stick_stiffness=b["stick_stiffness"], slip_rotation=b["slip_rotation"],
+                 cycling_points=b["cycling_points"],
                  confinement_release=(None if ld["keep_confinement"]
                                       else ld["confinement_release"]),
                  contact=pl["contact"], contact_penalty=pl["penalty"],
