@@ -180,7 +180,7 @@ def test_soilbag_jacobian_with_blended_points():
     errors, st = _compare(scene, 4e-4, dlam=3e-7, blend_all=True, w_step=2.5e-10,
                           g_step=2.5e-12)
     bag = scene.bag
-    trial = bag._points(bag._k_t * (bag.g_T - bag.slip_n))
+    trial = bag._points(bag._trial())
     limit = bag._points(bag._limit())
     excess = blend_excess(trial, limit)
     print({k: f"{v[0]:.1e}" for k, v in errors.items()}, np.sum(excess > 0),

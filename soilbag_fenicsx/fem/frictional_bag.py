@@ -382,7 +382,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def _return_map(self):
         """(friction stress tau in Pa, weight chi of the rotation tie) of the current
         iterate on the current active set (`accept` checks it against the return map)."""
-        trial = self._k_t * (self.g_T - self.slip_n)
+        trial = self._trial()
         if self.full_stick:
             return trial, 1.0
         chi, limit = self.stick_set, self._limit()
@@ -393,6 +393,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
             tau = ufl.conditional(ufl.gt(self.blend_set, 0.5),
                                   blended_friction(trial, limit, UFL_OPS), tau)
         return tau, (chi if self.slip_rotation == "free" else 1.0)
+
+    def _trial(self):
+        """UFL trial friction k_t (g_T - s_n) (Pa)."""
+        return self._k_t * (self.g_T - self.slip_n)
 
     def _stick(self):
         """UFL stick indicator of the active set (1 stick, 0 slip)."""
@@ -442,13 +446,14 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The return map at the points of a converged iterate against its active set:
         a stick point with |tau_trial| >= tan(delta) <p_n> slips (in the direction of
         tau_trial), a slip point whose tau_trial no longer exceeds the limit in its slip
-        direction sticks, a point that keeps cycling is blended (`switch_active_set`).
+        direction sticks, a point that keeps cycling is kept in stick or blended, by
+        ``cycling_points`` (`switch_active_set`).
         True if no point changed (the increment satisfies Coulomb's law at the points, to
         the blend at blended ones); else the set is updated and the
         increment must be solved again, from the current iterate (collective)."""
         if self.full_stick:
             return True
-        trial = self._points(self._k_t * (self.g_T - self.slip_n))
+        trial = self._points(self._trial())
         limit = self._points(self._limit())
         stick = self.stick_set.x.array
         sign = self.slip_sign.x.array
@@ -535,17 +540,22 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._point_values()
         g_T = self.fields["bag_relative_tangential_displacement"].x.array
         tau = self.fields["bag_friction_stress"].x.array
-        trial = self._points(self._k_t * (self.g_T - self.slip_n))
-        limit = self._points(self._limit())
+        if self.cycling_points == "blend":   # with the slip and p_ext,n of the increment
+            self._pass_on_blended_points()
         self.slip_n.x.array[:] = g_T - tau / float(self._k_t.value)
         self._commit_external_pressure()
         self.G_n.x.array[:] += self.dG.x.array
-        stick, sign, blend = (f.x.array for f in self._active_set)
-        new_stick, sign[:], new_blend = committed_active_set(
-            stick > 0.5, sign, blend > 0.5, trial, limit)
-        stick[:], blend[:] = new_stick, new_blend
         self._commit_set()
         self._commit_plastic_strain()
+
+    def _pass_on_blended_points(self):
+        """The blended points of the current iterate that the blend puts exactly on the
+        stick line or at the limit become stick or slip (`committed_active_set`)."""
+        stick, sign, blend = (f.x.array for f in self._active_set)
+        new_stick, sign[:], new_blend = committed_active_set(
+            stick > 0.5, sign, blend > 0.5, self._points(self._trial()),
+            self._points(self._limit()))
+        stick[:], blend[:] = new_stick, new_blend
 
     @property
     def _active_set(self):
