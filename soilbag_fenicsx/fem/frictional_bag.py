@@ -69,7 +69,7 @@ passes of an increment (`MAX_SWITCHES`) is, by ``cycling_points``:
                        in the history counts such points.
 
 Measured at h = 1 cm (docs/frictional_interface.md): kept in stick, the friction reached
-48.6 times the limit at points of a near-zero limit (delta = 20), blended at most 3 times
+48.6 times the limit at points of a near-zero limit (delta = 20), blended 2.98 times
 (the active-set tolerance at a small p_n); blended, delta = 20 and 30 reach 2.2 cm with
 u2 at sigma_limit within 1 % of the kept-in-stick runs, but delta = 40 stops at the end of
 the release of the start pressure (0.998 mm), which kept in stick it passes: hence the
