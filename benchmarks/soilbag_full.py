@@ -4,7 +4,12 @@ Runs ``demos/ch4_soilbag_frictionless.py`` (tension cut-off 100 Pa, p_init = 10 
 demo's step control) to ``--u2`` under ``mpirun -n R`` for each R of ``--ranks``, one
 after the other, and reads the run's history.csv and log.csv. Per run it reports
 
-    wall       seconds of the whole process (mesh, set-up, run, figures)
+    wall       seconds of the whole process, split (key_results.json of the run) into
+               setup     wall - load - figures: imports, mesh, spaces, forms, initial state
+               load      from the equilibrium to the end of the load (the run's clock)
+               output    of ``load``: the fields and history written, the bag stress
+                         recorded, the checkpoints and the shear-band measurements
+               figures   the figures after the run
     run        seconds of all attempted increments (the log), split into
                law       kernel + quadrature bookkeeping (``law_seconds``)
                residual  residual assembly, jacobian  Jacobian assembly
@@ -29,6 +34,7 @@ from __future__ import annotations
 import argparse
 import csv
 import itertools
+import json
 import os
 import subprocess
 import sys
@@ -40,10 +46,13 @@ from fem_block import cpu_busy_seconds, git_state  # noqa: E402
 
 import soilbag_fenicsx  # noqa: E402,F401  (MPI before dolfinx)
 from soilbag_fenicsx.scenes.soilbag import DEFAULT_DU_MAX  # noqa: E402
+from soilbag_fenicsx.soilbag_report import KEY_RESULTS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "demos" / "ch4_soilbag_frictionless.py"
 SIGMA_LIMIT = 70.0e6
+#: the parts of the run's clock written between increments
+OUTPUT_PARTS = ("fields and history", "bag record", "checkpoints", "band measures")
 
 
 def _rows(path: Path) -> list[dict]:
@@ -61,7 +70,12 @@ def summarize(run_dir: Path, wall: float, ranks: int, other_load: float) -> dict
     limit = next((float(r["u2"]) for r in hist if float(r["sigma_bag"]) >= SIGMA_LIMIT * (1 - 1e-9)),
                  float("nan"))
     run = secs[""]
-    return dict(ranks=ranks, wall=round(wall, 1), run=round(run, 1),
+    clock = json.loads((run_dir / KEY_RESULTS).read_text())["seconds"]
+    output = sum(clock.get(k, 0.0) for k in OUTPUT_PARTS)
+    return dict(ranks=ranks, wall=round(wall, 1),
+                setup=round(wall - clock["run"] - clock["figures"], 1),
+                load=round(clock["run"], 1), output=round(output, 1),
+                figures=round(clock["figures"], 1), run=round(run, 1),
                 law=round(secs["law_"], 1), residual=round(secs["residual_"], 1),
                 jacobian=round(secs["jacobian_"], 1),
                 rest=round(run - secs["law_"] - secs["residual_"] - secs["jacobian_"], 1),

@@ -23,6 +23,7 @@ from .fem.frictional_bag import FrictionalBag
 from .fem.stepping import StepSizeError
 from .scenes.soilbag import FIELD_STATES, LIMIT_FRACTION
 from .soilbag_figures import THESIS_FIGURES, title
+from .wall_clock import WallClock
 
 KEY_RESULTS = "key_results.json"
 THESIS = {   # thesis section 4.2, FE results (compared with, never tuned to); u2 in m
@@ -71,17 +72,19 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     comm = scene.comm
     stats = scene.sm.statistics()
     log = log or StepLog()
+    rows_before = len(log.rows)     # a restarted run's log holds the earlier attempts
     t0 = time.perf_counter()
     n_stages = len(getattr(program, "stages", (program,)))
     stop = ("reached the final displacement" if n_stages == 1
             else f"completed the load program of {n_stages} stages")
+    clock = WallClock()
     bag = BagRecord(scene)
     along_bag = InterfaceRecord(scene) if isinstance(scene.bag, FrictionalBag) else None
-    probe = BandProbe(scene, checkpoint, bag)
+    probe = BandProbe(scene, checkpoint, bag, clock)
     try:
         hist, _ = scene.run(program, control, out_dir=out, fields_every=fields_every,
                             echo=echo, log=log, checkpoint=probe, resume=resume,
-                            fields_at=FIELD_STATES)
+                            fields_at=FIELD_STATES, clock=clock)
     except StepSizeError as err:
         hist = scene.history
         stop = f"stopped: {err}"
@@ -89,25 +92,39 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
         if comm.rank == 0:
             _write_log(out / "log.csv", log.rows)
         raise
-    wall = time.perf_counter() - t0
     if log.rows and (not probe.states or probe.states[-1][1] != hist[-1].u2):
         probe.measure("end of run", log.rows[-1]["d_lambda"])
+    wall = time.perf_counter() - t0
     bands = probe.states
     dist = bag.rows[-1][1:] if comm.rank == 0 and bag.rows[-1][1] is not None else None
     sigma_limit = scene.bag.material.sigma_limit
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
+    interface = interface_of(scene.bag)
+    # the pictures of the fields read the written frames: the last rank draws them while
+    # rank 0 draws the rest (the same rank on one process)
+    t_figures = time.perf_counter()
+    if comm.rank == comm.size - 1:
+        field_pictures(out, interface)
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
         if along_bag is not None:
             along_bag.write(out, scene.sm.H0)
-        interface = interface_of(scene.bag)
         _figures(out, hist, scene.sm, interface, sigma_limit)
-        field_pictures(out, interface)
         _bag_figures(out, hist, bag.rows, sigma_limit, scene.sm.H0, interface)
+    comm.barrier()
+    figures = time.perf_counter() - t_figures
+    if comm.rank == 0:
+        seconds = dict(increments=sum(r["seconds"] for r in log.rows[rows_before:]),
+                       **clock.seconds)
+        # the rest of the run: recording each increment (reactions, bag), the step control
+        seconds["other"] = wall - sum(seconds.values())
+        seconds["figures"] = figures
         _summary(out / "summary.txt", hist, stop, wall, stats, bands, sigma_limit, d50,
-                 interface, checkpoint, restarted=resume is not None, log_rows=log.rows)
+                 interface, checkpoint, restarted=resume is not None, log_rows=log.rows,
+                 seconds=seconds)
         _shear_results(out, hist, sigma_limit, interface)
-        _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50)
+        _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50,
+                     seconds=dict(run=wall, **seconds))
         print((out / "summary.txt").read_text(), flush=True)
     return hist
 
@@ -171,10 +188,11 @@ class BandProbe:
     any) and the wrapped ``checkpoint`` (if any). ``states``: (label, u2 in m,
     `ShearBands` on rank 0, None elsewhere) in the order measured (collective)."""
 
-    def __init__(self, scene, checkpoint=None, bag=None):
+    def __init__(self, scene, checkpoint=None, bag=None, clock=None):
         self.scene = scene
         self.checkpoint = checkpoint
         self.bag = bag
+        self.clock = clock or WallClock()
         self.states = []
         done = scene.history[-1] if scene.history else None     # a restarted run
         self._pending = [u for u in BAND_STATES if done is None or u > done.u2]
@@ -192,9 +210,11 @@ class BandProbe:
             self._limit = True
             self.measure("sigma_limit", d_lambda)
         if self.bag is not None:
-            self.bag.record()
+            with self.clock.part("bag record"):
+                self.bag.record()
         if self.checkpoint is not None:
-            self.checkpoint(stepper, log)
+            with self.clock.part("checkpoints"):
+                self.checkpoint(stepper, log)
 
     def finish(self, stepper, log):
         """End of a run that reached its final load: the wrapped checkpoint's `finish`."""
@@ -206,11 +226,12 @@ class BandProbe:
         from . import shear_bands
         from .fem.output import band_cells
 
-        parts = self.scene.comm.gather(band_cells(self.scene.problem, d_lambda), root=0)
-        result = None
-        if self.scene.comm.rank == 0:
-            result = shear_bands.measure(*(np.concatenate([p[k] for p in parts])
-                                           for k in range(4)))
+        with self.clock.part("band measures"):
+            parts = self.scene.comm.gather(band_cells(self.scene.problem, d_lambda), root=0)
+            result = None
+            if self.scene.comm.rank == 0:
+                result = shear_bands.measure(*(np.concatenate([p[k] for p in parts])
+                                               for k in range(4)))
         self.states.append((label, self.scene.history[-1].u2, result))
 
 
@@ -349,14 +370,15 @@ def _bag_figures(out, hist, rows, sigma_limit, H0, interface):
 
 
 def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
-             checkpoint=None, restarted=False, log_rows=()):
+             checkpoint=None, restarted=False, log_rows=(), seconds=None):
     last = hist[-1]
     u2_lim = history_limit_u2(hist, sigma_limit)
     thesis = thesis_limit_text(interface)
     lines = [
         f"run: {stop}",
         f"mesh: {stats['cells']} cells (h = {stats['h'] * 100:.2f} cm), wall time {wall:.0f} s"
-        + (" (since the restart)" if restarted else ""),
+        + (" (since the restart)" if restarted else "")
+        + _seconds_text(seconds),
         f"last u2 = {last.u2 * 100:.3f} cm: F_v = {last.F_v / 1e3:.1f} kN/m, p_v = "
         f"{last.p_v / 1e3:.0f} kPa, sigma_bag = {last.sigma_bag / 1e6:.2f} MPa (min "
         f"{last.sigma_bag_min / 1e6:.2f}, max {last.sigma_bag_max / 1e6:.2f}), "
@@ -382,6 +404,16 @@ def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
     path.write_text("\n".join(lines) + "\n")
 
 
+def _seconds_text(seconds):
+    """" (increments 61.0 s, fields and history 1.2 s, ...), then the figures 25 s" of the
+    parts of a run's wall time (``seconds``: name -> s, "figures" after the run)."""
+    if not seconds:
+        return ""
+    during = ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items() if k != "figures")
+    after = f", then the figures {seconds['figures']:.0f} s" if "figures" in seconds else ""
+    return f" ({during}){after}"
+
+
 def _band_record(label, u2, b):
     def num(v):
         return float(v) if np.isfinite(v) else None
@@ -392,11 +424,13 @@ def _band_record(label, u2, b):
                 segments=sum(s.resolved for s in b.segments))
 
 
-def _key_results(path, scene, stats, bands, dist, sigma_limit, d50):
+def _key_results(path, scene, stats, bands, dist, sigma_limit, d50, seconds=None):
     """KEY_RESULTS (JSON) with what the thesis table needs beyond history.csv:
     sigma_limit, d50, B0, H0, h, the shear bands of each measured state (`BandProbe`)
     and where sigma_bag is largest at the end of the run (SI units; None where not
-    available)."""
+    available), and ``seconds``: the wall seconds of the run ("run", from the first
+    increment to the end of the load), of its attempted increments and of the parts of
+    `WallClock` (the figures after the run)."""
     where = None
     if dist is not None:
         x, s = dist
@@ -405,7 +439,8 @@ def _key_results(path, scene, stats, bands, dist, sigma_limit, d50):
     data = dict(sigma_limit=sigma_limit, d50=d50,
                 B0=scene.sm.B0, H0=scene.sm.H0, h=stats["h"],
                 sigma_bag_max_at=where,
-                bands=[_band_record(label, u2, b) for label, u2, b in bands])
+                bands=[_band_record(label, u2, b) for label, u2, b in bands],
+                seconds={k: round(v, 2) for k, v in (seconds or {}).items()})
     path.write_text(json.dumps(data, indent=1) + "\n")
 
 

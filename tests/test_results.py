@@ -309,3 +309,16 @@ def test_frame_labels_at_the_thesis_states_and_sigma_limit():
                                                                 "sigma_limit"
     assert label([0.0, 0.015, 0.016], [0, 70e6, 70e6]) is None     # reached before
     assert label([0.0] * 5 + [0.001], [0] * 6) == ""                # every 5th increment
+
+
+def test_curved_cells_are_cut_into_pieces_of_at_most_four_pixels():
+    import pyvista
+
+    from soilbag_fenicsx import pictures
+
+    # 40 x 10 cells of 1 cm: 4 pixels a cell at 400 pixels/m
+    grid = pyvista.Plane(i_size=0.4, j_size=0.1, i_resolution=40,
+                         j_resolution=10).cast_to_unstructured_grid()
+    pixels_per_m = (100, 399, 401, 799, 801, 1599, 1601, 1e5)
+    levels = [pictures.subdivision(grid, ppm) for ppm in pixels_per_m]
+    assert levels == [0, 0, 1, 1, 2, 2, 3, pictures.MAX_SUBDIVISION]

@@ -72,6 +72,7 @@ from ..fem.platens import RigidPlatens
 from ..fem.problem import CosseratProblem
 from ..fem.stepping import StepControl, StepLog, StepperState, StepSizeError, run_steps
 from ..material.truss import BagParameters
+from ..wall_clock import WallClock
 
 DEFAULT_CONFINEMENT_RELEASE = 1.0e-3   # m of platen travel (see the module docstring)
 DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 1.4 % of 0.25 mm steps
@@ -354,7 +355,7 @@ class Soilbag:
         return self._record(0.0, rec)
 
     def run(self, program, control: StepControl, out_dir=None, fields_every=0, echo=None,
-            log=None, checkpoint=None, resume=None, fields_at=()):
+            log=None, checkpoint=None, resume=None, fields_at=(), clock=None):
         """Follow the load program ``program`` (a `LoadProgram`, or a number: the
         compression to that platen displacement u2_end, m) with the step control
         ``control`` (a stage's ``du_first``/``du_max`` override it there). With
@@ -366,7 +367,9 @@ class Soilbag:
         which). ``checkpoint(stepper_state, log)`` runs after each committed increment and
         its history row; ``resume`` (a `StepperState`) continues a run whose state, history
         and ``log`` were loaded from a checkpoint (fields.pvd then continues from the
-        checkpoint's increment; VTX goes to a new fields_from_<increment>.bp). Returns
+        checkpoint's increment; VTX goes to a new fields_from_<increment>.bp). ``clock``
+        (a `WallClock`) receives the seconds of the initial equilibrium and of that output
+        ("equilibrium", "fields and history"). Returns
         (history, step log); a `StepSizeError` keeps the history so far, a RuntimeError
         says a compress-to-force stage did not reach its force."""
         if not isinstance(program, LoadProgram):
@@ -385,8 +388,10 @@ class Soilbag:
                                      f"{out_dir}/{name}.bp",
                                      keep_until=None if resume is None else done)
         written = {}    # increment -> label of the frames of this call
+        clock = clock or WallClock()
         if not self.history:
-            st = self.equilibrate(echo)
+            with clock.part("equilibrium"):
+                st = self.equilibrate(echo)
             if writer:
                 writer.write(st.__dict__)
             if fields:
@@ -426,8 +431,7 @@ class Soilbag:
                 stepper.d_lambda = _stage_control(program.stages[stepper.stage],
                                                   control).d_lambda
 
-        def on_commit(lam, rec):
-            st = self._record(lam, rec, seg.index)
+        def write_output(st):
             if writer:
                 writer.write(st.__dict__)
             if fields:
@@ -440,6 +444,11 @@ class Soilbag:
                 if label is not None:
                     written[last[1]] = label
                     fields.write(*last, label)
+
+        def on_commit(lam, rec):
+            st = self._record(lam, rec, seg.index)
+            with clock.part("fields and history"):
+                write_output(st)
             if echo:
                 elapsed = time.perf_counter() - t_start
                 done = (lam - seg.lam_start) / (seg.lam_end - seg.lam_start)
@@ -460,7 +469,8 @@ class Soilbag:
         def final_frame():
             if fields and last:
                 labels = [written.get(last[1], frame_u1[0]), "final"]
-                fields.write(*last, ", ".join(filter(None, labels)))
+                with clock.part("fields and history"):
+                    fields.write(*last, ", ".join(filter(None, labels)))
 
         try:
             try:
