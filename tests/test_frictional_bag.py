@@ -180,8 +180,8 @@ def test_soilbag_jacobian_with_blended_points():
     errors, st = _compare(scene, 4e-4, dlam=3e-7, blend_all=True, w_step=2.5e-10,
                           g_step=2.5e-12)
     bag = scene.bag
-    trial = bag._points(bag._trial())
-    limit = bag._points(bag._limit())
+    trial = bag._points("trial")
+    limit = bag._points("limit")
     excess = blend_excess(trial, limit)
     print({k: f"{v[0]:.1e}" for k, v in errors.items()}, np.sum(excess > 0),
           np.sum((excess > 0) & (excess < 4.6)))

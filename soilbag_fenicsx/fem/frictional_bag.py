@@ -346,6 +346,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         psi = ufl.TestFunction(D)
         self._psi = psi
         self._weight_form = fem.form(psi * self.ds, entity_maps=self.entity_maps)
+        self._point_forms = {}     # name -> compiled form of `_points`
         self._sub_facets = facets
 
     def _kinematics(self, problem):
@@ -453,8 +454,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         increment must be solved again, from the current iterate (collective)."""
         if self.full_stick:
             return True
-        trial = self._points(self._trial())
-        limit = self._points(self._limit())
+        trial = self._points("trial")
+        limit = self._points("limit")
         stick = self.stick_set.x.array
         sign = self.slip_sign.x.array
         blend = self.blend_set.x.array
@@ -486,7 +487,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         survive."""
         if self._pressure_passes >= EXTERNAL_PRESSURE_PASSES:
             return True
-        current = self._points(sum(self._p_ext) + 0.0 * self.g_T)
+        current = self._points("external_pressure")
         mu = math.tan(math.radians(self.friction_angle))
         moved = mu * np.abs(current - self.p_ext_n.x.array)   # bounds the limit's change
         moved[(stick > 0.5) | (self.blend_set.x.array > 0.5)] = 0.0
@@ -500,17 +501,35 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def _commit_external_pressure(self):
         """p_ext at the points of the current iterate, the one of the next increment's
         friction limit (before the first increment: at the start)."""
-        self.p_ext_n.x.array[:] = self._points(sum(self._p_ext) + 0.0 * self.g_T)
+        self.p_ext_n.x.array[:] = self._points("external_pressure")
         self._committed = True
 
-    def _points(self, expr):
-        """Values of a UFL expression at the Gauss-Lobatto points (DG2 dof layout): the
-        nodal-rule moments of expr against the DG2 basis over the moments of 1, both on
-        the current mesh x_n (weights of the initial mesh scaled every value by the
-        boundary's stretch since the start: measured up to 0.4 % at u2 = 0.5 mm)."""
-        vec, weight = (fem.assemble_vector(form) for form in (
-            fem.form(expr * self._psi * self.ds, entity_maps=self.entity_maps),
-            self._weight_form))
+    def _point_expression(self, name):
+        """The UFL expression of the interface quantity ``name`` of `_points` (SI): the
+        trial friction and its limit, the external pressure p_ext, the fields of
+        ``fields`` (g_T, tau, p_n, stick) and the current coordinates x1, x2."""
+        if name in ("x1", "x2"):
+            return ufl.SpatialCoordinate(self.X0.function_space.mesh)[int(name[1]) - 1]
+        return {"trial": self._trial, "limit": self._limit,
+                "external_pressure": lambda: sum(self._p_ext) + 0.0 * self.g_T,
+                "bag_relative_tangential_displacement": lambda: self.g_T,
+                "bag_friction_stress": lambda: self._friction,
+                "bag_interface_pressure": self.interface_pressure,
+                "bag_stick": self._stick}[name]()
+
+    def _points(self, name):
+        """Values of the interface quantity ``name`` (`_point_expression`) at the
+        Gauss-Lobatto points (DG2 dof layout): the nodal-rule moments of it against the
+        DG2 basis over the moments of 1, both on the current mesh x_n (weights of the
+        initial mesh scaled every value by the boundary's stretch since the start:
+        measured up to 0.4 % at u2 = 0.5 mm). Each form is compiled at its first use and
+        kept: its coefficients and the mesh are read at every assembly."""
+        form = self._point_forms.get(name)
+        if form is None:
+            form = self._point_forms[name] = fem.form(
+                self._point_expression(name) * self._psi * self.ds,
+                entity_maps=self.entity_maps)
+        vec, weight = (fem.assemble_vector(f) for f in (form, self._weight_form))
         for v in (vec, weight):
             v.scatter_reverse(la_insert_add())
         return vec.array / weight.array
@@ -553,8 +572,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         stick line or at the limit become stick or slip (`committed_active_set`)."""
         stick, sign, blend = (f.x.array for f in self._active_set)
         new_stick, sign[:], new_blend = committed_active_set(
-            stick > 0.5, sign, blend > 0.5, self._points(self._trial()),
-            self._points(self._limit()))
+            stick > 0.5, sign, blend > 0.5, self._points("trial"), self._points("limit"))
         stick[:], blend[:] = new_stick, new_blend
 
     @property
@@ -570,13 +588,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def _point_values(self):
         """The interface fields at the Gauss-Lobatto points of the current iterate
         (exact: the DG2 test functions are the Lagrange basis at those points)."""
-        exprs = {"bag_relative_tangential_displacement": self.g_T,
-                 "bag_friction_stress": self._friction,
-                 "bag_interface_pressure": self.interface_pressure(),
-                 "bag_stick": self._stick()}
-        for name, expr in exprs.items():
-            f = self.fields[name]
-            f.x.array[:] = self._points(expr)
+        for name, f in self.fields.items():
+            f.x.array[:] = self._points(name)
             f.x.scatter_forward()
 
     def interface_state(self) -> dict:
@@ -627,8 +640,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
 
     def _current_point_coordinates(self):
         """x_n at the DG2 dofs of the submesh (the parent mesh's current coordinates)."""
-        X = ufl.SpatialCoordinate(self.X0.function_space.mesh)
-        return np.column_stack([self._points(X[i]) for i in range(2)])
+        return np.column_stack([self._points(f"x{i + 1}") for i in range(2)])
 
     def state_arrays(self) -> dict:
         """Committed state for a checkpoint (after a commit): ``functions`` on the parent
