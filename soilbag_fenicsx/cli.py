@@ -71,7 +71,7 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "friction_max": ("Pa", "frictional bag: largest friction stress"),
     "p_n_min": ("Pa", "frictional bag: smallest soil-bag interface pressure"),
     "stick_fraction": ("1", "frictional bag: fraction of the interface points in stick"),
-    "mobilisation_max": ("1", "frictional bag: largest friction stress over its limit"),
+    "mobilisation_max": ("1", "frictional bag: largest friction stress over its limit, over the points pressed onto the soil (p_n > 0)"),
     "blend_fraction": ("1", "frictional bag: fraction of the interface points blended "
                        "(cycling between stick and slip: friction 0.9-1 times the limit)"),
 }

@@ -351,6 +351,15 @@ def test_intermediate_delta_runs_through_the_release_of_the_start_pressure(
         st = scene.bag.state()
         assert 0.0 < st["stick_fraction"] < 0.99
         assert st["slip_max"] > 100 * 2e5 / 1e11      # beyond the elastic slip
+        # the largest mobilisation is taken over the points pressed onto the soil only:
+        # at a point with p_n <= 0 and friction it is undefined (it was 1e300 there)
+        now = scene.bag.interface_state()
+        tau, p_n = scene.bag.interface_distribution()[:, 3:5].T
+        pressed = p_n > 0
+        assert np.any(~pressed & (np.abs(tau) > 0)), "no point that tells the rule apart"
+        mu = math.tan(math.radians(20.0))
+        assert now["mobilisation_max"] == pytest.approx(
+            np.max(np.abs(tau[pressed]) / (mu * p_n[pressed])), rel=1e-12)
 
 
 def test_the_active_set_check_at_the_points():

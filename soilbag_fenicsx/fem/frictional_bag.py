@@ -595,7 +595,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def interface_state(self) -> dict:
         """Extremes of the interface fields of the current iterate (SI): the largest
         relative tangential displacement |g_T| and slip |s| (m), the largest friction
-        stress and its largest mobilisation |tau| / (tan(delta) p_n), the smallest and
+        stress and its largest mobilisation |tau| / (tan(delta) p_n) over the points with
+        p_n > 0 (0 if there are none, and for full stick), the smallest and
         largest interface pressure p_n (Pa), the stick and the blended fractions of the
         points."""
         self._point_values()
@@ -605,8 +606,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
             self._k_t.value)
         mu = float(self._mu.value)           # 0 for full stick: no limit
         pn = f["bag_interface_pressure"]
-        mob = (np.abs(f["bag_friction_stress"]) / np.maximum(mu * pn, 1e-300) if mu > 0
-               else np.zeros_like(pn))
+        # the mobilisation is undefined where the bag does not press on the soil (p_n <= 0)
+        pressed = pn > 0.0
+        mob = (np.abs(f["bag_friction_stress"][pressed]) / (mu * pn[pressed]) if mu > 0
+               else np.zeros(0))
 
         def red(a, op, empty):
             return self.comm.allreduce(op(a) if a.size else empty,
