@@ -283,7 +283,8 @@ def test_html_report_is_self_contained_and_holds_every_figure(run):
     md = (run / "report.md").read_text()
     page = (run / "report.html").read_text()
     figures = re.findall(r"^!\[[^\]]*\]\(([^)]+)\)$", md, flags=re.M)
-    assert figures == sorted(p.name for p in run.glob("*.png")) and len(figures) >= 19
+    # the run's own 18 figures, and any that `soilbag plot` drew into the folder before
+    assert figures == sorted(p.name for p in run.glob("*.png")) and len(figures) >= 18
     sources = re.findall(r'src="([^"]*)"', page)
     assert all(s.startswith("data:image/png;base64,") for s in sources)
     assert not re.search(r"<(link|script)\b", page) and "url(" not in page
