@@ -100,11 +100,10 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     sigma_limit = scene.bag.material.sigma_limit
     d50 = getattr(getattr(scene.problem.law, "params", None), "d50", float("nan"))
     interface = interface_of(scene.bag)
-    # the pictures of the fields read the written frames: the last rank draws them while
-    # rank 0 draws the rest (the same rank on one process)
+    # the pictures of the fields read the written frames: the ranks share them, rank 0
+    # last, since it also draws the others
     t_figures = time.perf_counter()
-    if comm.rank == comm.size - 1:
-        field_pictures(out, interface)
+    field_pictures(out, interface, (comm.rank + 1) % comm.size, comm.size)
     if comm.rank == 0:
         _write_log(out / "log.csv", log.rows)
         if along_bag is not None:
@@ -615,7 +614,7 @@ def _shear_label(labels) -> str:
     return next((label for label in labels if label.startswith("u1 = ")), "")
 
 
-def field_pictures(out, interface):
+def field_pictures(out, interface, part=0, parts=1):
     """Figures from the field frames of the run in ``out`` (none without fields.pvd),
     titled by the run's ``interface``: contour plots fields_<field>.png
     (`pictures.contour_figure`) of every field of `pictures.FIELDS`, one panel per frame at
@@ -624,7 +623,9 @@ def field_pictures(out, interface):
     of the last frame; the profiles along the sections
     (`soilbag_figures.profile_figures`) at the frames of PROFILE_STATES;
     point_histories.png at the tracked elements over all frames. A run that reached
-    none of the states is drawn at its last frame. Returns the paths written."""
+    none of the states is drawn at its last frame. Of these pictures (in that order) only
+    every ``parts``-th, from the ``part``-th on, is drawn: the ranks of a run share them.
+    Returns the paths written."""
     from . import pictures, soilbag_figures
     from .results import PVD, FieldSeries
 
@@ -643,9 +644,11 @@ def field_pictures(out, interface):
         # a shear load on top: the first, the middle and the last frame of the shear
         contours = sorted({sheared[0], sheared[len(sheared) // 2], sheared[-1]})
     profiles = frames(PROFILE_STATES)
-    grids = {i: series.mesh(i) for i in {*contours, *profiles, last}}
+    grids = {}
 
     def panel(i):
+        if i not in grids:
+            grids[i] = series.mesh(i)
         frame = series.frames[i]
         limit = " (sigma_limit)" if "sigma_limit" in frame.labels else ""
         shear = _shear_label(frame.labels)
@@ -654,14 +657,19 @@ def field_pictures(out, interface):
 
     # the thesis has no pictures of a soilbag sheared on top
     figures = {"fields": {}, "deformed": None} if sheared else THESIS_FIGURES[interface]
-    paths = [pictures.contour_figure(out / f"fields_{field}.png", [panel(i) for i in contours],
-                                     field, title(interface, pictures.FIELDS[field][0],
-                                                  figures["fields"].get(field)))
-             for field in pictures.FIELDS]
-    paths.append(pictures.contour_figure(out / "deformed_e.png", [panel(last)], "e",
-                                         title(interface, "void ratio on the deformed section",
-                                               figures["deformed"])))
-    paths += soilbag_figures.profile_figures(out, [panel(i) for i in profiles], interface)
-    paths.append(soilbag_figures.point_histories(out / "point_histories.png", series,
-                                                 interface))
-    return paths
+
+    def contour(field):
+        return [pictures.contour_figure(out / f"fields_{field}.png",
+                                        [panel(i) for i in contours], field,
+                                        title(interface, pictures.FIELDS[field][0],
+                                              figures["fields"].get(field)))]
+
+    drawings = [lambda field=field: contour(field) for field in pictures.FIELDS]
+    drawings.append(lambda: [pictures.contour_figure(
+        out / "deformed_e.png", [panel(last)], "e",
+        title(interface, "void ratio on the deformed section", figures["deformed"]))])
+    drawings.append(lambda: soilbag_figures.profile_figures(out, [panel(i) for i in profiles],
+                                                            interface))
+    drawings.append(lambda: [soilbag_figures.point_histories(out / "point_histories.png",
+                                                             series, interface)])
+    return [path for draw in drawings[part::parts] for path in draw()]

@@ -323,3 +323,16 @@ def test_curved_cells_are_cut_into_pieces_of_at_most_four_pixels():
     pixels_per_m = (100, 399, 401, 799, 801, 1599, 1601, 1e5)
     levels = [pictures.subdivision(grid, ppm) for ppm in pixels_per_m]
     assert levels == [0, 0, 1, 1, 2, 2, 3, pictures.MAX_SUBDIVISION]
+
+
+def test_the_ranks_share_the_field_pictures(run, monkeypatch):
+    from soilbag_fenicsx import pictures, soilbag_figures, soilbag_report
+
+    monkeypatch.setattr(pictures, "contour_figure", lambda path, *a, **kw: Path(path).name)
+    monkeypatch.setattr(soilbag_figures, "profile_figures",
+                        lambda out, panels, interface: ["profiles"])
+    monkeypatch.setattr(soilbag_figures, "point_histories", lambda path, *a: Path(path).name)
+    every = soilbag_report.field_pictures(run, "frictionless")
+    shares = [soilbag_report.field_pictures(run, "frictionless", part, 3) for part in range(3)]
+    assert len(every) == len(pictures.FIELDS) + 3 and all(shares)
+    assert sorted(sum(shares, [])) == sorted(every)      # each picture drawn once
