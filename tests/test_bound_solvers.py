@@ -14,8 +14,8 @@ from soilbag_fenicsx.scenes.soilbag import Soilbag
 def _run(bound_solver):
     """2 cm mesh to u2 = 4 mm: the confinement is released and the contact widths grow
     (measured: the active set changes 10 times in 65 residuals, 66 to 74 active bounds).
-    Returns the history, the step log and the number of MUMPS analyses (symbolic
-    factorizations) of the run."""
+    Returns the history, the step log, the number of MUMPS analyses (symbolic
+    factorizations) of the run and the MUMPS ordering it used (INFOG(7))."""
     sm = build_mesh("rounded", h=0.02)
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0))
     scene = Soilbag(sm, law, p_init=1e4)
@@ -23,13 +23,17 @@ def _run(bound_solver):
     event = PETSc.Log.Event("MatLUFactorSym")
     n0 = event.getPerfInfo()["count"]
     hist, log = scene.run(4e-3, StepControl(5e-4, 1e-6, 5e-4))
-    return hist, log, event.getPerfInfo()["count"] - n0
+    factor = scene.problem.snes_objects[0].getKSP().getPC().getFactorMatrix()
+    return hist, log, event.getPerfInfo()["count"] - n0, factor.getMumpsInfog(7)
 
 
 def test_active_set_takes_the_iterates_of_vinewtonrsls_with_one_analysis():
     PETSc.Log.begin()
-    hist_a, log_a, analyses_a = _run("active_set")
-    hist_r, log_r, analyses_r = _run("vinewtonrsls")
+    hist_a, log_a, analyses_a, ordering_a = _run("active_set")
+    hist_r, log_r, analyses_r, ordering_r = _run("vinewtonrsls")
+    # one analysis: the ordering of the least fill (PORD); one per iteration: the
+    # cheapest analysis (AMD)
+    assert (ordering_a, ordering_r) == (4, 0)
     # the same active sets and projections: the same increments and Newton iterations
     assert [(r["lambda0"], r["iterations"], r["converged"]) for r in log_a.rows] == \
         [(r["lambda0"], r["iterations"], r["converged"]) for r in log_r.rows]

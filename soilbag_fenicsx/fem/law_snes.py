@@ -44,16 +44,20 @@ DEFAULT_PETSC_OPTIONS = {
     "pc_type": "lu",
     "pc_factor_mat_solver_type": "mumps",
     "mat_mumps_icntl_14": 200,   # extra MUMPS workspace (VI reduced systems, dense bag rows)
-    # AMD ordering. With vinewtonrsls every Newton iteration factorizes a new reduced
-    # matrix, so the analysis is redone each time, and METIS (MUMPS' automatic choice from
-    # about h = 0.5 cm on) costs 5x AMD in it for the same numeric factorization time:
-    # soilbag h = 0.5 cm, linear solve 0.62x with AMD. With the default full-matrix contact
-    # (`problem.BOUND_SOLVERS`) the analysis is done once per run; METIS then gave 0.91-0.95x
-    # the linear solve CPU time of AMD at h = 0.5 cm, within the scatter of the shared
-    # machine (BENCHMARKS.md), so AMD stays.
-    "mat_mumps_icntl_7": 0,
+    # PORD ordering. With the default full-matrix contact (`problem.BOUND_SOLVERS`) the
+    # analysis is done once per run and the numeric factorization is what counts: at
+    # h = 0.2 cm PORD needs 0.53x the elimination flops of AMD (METIS 0.63x), and the linear
+    # solve took 0.78x the CPU time of AMD on 1 rank and 0.76x the wall time on 2 (METIS
+    # 0.79x / 0.86x), the same iterates (BENCHMARKS.md). The VI solvers, which analyse at
+    # every iteration, take AMD (`VI_ORDERING`), whose analysis is the cheapest.
+    "mat_mumps_icntl_7": 4,
 }
 
+
+#: MUMPS ordering (ICNTL(7)) of the VI solvers, which analyse a new reduced matrix at
+#: every Newton iteration: AMD. At h = 0.5 cm METIS cost 5x AMD in the analysis for the
+#: same numeric factorization time (linear solve 0.62x with AMD).
+VI_ORDERING = 0
 
 #: PETSc's error code of a failure in an external library (PETSC_ERR_LIB)
 PETSC_ERR_LIB = 76

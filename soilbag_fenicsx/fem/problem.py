@@ -30,8 +30,8 @@ from petsc4py import PETSc
 from .field_split import set_field_splits
 from .kinematics import (WEAK_FORM_COMPONENTS, follower_pressure_work,
                          generalized_strain_increment, stress_vector_work)
-from .law_snes import (DEFAULT_PETSC_OPTIONS, QuadratureLawProblem, geometry_degree,
-                       nonlinear_problem, weak_callback)
+from .law_snes import (DEFAULT_PETSC_OPTIONS, VI_ORDERING, QuadratureLawProblem,
+                       geometry_degree, nonlinear_problem, weak_callback)
 from .quadrature import QuadratureRule, boundary_measure
 
 #: How the VI bounds of `CosseratProblem.bounds` are solved:
@@ -108,7 +108,8 @@ class CosseratProblem(QuadratureLawProblem):
         self._active_rows = None
         self.absolute_tolerance = None
         self.field_split = "coupled"
-        self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **(petsc_options or {}))
+        self._given_options = dict(petsc_options or {})
+        self.petsc_options = dict(DEFAULT_PETSC_OPTIONS, **self._given_options)
         self.prefix = prefix
 
     # ----- set-up ------------------------------------------------------------------------
@@ -152,6 +153,8 @@ class CosseratProblem(QuadratureLawProblem):
         if active_set and self.bound_solver != "active_set":
             options["snes_type"] = self.bound_solver
             active_set = False
+            if "mat_mumps_icntl_7" not in self._given_options:
+                options["mat_mumps_icntl_7"] = VI_ORDERING
         if extra_F:
             Fs = [F] + extra_F
             J = [[ufl.derivative(Fi, uj, ufl.TrialFunction(uj.function_space))
