@@ -64,24 +64,30 @@ def parse(argv=None):
     ap.add_argument("--release", type=float, default=DEFAULT_CONFINEMENT_RELEASE,
                     help="platen travel (m) over which the start's confining pressure is "
                          "released (the same for every case)")
+    ap.add_argument("--platen-penalty", type=float, default=_DEFAULTS["platens"]["penalty"],
+                    help="normal penalty stiffness of the platens (Pa/m); 1e11 gets the "
+                         "intermediate angles through sigma_limit at h = 0.5 cm "
+                         "(docs/frictional_interface.md)")
     return ap.parse_args(argv)
 
 
-def scene_sections(case, h, p_init, release):
+def scene_sections(case, h, p_init, release, platen_penalty=_DEFAULTS["platens"]["penalty"]):
     """The scene-file sections of a case (`soilbag_fenicsx.scene_file`): the defaults
-    with the element size, start pressure and its release, the penalty platens for every
-    case, and the interface of the case ("frictionless", "interlocked" or "delta_<deg>")."""
+    with the element size, start pressure and its release, the penalty platens (of
+    stiffness ``platen_penalty``, Pa/m) for every case, and the interface of the case
+    ("frictionless", "interlocked" or "delta_<deg>")."""
     bag = ({"interface": case} if case in ("frictionless", "interlocked") else
            {"interface": "frictional", "friction_angle": float(case.split("_")[1])})
     return {"geometry": {"h": h}, "material": {"p_init": p_init}, "bag": bag,
-            "platens": {"contact": "penalty"},
+            "platens": {"contact": "penalty", "penalty": platen_penalty},
             "loading": {"confinement_release": release},
             "output": {"fields_every": 0, "checkpoint_every": 0}}
 
 
-def build_case(case, h, p_init, release):
+def build_case(case, h, p_init, release, platen_penalty):
     """The built run of a case (`scenes.soilbag_build.build_soilbag`, as `soilbag run`)."""
-    return build_soilbag(resolve_scene(scene_sections(case, h, p_init, release)))
+    return build_soilbag(resolve_scene(scene_sections(case, h, p_init, release,
+                                                      platen_penalty)))
 
 
 def first_at(hist, pred):
@@ -91,7 +97,7 @@ def first_at(hist, pred):
 def run_case(case, args, echo=print):
     out = args.out / case
     out.mkdir(parents=True, exist_ok=True)
-    built = build_case(case, args.h, args.p_init, args.release)
+    built = build_case(case, args.h, args.p_init, args.release, args.platen_penalty)
     scene = built.scene
     limit = LIMIT_FRACTION * scene.bag.material.sigma_limit
     state = {}

@@ -21,6 +21,8 @@ def test_cases_are_scene_files():
         assert scene["loading"]["confinement_release"] == 5e-3
     assert resolve_scene(demo.scene_sections("delta_20", 0.02, 1e4, 1e-3))["bag"][
         "friction_angle"] == 20.0
+    assert resolve_scene(demo.scene_sections("delta_20", 0.02, 1e4, 1e-3, 1e11))["platens"][
+        "penalty"] == 1e11
 
 
 def test_demo_writes_histories_summary_and_figure(tmp_path):
