@@ -22,7 +22,3 @@ class WallClock:
             yield
         finally:
             self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
-
-    def text(self) -> str:
-        """"name 1.2 s, name 0.3 s" (empty if nothing was timed)."""
-        return ", ".join(f"{k} {v:.1f} s" for k, v in self.seconds.items())
