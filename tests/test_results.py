@@ -336,3 +336,22 @@ def test_the_ranks_share_the_field_pictures(run, monkeypatch):
     shares = [soilbag_report.field_pictures(run, "frictionless", part, 3) for part in range(3)]
     assert len(every) == len(pictures.FIELDS) + 3 and all(shares)
     assert sorted(sum(shares, [])) == sorted(every)      # each picture drawn once
+
+
+def test_the_summary_says_where_the_wall_time_went(run):
+    import csv
+    import json
+
+    seconds = json.loads((run / "key_results.json").read_text())["seconds"]
+    log = list(csv.DictReader((run / "log.csv").open()))
+    assert seconds["increments"] == pytest.approx(sum(float(r["seconds"]) for r in log),
+                                                  abs=0.01)
+    during = {k: v for k, v in seconds.items() if k not in ("run", "figures")}
+    assert {"equilibrium", "fields and history", "checkpoints", "band measures"} <= set(during)
+    # no part counted twice: what is left of the run's wall time is not negative (the
+    # seconds are rounded to 0.01 s)
+    assert seconds["other"] >= 0 and sum(during.values()) == pytest.approx(seconds["run"],
+                                                                           abs=0.05)
+    assert seconds["figures"] > 0
+    line = (run / "summary.txt").read_text().splitlines()[1]
+    assert "(increments " in line and "then the figures" in line
