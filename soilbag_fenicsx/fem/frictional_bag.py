@@ -555,8 +555,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def commit(self, problem):
         """Record the state, then commit the slip and the external pressure at the
         points, G, the active set and the plastic strain (before the mesh moves)."""
-        self._last = self._measure()
-        self._point_values()
+        self._last = self._measure()     # also sets the interface fields at the points
         g_T = self.fields["bag_relative_tangential_displacement"].x.array
         tau = self.fields["bag_friction_stress"].x.array
         if self.cycling_points == "blend":   # with the slip and p_ext,n of the increment
