@@ -215,45 +215,24 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     if not want_jac:
         return OK
 
-    # ---- exact partial derivatives (forward chain rule over X = [S, e]) ----
-    gh = w[2:7]      # d h_k / dX, 5 x 8
-    gm = w[7:9]      # d mh_j / dX
+    # ---- exact partial derivatives over X = [S (7), e] ----
+    # With h_k = S_k / tr the derivatives of every factor are closed forms in h:
+    # d h_k / d X_m = (delta_km - h_k) / tr for m < 3, delta_km / tr for m = 3, 4, and 0
+    # for the couple stresses and e; d mh_j / d X_m = -mh_j / tr (m < 3), 1 / (d50 tr)
+    # (m = 5 + j). So the stress rows are
+    #   jac[k, m] = G_k gfs_m + u_k ga_m + v_k gin_m + w_k gfd_m + s (d h_k / d X_m)
+    # with G_k the bracket of out[k] = fs G_k, gfs, ga, gin, gfd the gradients of f_s, a,
+    # inner and f_d, u_k = fs (2 a d_k + fd |D| B_k), v_k = fs h_k, w_k = fs a |D| B_k,
+    # s = fs (inner + 2 fd a |D|) and B_k = 2 h_k - delta_k / 3 (k < 3).
     gfs = w[9]
     gfd = w[10]
     ga = w[11]
     gin = w[12]
-    for r in range(2, 9):
-        for k in range(8):
-            w[r, k] = 0.0
-    for k in range(5):
-        for m in range(3):
-            gh[k, m] = -h[k] / tr
-        gh[k, k] += 1.0 / tr
-    if polar:
-        for m in range(3):
-            gm[0, m] = -mh1 / tr
-            gm[1, m] = -mh2 / tr
-        gm[0, 5] = 1.0 / (d50 * tr)
-        gm[1, 6] = 1.0 / (d50 * tr)
-    else:
-        for m in range(8):
-            gm[0, m] = 0.0
-            gm[1, m] = 0.0
-    # f_s and f_d through pr = -tr/h_s (d pr/d s_kk = -1/h_s), hh and e
-    dlnei = -nn * prn / pr                          # d ln e_i / d pr
-    dlnfs_dpr = (beta - 1.0) * dlnei + dlnei * ei / (1.0 + ei) + (0.0 if floored else
-                                                                  (1.0 - nn) / pr)
-    dlnfd_dpr = alpha * nn * prn / pr * e / (e - ed)
+    low = w[13]      # 1 for the normal stresses (m < 3), through tr
     for m in range(8):
-        dhh = 0.0
-        for k in range(5):
-            dhh += 2.0 * h[k] * gh[k, m]
-        dpr = -1.0 / p[P_HS] if m < 3 else 0.0
-        gfs[m] = fs * (dlnfs_dpr * dpr - dhh / hh)
-        gfd[m] = fd * dlnfd_dpr * dpr
-    gfs[7] += -beta * fs / e
-    gfd[7] += alpha * fd / (e - ed)
-    # a-hat through c and t3 of the symmetric deviator
+        low[m] = 1.0 if m < 3 else 0.0
+    rtr = 1.0 / tr
+    # a-hat through c and t3 of the symmetric deviator: d a / d h_k (k < 5)
     if regular:
         droot_dc = 0.5 / root * (-3.0 * den - num * 3.0 * t3 / (c * c)) / (den * den)
         droot_dt3 = 0.5 / root * (-3.0 * den + num * 3.0 / c) / (den * den)
@@ -262,34 +241,71 @@ def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     else:
         da_dc = 0.0
         da_dt3 = 0.0
-    # d a / d sd11, sd22, sd33, sd12
-    a11 = da_dc * 2.0 * sd11 + da_dt3 * 3.0 * (sd11 * sd11 + sd12 * sd12)
-    a22 = da_dc * 2.0 * sd22 + da_dt3 * 3.0 * (sd22 * sd22 + sd12 * sd12)
-    a33 = da_dc * 2.0 * sd33 + da_dt3 * 3.0 * sd33 * sd33
-    a12 = da_dc * 4.0 * sd12 + da_dt3 * 6.0 * sd12 * (sd11 + sd22)
-    for m in range(8):
-        ga[m] = (a11 * gh[0, m] + a22 * gh[1, m] + a33 * gh[2, m]
-                 + 0.5 * a12 * (gh[3, m] + gh[4, m]))
-        acc = ks1 * gm[0, m] + ks2 * gm[1, m]
-        for k in range(5):
-            acc += d[k] * gh[k, m]
-        gin[m] = acc
+    A = w[14, :5]
+    A[0] = da_dc * 2.0 * sd11 + da_dt3 * 3.0 * (sd11 * sd11 + sd12 * sd12)
+    A[1] = da_dc * 2.0 * sd22 + da_dt3 * 3.0 * (sd22 * sd22 + sd12 * sd12)
+    A[2] = da_dc * 2.0 * sd33 + da_dt3 * 3.0 * sd33 * sd33
+    A[3] = A[4] = 0.5 * (da_dc * 4.0 * sd12 + da_dt3 * 6.0 * sd12 * (sd11 + sd22))
+    Ah = 0.0
     for k in range(5):
-        G = a2 * d[k] + inner * h[k] + fda * (2.0 * h[k] - third * _DIAG[k])
+        Ah += A[k] * h[k]
+    # f_s and f_d through pr = -tr/h_s (d pr / d s_kk = -1/h_s), hh and e
+    dlnei = -nn * prn / pr                          # d ln e_i / d pr
+    dlnfs_dpr = (beta - 1.0) * dlnei + dlnei * ei / (1.0 + ei) + (0.0 if floored else
+                                                                  (1.0 - nn) / pr)
+    dlnfd_dpr = alpha * nn * prn / pr * e / (e - ed)
+    rhh = 1.0 / hh
+    for m in range(8):
+        gfs[m] = 0.0
+        gfd[m] = 0.0
+        ga[m] = 0.0
+        gin[m] = 0.0
+    for m in range(3):
+        # d hh / d X_m = 2 (h_m - hh) / tr
+        gfs[m] = fs * (-dlnfs_dpr / p[P_HS] - 2.0 * (h[m] - hh) * rtr * rhh)
+        gfd[m] = -fd * dlnfd_dpr / p[P_HS]
+        ga[m] = (A[m] - Ah) * rtr
+        gin[m] = (d[m] - inner) * rtr
+    for m in range(3, 5):
+        gfs[m] = -fs * 2.0 * h[m] * rtr * rhh
+        ga[m] = A[m] * rtr
+        gin[m] = d[m] * rtr
+    if polar:
+        gin[5] = ks1 / (d50 * tr)
+        gin[6] = ks2 / (d50 * tr)
+    gfs[7] = -beta * fs / e
+    gfd[7] = alpha * fd / (e - ed)
+    s = fs * (inner + 2.0 * fda)
+    for k in range(5):
+        B = 2.0 * h[k] - third * _DIAG[k]
+        G = a2 * d[k] + inner * h[k] + fda * B
+        u = fs * (2.0 * a * d[k] + fd * norm * B)
+        v = fs * h[k]
+        wk = fs * a * norm * B
+        sh = s * h[k] * rtr
         for m in range(8):
-            dG = (2.0 * a * d[k] * ga[m] + h[k] * gin[m] + inner * gh[k, m]
-                  + norm * (2.0 * h[k] - third * _DIAG[k]) * (a * gfd[m] + fd * ga[m])
-                  + fda * 2.0 * gh[k, m])
-            jac[k, m] = G * gfs[m] + fs * dG
+            jac[k, m] = G * gfs[m] + u * ga[m] + v * gin[m] + wk * gfd[m] - sh * low[m]
+        jac[k, k] += s * rtr
     mh = (mh1, mh2)
     ks = (ks1, ks2)
     for j in range(2):
+        if not polar:
+            for m in range(8):
+                jac[5 + j, m] = 0.0
+            continue
+        # rows of the couple stresses: d50 (M_j gfs + fs (mh_j gin + inner gm_j
+        # + 2 am |D| (mh_j gfd + fd gm_j))) with gm_j = d mh_j / d X
         M = am * am * ks[j] + inner * mh[j] + 2.0 * fd * am * norm * mh[j]
+        cm = d50 * M
+        ci = d50 * fs * mh[j]
+        cd = d50 * fs * 2.0 * am * norm * mh[j]
+        sg = d50 * fs * (inner + 2.0 * am * norm * fd)
         for m in range(8):
-            dM = (mh[j] * gin[m] + inner * gm[j, m]
-                  + 2.0 * am * norm * (mh[j] * gfd[m] + fd * gm[j, m]))
-            jac[5 + j, m] = d50 * (M * gfs[m] + fs * dM) if polar else 0.0
-    # d/dD: the rate is linear in D except for the norm
+            jac[5 + j, m] = (cm * gfs[m] + ci * gin[m] + cd * gfd[m]
+                             - sg * mh[j] * rtr * low[m])
+        jac[5 + j, 5 + j] += sg / (d50 * tr)
+    # d/dD: the rate is linear in D except for the norm, so every block is a rank-two
+    # form P_r Q_c + R_r T_c plus the diagonal of the linear part
     for k in range(5):
         base = fd * a * (2.0 * h[k] - third * _DIAG[k]) / norm
         for m in range(5):

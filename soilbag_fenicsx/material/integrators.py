@@ -92,21 +92,35 @@ def _void_ratio(e0, ev, tau):
 
 
 @numba.njit(cache=True)
-def _chain(J, Y, de_dD, hD, out):
+def _chain(J, Y, de_dD, hD, out, rows, spin_only):
     """out = J_S Y + J_e de + J_D dD for the 8 directions (dD = hD * [I | 0]).
 
-    ``de_dD`` is d e(tau)/d D_j, the same for j = 0, 1, 2 and zero otherwise.
+    ``de_dD`` is d e(tau)/d D_j, the same for j = 0, 1, 2 and zero otherwise. Only the
+    first ``rows`` rows and columns of J_S and Y enter (5 for the non-polar law, whose
+    couple-stress rows and columns of J are zero); the other rows of out are zero. With
+    ``spin_only`` the D columns of Y are zero (the start of an increment) and only its
+    dW column is multiplied.
     """
-    for k in range(NS):
+    for k in range(rows):
         for m in range(NDIR):
+            out[k, m] = 0.0
+        if spin_only:
             acc = 0.0
-            for l in range(NS):
-                acc += J[k, l] * Y[l, m]
-            if m < 3:
-                acc += J[k, JAC_E] * de_dD
-            if m < ND:
-                acc += hD * J[k, JAC_D + m]
-            out[k, m] = acc
+            for l in range(rows):
+                acc += J[k, l] * Y[l, ND]
+            out[k, ND] = acc
+        else:
+            for l in range(rows):
+                jl = J[k, l]
+                for m in range(NDIR):
+                    out[k, m] += jl * Y[l, m]
+        for m in range(3):
+            out[k, m] += J[k, JAC_E] * de_dD
+        for m in range(ND):
+            out[k, m] += hD * J[k, JAC_D + m]
+    for k in range(rows, NS):
+        for m in range(NDIR):
+            out[k, m] = 0.0
 
 
 @numba.njit(cache=True, inline="always")
@@ -116,13 +130,14 @@ def _dyadic_factor(err, tol):
     Dyadic sizes keep the sub-step schedule piecewise constant in the input (k is an
     integer-valued function of the error), so the frozen-schedule tangent is exact; a
     continuous factor would make the schedule depend smoothly on the increment and the
-    tangent would miss that dependence.
+    tangent would miss that dependence. f > 0.9 (tol/err)^(1/3) is tested as
+    f^3 err > 0.729 tol (no power function; f^3 is exact).
     """
     if err <= 0.0:
         return 4.0
-    r = 0.9 * (tol / err) ** (1.0 / 3.0)
+    bound = 0.729 * tol
     f = 4.0
-    while f > r and f > 1.0 / 64.0:
+    while f * f * f * err > bound and f > 1.0 / 64.0:
         f *= 0.5
     return f
 
@@ -164,6 +179,11 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     (status, accepted sub-steps). With the tension cut-off p_cut > 0 a point reaching
     the apex is handled as described in the module docstring.
 
+    The rate Jacobian at the start of a sub-step is evaluated when that sub-step is
+    attempted: the last stage of an accepted sub-step is the first stage of the next
+    (FSAL) but needs no Jacobian where the increment ends there. It is evaluated with the
+    arguments of that stage, so its rate is the same bits.
+
     ``sched`` (SCHEDULE_LEN,) is the sub-step schedule (see SCHEDULE_LEN). Adaptive
     (``follow`` False): the accepted sizes are written there (m = 0 if there were more
     than fit, or the apex was reached). ``follow``: the m sizes given are
@@ -182,6 +202,16 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     J1, J2, J3, J4 = wj[0], wj[1], wj[2], wj[3]
     dk1, dk2, dk3, dyt = wt[0], wt[1], wt[2], wt[3]
     rw = wt[4]
+    rows = NS if polar else 5
+    # the D columns of Y are zero at the start of an increment (and at the apex)
+    fresh = True
+    if tangent:
+        for k in range(NS):
+            for m in range(ND):
+                if Y[k, m] != 0.0:
+                    fresh = False
+    stale = False       # J1 is not the Jacobian at (y, e1) yet
+    e1 = e0             # void ratio of the first stage of the next sub-step
     tau = 0.0
     h = 1.0
     n = 0
@@ -224,7 +254,12 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
             if _opening(k1):
                 return OK, n       # pulled apart: stays at the apex to the end
             apex = False
+            fresh = True
+            stale = False
             h = max(h, 1.0 / 64.0)
+        if stale:
+            objective_rate(y, e1, D, p, polar, k1, J1, True, rw)
+            stale = False
         h = min(h, 1.0 - tau)
         q = math.exp(0.25 * h * ev)        # stage fractions 1/2, 3/4, 1 = 2, 3, 4 quarters
         q2 = q * q
@@ -242,8 +277,8 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
         if status == OK:
             for k in range(NS):
                 ytmp[k] = y[k] + h * (_RK_B1 * k1[k] + _RK_B2 * k2[k] + _RK_B3 * k3[k])
-            status = objective_rate(ytmp, g * gt * q4 - 1.0, D, p, polar, k4, J4,
-                                    tangent, rw)
+            e1 = g * gt * q4 - 1.0
+            status = objective_rate(ytmp, e1, D, p, polar, k4, J4, False, rw)
         if status == OK:
             for k in range(NS):
                 kerr[k] = h * (_RK_E1 * k1[k] + _RK_E2 * k2[k] + _RK_E3 * k3[k]
@@ -255,22 +290,21 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
             return SCHEDULE_MISS, n
         if status == OK and err <= accept_tol:
             if tangent:
-                _chain(J1, Y, g * gt * tau, 1.0, dk1)
-                for k in range(NS):
+                _chain(J1, Y, g * gt * tau, 1.0, dk1, rows, fresh)
+                for k in range(rows):
                     for m in range(NDIR):
                         dyt[k, m] = Y[k, m] + _RK_A2 * h * dk1[k, m]
-                _chain(J2, dyt, g * gt * q2 * (tau + _RK_A2 * h), 1.0, dk2)
-                for k in range(NS):
+                _chain(J2, dyt, g * gt * q2 * (tau + _RK_A2 * h), 1.0, dk2, rows, False)
+                for k in range(rows):
                     for m in range(NDIR):
                         dyt[k, m] = Y[k, m] + _RK_A3 * h * dk2[k, m]
-                _chain(J3, dyt, g * gt * q3 * (tau + _RK_A3 * h), 1.0, dk3)
-                for k in range(NS):
+                _chain(J3, dyt, g * gt * q3 * (tau + _RK_A3 * h), 1.0, dk3, rows, False)
+                for k in range(rows):
                     for m in range(NDIR):
                         Y[k, m] += h * (_RK_B1 * dk1[k, m] + _RK_B2 * dk2[k, m]
                                         + _RK_B3 * dk3[k, m])
-                for k in range(NS):
-                    for m in range(JAC_COLS):
-                        J1[k, m] = J4[k, m]
+                fresh = False
+                stale = True
             for k in range(NS):
                 y[k] = ytmp[k]
                 k1[k] = k4[k]
@@ -334,7 +368,7 @@ def _theta(y, e0, D, p, st, tangent, Y, ws, wj, wt):
         # explicit predictor (j = 0), then fixed-point iterations of Eq. 2.72
         status = objective_rate(y, e_th, Dh, p, polar, dS, J, tangent, rw)
         if status == OK and tangent:
-            _chain(J, Y, de_th, h, ddS)
+            _chain(J, Y, de_th, h, ddS, NS, False)
         converged = False
         if status == OK:
             for _ in range(niter):
@@ -351,7 +385,7 @@ def _theta(y, e0, D, p, st, tangent, Y, ws, wj, wt):
                     for k in range(NS):
                         for m in range(NDIR):
                             dyt[k, m] = Y[k, m] + theta * ddS[k, m]
-                    _chain(J, dyt, de_th, h, ddS)
+                    _chain(J, dyt, de_th, h, ddS, NS, False)
                 for k in range(NS):
                     dS[k] = dS_new[k]
                 if not math.isfinite(r):
