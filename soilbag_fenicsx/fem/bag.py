@@ -240,9 +240,27 @@ class BoundaryTruss:
         arr[has] = np.maximum(arr[has], mean[has] - self.material.sigma_limit / self.material.E)
         self.eps_p.x.scatter_forward()
 
-    def _facet_means(self, expr):
-        """Facet means of a UFL expression per boundary cell (DG0 over the bag facets)."""
-        num = fem.assemble_vector(fem.form(expr * self._test0 * self.ds))
+    def _state_form(self, name):
+        """The compiled form ``name`` of the bag state: the integral over the bag of the
+        tension T ("tension") or of sigma_bag ("stress"), or their moments against the DG0
+        basis of the boundary cells ("tension_cells", "stress_cells"). Each is compiled at
+        its first use and kept: its coefficients (the displacements, eps_p) and the mesh
+        are read at every assembly."""
+        forms = self.__dict__.setdefault("_state_forms", {})
+        form = forms.get(name)
+        if form is None:
+            tension = self.tension()
+            stress = tension / self.material.thickness(self.stretch, 1.0)
+            integrand = {"tension": tension, "stress": stress,
+                         "tension_cells": tension * self._test0,
+                         "stress_cells": stress * self._test0}[name]
+            form = forms[name] = fem.form(integrand * self.ds)
+        return form
+
+    def _facet_means(self, name):
+        """Facet means per boundary cell (DG0 over the bag facets) of the quantity of the
+        `_state_form` ``name`` ("tension_cells" or "stress_cells")."""
+        num = fem.assemble_vector(self._state_form(name))
         den = fem.assemble_vector(self._len_form)
         for v in (num, den):
             v.scatter_reverse(la_insert_add())
@@ -253,8 +271,7 @@ class BoundaryTruss:
 
     def distribution(self):
         """(x1, x2 of the boundary cells, sigma_bag) along the bag, owned part (Pa)."""
-        sig = self.tension() / self.material.thickness(self.stretch, 1.0)
-        values, cells = self._facet_means(sig)
+        values, cells = self._facet_means("stress_cells")
         from dolfinx import mesh as dmesh
 
         msh = self.eps_p.function_space.mesh
@@ -264,12 +281,13 @@ class BoundaryTruss:
     def truss_state(self) -> dict:
         """L, dL/L0, T and sigma_bag (mean over the length, min, max) and T_max / T_limit
         of the current increment iterate (evaluate before the mesh moves)."""
+        def integral(name):
+            return self.comm.allreduce(fem.assemble_scalar(self._state_form(name)))
+
         L = self.comm.allreduce(fem.assemble_scalar(self._L_form))
-        T_int = self.comm.allreduce(fem.assemble_scalar(fem.form(self.tension() * self.ds)))
-        sig = self.tension() / self.material.thickness(self.stretch, 1.0)
-        s_int = self.comm.allreduce(fem.assemble_scalar(fem.form(sig * self.ds)))
-        T_cells, _ = self._facet_means(self.tension())
-        s_cells, _ = self._facet_means(sig)
+        T_int, s_int = integral("tension"), integral("stress")
+        T_cells, _ = self._facet_means("tension_cells")
+        s_cells, _ = self._facet_means("stress_cells")
         big = 1e300
         T_max = self.comm.allreduce(T_cells.max() if T_cells.size else -big, op=_mpi_max())
         s_min = self.comm.allreduce(s_cells.min() if s_cells.size else big, op=_mpi_min())
