@@ -236,14 +236,17 @@ def _raster(points, h, values, valid, pixel):
 
 
 def _running_median(row, n):
-    """Median over a centred window of n entries, ignoring nan (nan where all are)."""
-    pad = np.pad(row, n // 2, constant_values=np.nan)
-    win = np.lib.stride_tricks.sliding_window_view(pad, 2 * (n // 2) + 1)
-    out = np.full(row.size, np.nan)
-    ok = np.isfinite(row)
-    if ok.any():
-        out[ok] = np.nanmedian(win[ok], axis=1)
-    return out
+    """Median over a centred window of n entries, ignoring nan (nan where the entry is).
+
+    The windows are sorted with their nan last; the median of the k finite entries of a
+    window is then the mean of its entries (k - 1) // 2 and k // 2 (no masked arrays)."""
+    half = n // 2
+    pad = np.pad(row, half, constant_values=np.nan)
+    srt = np.sort(np.lib.stride_tricks.sliding_window_view(pad, 2 * half + 1), axis=1)
+    k = np.isfinite(srt).sum(axis=1)
+    lo = np.take_along_axis(srt, np.maximum(k - 1, 0)[:, None] // 2, axis=1)[:, 0]
+    hi = np.take_along_axis(srt, (k // 2)[:, None], axis=1)[:, 0]
+    return np.where(np.isfinite(row), 0.5 * (lo + hi), np.nan)
 
 
 def _line_candidates(points, h, values, strip, pixel, min_angle, line_quantile,
