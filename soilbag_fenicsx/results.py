@@ -94,15 +94,25 @@ def history(series: FieldSeries, X, fields) -> dict:
     """State at a material point over the frames: the cell means ``fields`` (cell data
     names) of the cell that holds the reference point ``X`` = (x1, x2) (m) of the
     undeformed section, {"u2": (m), field: values}. ValueError if no cell holds X."""
+    return histories(series, {"X": X}, fields)["X"]
+
+
+def histories(series: FieldSeries, points: dict, fields) -> dict:
+    """`history` at each of ``points`` (name -> reference point (x1, x2), m), reading
+    every frame once: {name: {"u2": (m), field: values}}."""
     first = series.mesh(0)
     reference = first.copy()
     reference.points = first.points - first.point_data["u"]
-    cell = int(reference.find_containing_cell((X[0], X[1], 0.0)))
-    if cell < 0:
-        raise ValueError(f"no cell holds the point x1 = {X[0]} m, x2 = {X[1]} m")
-    out = {"u2": series.u2, **{name: [] for name in fields}}
+    cells = {}
+    for name, X in points.items():
+        cells[name] = int(reference.find_containing_cell((X[0], X[1], 0.0)))
+        if cells[name] < 0:
+            raise ValueError(f"no cell holds the point x1 = {X[0]} m, x2 = {X[1]} m")
+    out = {name: {field: [] for field in fields} for name in points}
     for i in range(len(series)):
         grid = first if i == 0 else series.mesh(i)
-        for name in fields:
-            out[name].append(grid.cell_data[name][cell])
-    return {k: np.asarray(v) for k, v in out.items()}
+        for name, cell in cells.items():
+            for field in fields:
+                out[name][field].append(grid.cell_data[field][cell])
+    return {name: {"u2": series.u2, **{k: np.asarray(v) for k, v in values.items()}}
+            for name, values in out.items()}

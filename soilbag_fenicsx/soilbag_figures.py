@@ -118,12 +118,13 @@ def profile_figures(out, frames, interface):
 def point_histories(path, series, interface):
     """Mean pressure and void ratio against u2 at TRACKED_POINTS over the frames of
     ``series`` (a `results.FieldSeries`)."""
-    from .results import history
+    from .results import histories
 
     plt = pyplot_agg()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    tracked = histories(series, TRACKED_POINTS, ("e", "p"))
     for name, X in TRACKED_POINTS.items():
-        h = history(series, X, ("e", "p"))
+        h = tracked[name]
         label = f"{name} ({X[0] * 100:.1f}, {X[1] * 100:.1f}) cm"
         ax[0].plot(h["u2"] * 100, h["p"] / 1e3, "o-", ms=3, label=label)
         ax[1].plot(h["u2"] * 100, h["e"], "o-", ms=3, label=label)

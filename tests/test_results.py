@@ -115,6 +115,15 @@ def test_point_history_follows_the_material_point(run):
     assert h["e"][-1] == last.cell_data["e"][cell]
     with pytest.raises(ValueError, match="no cell holds"):
         history(series, (0.5, 0.05), ["e"])
+    # several points read in one pass over the frames: each the history of its own
+    from soilbag_fenicsx.results import histories
+    other = (0.0, 0.05)
+    both = histories(series, {"X": X, "other": other}, ["e", "p"])
+    for name, point in (("X", X), ("other", other)):
+        alone = history(series, point, ["e", "p"])
+        for key in ("u2", "e", "p"):
+            np.testing.assert_array_equal(both[name][key], alone[key])
+    assert not np.array_equal(both["X"]["p"], both["other"]["p"])
 
 
 def _background_samples(grid, drawn=None, size=(2400, 700)):
