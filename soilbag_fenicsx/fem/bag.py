@@ -220,6 +220,7 @@ class BoundaryTruss:
         self._len_form = fem.form(self._test0 * self.ds)
         self._L_form = fem.form(self._stretch_n * self.ds)
         self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * self.ds)))
+        self._state_forms = {}     # name -> compiled form of `_state_form`
 
     def tension(self):
         """UFL tension T(s) (N/m) of the current iterate."""
@@ -246,15 +247,14 @@ class BoundaryTruss:
         basis of the boundary cells ("tension_cells", "stress_cells"). Each is compiled at
         its first use and kept: its coefficients (the displacements, eps_p) and the mesh
         are read at every assembly."""
-        forms = self.__dict__.setdefault("_state_forms", {})
-        form = forms.get(name)
+        form = self._state_forms.get(name)
         if form is None:
             tension = self.tension()
             stress = tension / self.material.thickness(self.stretch, 1.0)
             integrand = {"tension": tension, "stress": stress,
                          "tension_cells": tension * self._test0,
                          "stress_cells": stress * self._test0}[name]
-            form = forms[name] = fem.form(integrand * self.ds)
+            form = self._state_forms[name] = fem.form(integrand * self.ds)
         return form
 
     def _facet_means(self, name):
