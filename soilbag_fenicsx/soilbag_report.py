@@ -80,7 +80,7 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     clock = WallClock()
     bag = BagRecord(scene)
     along_bag = InterfaceRecord(scene) if isinstance(scene.bag, FrictionalBag) else None
-    probe = BandProbe(scene, checkpoint, bag, clock)
+    probe = BandProbe(scene, checkpoint, bag, clock, log_path=out / "log.csv")
     try:
         hist, _ = scene.run(program, control, out_dir=out, fields_every=fields_every,
                             echo=echo, log=log, checkpoint=probe, resume=resume,
@@ -141,12 +141,16 @@ def _shear_results(out, hist, sigma_limit, interface):
 
 
 def _write_log(path, rows):
+    """log.csv from the `StepLog` rows, through a temporary file renamed over it (a run
+    killed while writing leaves the previous log whole)."""
     if not rows:
         return
-    with path.open("w", newline="") as f:
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
+    tmp.replace(path)
 
 
 def first_limit_index(sigma_bag_max, sigma_limit):
@@ -184,11 +188,14 @@ class BandProbe:
     shear bands (`shear_bands.measure` on the deviatoric strain rate of that increment)
     at the first increment at or beyond each u2 of BAND_STATES and at the first increment
     whose largest bag stress reaches sigma_limit, then `BagRecord.record` of ``bag`` (if
-    any) and the wrapped ``checkpoint`` (if any). ``states``: (label, u2 in m,
+    any) and the wrapped ``checkpoint`` (if any). ``log_path`` (if given) is rewritten
+    with the attempts so far before each checkpoint, so that a killed run keeps the log of
+    every committed increment next to its history. ``states``: (label, u2 in m,
     `ShearBands` on rank 0, None elsewhere) in the order measured (collective)."""
 
-    def __init__(self, scene, checkpoint=None, bag=None, clock=None):
+    def __init__(self, scene, checkpoint=None, bag=None, clock=None, log_path=None):
         self.scene = scene
+        self.log_path = log_path
         self.checkpoint = checkpoint
         self.bag = bag
         self.clock = clock or WallClock()
@@ -211,6 +218,9 @@ class BandProbe:
         if self.bag is not None:
             with self.clock.part("bag record"):
                 self.bag.record()
+        if self.log_path is not None and self.scene.comm.rank == 0:
+            with self.clock.part("checkpoints"):
+                _write_log(self.log_path, log.rows)
         if self.checkpoint is not None:
             with self.clock.part("checkpoints"):
                 self.checkpoint(stepper, log)

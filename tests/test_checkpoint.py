@@ -253,13 +253,17 @@ def test_crash_keeps_history_and_restart_drops_rows_after_the_checkpoint(runs, t
                                                                          capsys):
     """checkpoint_every = 2 and an exception after the third increment: history.csv has
     three increments, the checkpoint two; the restart repeats the third and ends equal to
-    the uninterrupted run (the [output] keys may differ)."""
+    the uninterrupted run (the [output] keys may differ). At every committed increment
+    log.csv on disk already holds every attempt so far (a SIGKILL would not lose them)."""
     scene = tmp_path / "scene.toml"
     scene.write_text(SCENE + "[output]\ncheckpoint_every = 2\nfields_every = 1\n")
     d = tmp_path / "crash"
     call = checkpoint.Checkpointer.__call__
+    logged = []
 
     def crash_at_third(self, state, log):
+        with (d / "log.csv").open() as f:
+            logged.append((len(list(csv.DictReader(f))), len(log.rows)))
         call(self, state, log)
         if len(self.scene.history) - 1 == 3:
             raise RuntimeError("simulated crash")
@@ -276,6 +280,7 @@ def test_crash_keeps_history_and_restart_drops_rows_after_the_checkpoint(runs, t
     assert len(_rows(d)) == 1 + 3
     assert len(checkpoint.read_meta(d)["history"]) == 1 + 2
     assert (d / "log.csv").is_file()
+    assert [n for n, _ in logged] == [n for _, n in logged] and len(logged) == 3
     assert [f.increment for f in FieldSeries(d).frames] == [0, 1, 2, 3]
     assert cli.main(["run", "--restart", str(d)]) == 0
     assert _rows(d) == _rows(runs["full"])
