@@ -20,6 +20,13 @@ sigma_bag there, and F_v, p_v at ``--u2-compare``; the last u2 reached and why a
 stopped; gathered from ``<case>/summary.json`` of every case in ``--out``, so cases can
 be run by separate calls), ``table.md`` (the same cases as a Markdown table, see
 `markdown_table`) and ``frictional_study.png``.
+
+With ``--runs DIR [DIR ...]`` nothing is run: the table and the figure are made from the
+results folders of `soilbag run` (one scene per folder, e.g. the thesis-resolution scene
+with the friction angle changed; the case is named by the folder's resolved
+``scene.toml``), and the lower right panel shows the slip along the bag at sigma_limit
+from their ``interface_along_bag.csv``. Only ``table.md`` and ``frictional_study.png``
+are written then.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import csv
 import json
 import math
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +76,9 @@ def parse(argv=None):
                     help="normal penalty stiffness of the platens (Pa/m); 1e11 gets the "
                          "intermediate angles through sigma_limit at h = 0.5 cm "
                          "(docs/frictional_interface.md)")
+    ap.add_argument("--runs", type=Path, nargs="+", metavar="DIR",
+                    help="make the table and the figure from these `soilbag run` results "
+                         "folders instead of running the cases")
     return ap.parse_args(argv)
 
 
@@ -170,11 +181,13 @@ def read_history(path):
     return {k: np.array([float(r[k]) for r in rows]) for k in (rows[0] if rows else ())}
 
 
-def figure(args, cases):
-    """frictional_study.png: p_v, F_v and the largest bag stress against u2 for every case;
-    u2 and F_v at sigma_limit against delta (the references as lines); the bag stress
-    along the bag at sigma_limit (or at the end) against the polar angle about the
-    soilbag's centre (0 = the middle of the right side, 90 degrees = top middle)."""
+def figure(path, folders, h):
+    """``path`` (frictional_study.png) of the cases ``folders`` ({case: folder}, element
+    size ``h`` in m): p_v, F_v and the largest bag stress against u2 for every case; u2
+    and F_v at sigma_limit against delta (the references as lines); along the bag, against
+    the polar angle about the soilbag's centre (0 = the middle of the right side, 90
+    degrees = top middle), the bag stress at sigma_limit (or at the end) of the cases run
+    here, or the slip at sigma_limit of `soilbag run` folders."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -182,26 +195,29 @@ def figure(args, cases):
 
     fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
     ax = axes.ravel()
-    angles, at_limit = [], {}
-    for case in cases:
-        path = args.out / case / "history.csv"
-        if not path.exists():
-            continue
-        h = read_history(path)
-        u = h["u2"] * 100
-        ax[0].plot(u, h["p_v"] / 1e3, label=case)
-        ax[1].plot(u, h["F_v"] / 1e3, label=case)
-        ax[2].plot(u, h["sigma_bag_max"] / 1e6, label=case)
-        row = summary_of(args, case)
+    angles, at_limit, along = [], {}, "sigma_bag at sigma_limit, or at the last increment (MPa)"
+    for case, folder in folders.items():
+        hist = read_history(folder / "history.csv")
+        u = hist["u2"] * 100
+        ax[0].plot(u, hist["p_v"] / 1e3, label=case)
+        ax[1].plot(u, hist["F_v"] / 1e3, label=case)
+        ax[2].plot(u, hist["sigma_bag_max"] / 1e6, label=case)
+        row = limit_values(hist)
         at_limit[case] = (row["u2_limit"] * 100, row["F_v_limit"] / 1e3)
         if case.startswith("delta_"):
             angles.append((float(case.split("_")[1]), case))
-        stress = args.out / case / "bag_stress.csv"
+        stress, slip = folder / "bag_stress.csv", slip_at_limit(folder)
         if stress.exists():
-            x1, x2, sig = np.loadtxt(stress, delimiter=",", skiprows=1, ndmin=2).T
-            theta = angle(np.column_stack([x1, x2]), H0) % 360.0
-            order = np.argsort(theta)
-            ax[5].plot(theta[order], sig[order] / 1e6, ".-", ms=2, lw=0.8, label=case)
+            x1, x2, value = np.loadtxt(stress, delimiter=",", skiprows=1, ndmin=2).T
+            value = value / 1e6
+        elif slip is not None:
+            (x1, x2, value), along = slip, "slip g_T along the bag at sigma_limit (mm)"
+            value = value * 1e3
+        else:
+            continue
+        theta = angle(np.column_stack([x1, x2]), H0) % 360.0
+        order = np.argsort(theta)
+        ax[5].plot(theta[order], value[order], ".-", ms=2, lw=0.8, label=case)
     angles.sort()
     for i, label in ((3, "u2 at sigma_limit (cm)"), (4, "F_v at sigma_limit (kN/m)")):
         ax[i].plot([a for a, _ in angles], [at_limit[c][i - 3] for _, c in angles], "o-",
@@ -217,18 +233,68 @@ def figure(args, cases):
         ax[i].set_ylabel(label)
     ax[2].axhline(70.0, color="k", lw=0.5)
     ax[5].set_xlabel("position along the bag: polar angle about the centre (degrees)")
-    ax[5].set_ylabel("sigma_bag at sigma_limit, or at the last increment (MPa)")
+    ax[5].set_ylabel(along)
     ax[5].legend(fontsize=7)
     ax[0].legend(fontsize=8)
     for a in ax:
         a.grid(alpha=0.3)
-    fig.suptitle(f"soilbag, frictional interface, h = {args.h * 100:g} cm")
+    fig.suptitle(f"soilbag, frictional interface, h = {h * 100:g} cm")
     fig.tight_layout()
-    fig.savefig(args.out / "frictional_study.png", dpi=120)
+    fig.savefig(path, dpi=120)
+
+
+def slip_at_limit(folder):
+    """(x1, x2, g_T) in m of the interface points at sigma_limit from the
+    ``interface_along_bag.csv`` of a `soilbag run` folder, or None (no such file or no
+    state at sigma_limit)."""
+    path = folder / "interface_along_bag.csv"
+    if not path.exists():
+        return None
+    with path.open() as f:
+        rows = [r for r in csv.DictReader(f) if r["state"].startswith("sigma_limit")]
+    if not rows:
+        return None
+    return tuple(np.array([float(r[k]) for r in rows]) for k in ("x1", "x2", "g_T"))
+
+
+def case_of_run(folder):
+    """The case name of a `soilbag run` folder from its resolved scene.toml:
+    "frictionless", "interlocked" or "delta_<deg>"; and its element size (m)."""
+    path = folder / "scene.toml"
+    if not path.exists():
+        raise SystemExit(f"{folder}: no scene.toml (not a `soilbag run` results folder)")
+    scene = tomllib.loads(path.read_text())
+    bag = scene["bag"]
+    case = (f"delta_{bag['friction_angle']:g}" if bag["interface"] == "frictional"
+            else bag["interface"])
+    return case, scene["geometry"]["h"]
+
+
+def gather(args):
+    """The table and the figure of the `soilbag run` folders ``args.runs`` into
+    ``args.out`` (one element size for all)."""
+    folders, sizes = {}, set()
+    for folder in args.runs:
+        if not (folder / "history.csv").exists():
+            raise SystemExit(f"{folder}: no history.csv")
+        case, h = case_of_run(folder)
+        if case in folders:
+            raise SystemExit(f"{folder}: case {case} already given by {folders[case]}")
+        folders[case] = folder
+        sizes.add(h)
+    if len(sizes) != 1:
+        raise SystemExit(f"the runs have different element sizes: {sorted(sizes)}")
+    folders = dict(sorted(folders.items()))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "table.md").write_text(markdown_table(folders))
+    figure(args.out / "frictional_study.png", folders, sizes.pop())
 
 
 def main(argv=None):
     args = parse(argv)
+    if args.runs:
+        gather(args)
+        return
     args.out.mkdir(parents=True, exist_ok=True)
     cases = list(args.references) + [f"delta_{d:g}" for d in args.deltas]
     for case in cases:
@@ -236,19 +302,20 @@ def main(argv=None):
         row = run_case(case, args, echo=lambda m: print(m, flush=True))
         (args.out / case / "summary.json").write_text(json.dumps(row))
         print(row, flush=True)
-    done = sorted(p.parent.name for p in args.out.glob("*/summary.json"))
-    rows = [summary_of(args, c) for c in done]
+    folders = {p.parent.name: p.parent for p in sorted(args.out.glob("*/summary.json"))}
+    rows = [summary_of(args, c) for c in folders]
     write_csv(args.out / "summary.csv", SUMMARY, [[r[k] for k in SUMMARY] for r in rows])
-    (args.out / "table.md").write_text(markdown_table(args, done))
-    figure(args, done)
+    (args.out / "table.md").write_text(markdown_table(folders))
+    figure(args.out / "frictional_study.png", folders, args.h)
 
 
 #: u2 (m) at which the table gives p_v and F_v
 TABLE_U2 = {"p_v": (0.001, 0.002, 0.005, 0.01, 0.015), "F_v": (0.005, 0.01)}
 
 
-def markdown_table(args, cases):
-    """The study as a Markdown table, one row per case from its history.csv: the last u2
+def markdown_table(folders):
+    """The study as a Markdown table, one row per case of ``folders`` ({case: folder})
+    from its history.csv: the last u2
     reached; p_v and F_v at the u2 of `TABLE_U2` (interpolated between increments); u2,
     F_v and p_v at the first increment with the largest bag stress at LIMIT_FRACTION
     sigma_limit; for a frictional bag the largest slip, the smallest interface pressure
@@ -259,16 +326,17 @@ def markdown_table(args, cases):
             + ["u2 at σ_limit (cm)", "F_v there (kN/m)", "p_v there (kPa)",
                "max slip (mm)", "min p_n (kPa)", "stick fraction"])
     lines = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
-    for case in cases:
-        h = read_history(args.out / case / "history.csv")
+    for case, folder in folders.items():
+        h = read_history(folder / "history.csv")
         u = h["u2"]
 
         def at(v, key, scale):
             return f"{np.interp(v, u, h[key]) / scale:.1f}" if u[-1] >= v * (1 - 1e-9) else "–"
 
-        hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * SIGMA_LIMIT)
-        limit = ([f"{u[hit[0]] * 100:.3f}", f"{h['F_v'][hit[0]] / 1e3:.1f}",
-                  f"{h['p_v'][hit[0]] / 1e3:.0f}"] if hit.size else ["not reached", "–", "–"])
+        lim = limit_values(h)
+        limit = ([f"{lim['u2_limit'] * 100:.3f}", f"{lim['F_v_limit'] / 1e3:.1f}",
+                  f"{lim['p_v_limit'] / 1e3:.0f}"] if math.isfinite(lim["u2_limit"])
+                 else ["not reached", "–", "–"])
         interface = ([f"{h['slip_max'].max() * 1e3:.2f}", f"{h['p_n_min'][1:].min() / 1e3:.0f}",
                       f"{h['stick_fraction'][-1]:.2f}"]
                      if np.isfinite(h.get("slip_max", [np.nan])).any() else ["–"] * 3)
@@ -278,16 +346,22 @@ def markdown_table(args, cases):
     return "\n".join(lines) + "\n"
 
 
+def limit_values(h):
+    """u2, F_v, p_v and sigma_bag at the first increment of the history ``h`` (columns)
+    with the largest bag stress at LIMIT_FRACTION sigma_limit (NaN if none)."""
+    hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * SIGMA_LIMIT)
+    return {key: float(h[col][hit[0]]) if hit.size else math.nan
+            for key, col in (("u2_limit", "u2"), ("F_v_limit", "F_v"),
+                             ("p_v_limit", "p_v"), ("sigma_bag_limit", "sigma_bag"))}
+
+
 def summary_of(args, case):
     """The summary row of a case from its history.csv: the first increment at sigma_limit
-    and the values at u2_compare, linearly interpolated between increments (NaN if the
-    run did not get there), plus why it stopped (summary.json)."""
+    (`limit_values`) and the values at u2_compare, linearly interpolated between
+    increments (NaN if the run did not get there), plus why it stopped (summary.json)."""
     row = json.loads((args.out / case / "summary.json").read_text())
     h = read_history(args.out / case / "history.csv")
-    hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * SIGMA_LIMIT)
-    for key, col in (("u2_limit", "u2"), ("F_v_limit", "F_v"), ("p_v_limit", "p_v"),
-                     ("sigma_bag_limit", "sigma_bag")):
-        row[key] = float(h[col][hit[0]]) if hit.size else math.nan
+    row.update(limit_values(h))
     u = args.u2_compare
     for key, col in (("u2_cmp", "u2"), ("F_v_cmp", "F_v"), ("p_v_cmp", "p_v"),
                      ("sigma_bag_cmp", "sigma_bag")):

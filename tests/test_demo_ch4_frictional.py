@@ -9,7 +9,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parents[1] / "demos"))
 import ch4_soilbag_frictional as demo  # noqa: E402
 
-from soilbag_fenicsx.scene_file import resolve_scene  # noqa: E402
+import pytest  # noqa: E402
+
+from soilbag_fenicsx.scene_file import resolve_scene, write_scene  # noqa: E402
 
 
 def test_cases_are_scene_files():
@@ -45,3 +47,34 @@ def test_demo_writes_histories_summary_and_figure(tmp_path):
     table = (tmp_path / "table.md").read_text().splitlines()
     assert [line.split(" | ")[0] for line in table[2:]] == ["| delta_20", "| frictionless"]
     assert (tmp_path / "frictional_study.png").stat().st_size > 0
+    # the same table and a figure from `soilbag run` folders: each names its case by its
+    # resolved scene.toml (here written next to the demo's histories)
+    for case in ("frictionless", "delta_20"):
+        write_scene(tmp_path / case / "scene.toml",
+                    resolve_scene(demo.scene_sections(case, 0.04, 1e4, 1e-3)))
+    gathered = tmp_path / "gathered"
+    demo.main(["--runs", str(tmp_path / "delta_20"), str(tmp_path / "frictionless"),
+               "--out", str(gathered)])
+    assert (gathered / "table.md").read_text() == (tmp_path / "table.md").read_text()
+    assert (gathered / "frictional_study.png").stat().st_size > 0
+    with pytest.raises(SystemExit, match="already given"):
+        demo.main(["--runs", str(tmp_path / "delta_20"), str(tmp_path / "delta_20"),
+                   "--out", str(gathered)])
+    write_scene(tmp_path / "frictionless" / "scene.toml",
+                resolve_scene(demo.scene_sections("frictionless", 0.02, 1e4, 1e-3)))
+    with pytest.raises(SystemExit, match="different element sizes"):
+        demo.main(["--runs", str(tmp_path / "delta_20"), str(tmp_path / "frictionless"),
+                   "--out", str(gathered)])
+
+
+def test_slip_at_limit_reads_the_state_at_sigma_limit(tmp_path):
+    rows = ["state,u2,x1,x2,g_T,tau,p_n,stick",
+            "\"u2 = 0.20 cm\",0.002,0.1,0.0,1e-5,0,0,1",
+            "\"sigma_limit, u2 = 1.32 cm\",0.0132,0.1,0.0,2e-4,0,0,0",
+            "\"sigma_limit, u2 = 1.32 cm\",0.0132,0.2,0.05,3e-4,0,0,1",
+            "\"end, u2 = 1.40 cm\",0.014,0.1,0.0,5e-4,0,0,0"]
+    (tmp_path / "interface_along_bag.csv").write_text("\n".join(rows) + "\n")
+    x1, x2, slip = demo.slip_at_limit(tmp_path)
+    assert x1.tolist() == [0.1, 0.2] and x2.tolist() == [0.0, 0.05]
+    assert slip.tolist() == [2e-4, 3e-4]
+    assert demo.slip_at_limit(tmp_path / "missing") is None
