@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import analytical, shear_report
+from .checkpoint import RunInterrupted
 from .fem.bag import InterlockedBag
 from .fem.frictional_bag import FrictionalBag
 from .fem.stepping import StepSizeError
@@ -62,7 +63,9 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     the results into ``out`` (collective under MPI; files written by rank 0). A run that
     stops at the minimum step keeps its history and says why. ``checkpoint`` (a
     `soilbag_fenicsx.checkpoint.Checkpointer`), ``resume`` and ``log`` (from
-    `checkpoint.load`) are passed on to `Soilbag.run`. If the run is interrupted or
+    `checkpoint.load`) are passed on to `Soilbag.run`. A run stopped by a signal after an
+    increment (`RunInterrupted`) gets the same results as one that stopped short (the
+    summary says so and how to continue), then the exception propagates. If the run
     crashes, log.csv is written, the history and the last checkpoint stay, and the
     exception propagates. Returns the history."""
     from .fem.stepping import StepLog
@@ -81,6 +84,7 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     bag = BagRecord(scene)
     along_bag = InterfaceRecord(scene) if isinstance(scene.bag, FrictionalBag) else None
     probe = BandProbe(scene, checkpoint, bag, clock, log_path=out / "log.csv")
+    interrupted = None
     try:
         hist, _ = scene.run(program, control, out_dir=out, fields_every=fields_every,
                             echo=echo, log=log, checkpoint=probe, resume=resume,
@@ -88,6 +92,9 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
     except StepSizeError as err:
         hist = scene.history
         stop = f"stopped: {err}"
+    except RunInterrupted as err:     # collective: every rank stops after the increment
+        hist, interrupted = scene.history, err
+        stop = str(err)
     except BaseException:
         if comm.rank == 0:
             _write_log(out / "log.csv", log.rows)
@@ -125,6 +132,8 @@ def run_and_report(scene, program, control, out: Path, fields_every=0, echo=None
         _key_results(out / KEY_RESULTS, scene, stats, bands, dist, sigma_limit, d50,
                      seconds=dict(run=wall, **seconds))
         print((out / "summary.txt").read_text(), flush=True)
+    if interrupted is not None:
+        raise interrupted
     return hist
 
 

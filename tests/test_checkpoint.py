@@ -89,6 +89,13 @@ def test_interrupted_run_keeps_history_and_checkpoint(runs):
     meta = checkpoint.read_meta(runs["interrupted"])
     assert meta["stepper"]["lam"] == float(rows[-1]["u2"])
     assert not (runs["interrupted"] / (checkpoint.FILE + ".tmp")).exists()
+    # the results of the increments done, as for a run that stopped short
+    summary = (runs["interrupted"] / "summary.txt").read_text().splitlines()
+    assert summary[0].startswith(f"run: stopped by SIGTERM after the increment to u2 = "
+                                 f"{float(rows[-1]['u2']) * 100:.3f} cm")
+    assert summary[0].endswith(f"soilbag run --restart {runs['part']}")
+    for name in ("fig4_14_bag.png", "key_results.json", "log.csv"):
+        assert (runs["interrupted"] / name).stat().st_size > 0, name
 
 
 def _frames(directory):
