@@ -36,7 +36,6 @@ import csv
 import json
 import math
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -45,10 +44,11 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from petsc4py import PETSc
 
 from soilbag_fenicsx.fem.stepping import StepSizeError
-from soilbag_fenicsx.scene_file import resolve_scene
+from soilbag_fenicsx.scene_file import load_scene, resolve_scene
 from soilbag_fenicsx.scenes.soilbag import DEFAULT_CONFINEMENT_RELEASE, LIMIT_FRACTION
 from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 from soilbag_fenicsx.soilbag_figures import angle
+from soilbag_fenicsx.soilbag_report import first_limit_index
 
 #: the scene defaults every case shares: the bag strength (Pa) and the soilbag height (m)
 _DEFAULTS = resolve_scene({})
@@ -263,7 +263,7 @@ def case_of_run(folder):
     path = folder / "scene.toml"
     if not path.exists():
         raise SystemExit(f"{folder}: no scene.toml (not a `soilbag run` results folder)")
-    scene = tomllib.loads(path.read_text())
+    scene = load_scene(path)
     bag = scene["bag"]
     case = (f"delta_{bag['friction_angle']:g}" if bag["interface"] == "frictional"
             else bag["interface"])
@@ -349,8 +349,8 @@ def markdown_table(folders):
 def limit_values(h):
     """u2, F_v, p_v and sigma_bag at the first increment of the history ``h`` (columns)
     with the largest bag stress at LIMIT_FRACTION sigma_limit (NaN if none)."""
-    hit = np.flatnonzero(h["sigma_bag_max"] >= LIMIT_FRACTION * SIGMA_LIMIT)
-    return {key: float(h[col][hit[0]]) if hit.size else math.nan
+    hit = first_limit_index(h["sigma_bag_max"], SIGMA_LIMIT)
+    return {key: float(h[col][hit]) if hit is not None else math.nan
             for key, col in (("u2_limit", "u2"), ("F_v_limit", "F_v"),
                              ("p_v_limit", "p_v"), ("sigma_bag_limit", "sigma_bag"))}
 
