@@ -13,9 +13,12 @@ committed, dG the increment). The bag is the elastic-ideally plastic truss of
 `BoundaryTruss` (thesis Eq. 4.8-4.10 with the thickness update t = t0/lambda) on that
 tangent, plus a small stiffness in compression (`COMPRESSION_STIFFNESS`). With
 t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and outward normal,
-the gap and the relative tangential displacement are
+the relative tangential displacement and the gap are
 
-    g_N = G . n,    g_T = G . t      (m).
+    g_T = G . t,    g_N = G . n + kappa_n g_T^2 / 2      (m),
+
+kappa_n the curvature of the boundary on x_n at the point (1/m, > 0 convex): the gap to
+the boundary's osculating circle at the soil node (`_update_curvature`, "Node to node").
 
 Normal contact: bilateral (no separation) by a stiff penalty, the pressure of the soil on
 the bag p = -k_t g_N (Pa, positive in compression). The bag is in tension around a soil
@@ -109,10 +112,17 @@ The virtual work of the coupling (residual of the soil field W and of dG):
 
 chi = 1 (full stick, or ``slip_rotation`` "tied") or the stick set ("free").
 
-Node to node: the bag node is tied to the tangent line of its soil node, not searched
-along the boundary, so the relative slip must stay small against the element size
-(``slip_max`` in the history: at most 5 mm for delta >= 10 degrees at h = 1 cm, but 12 mm
-for delta = 0, whose tension is then no longer uniform).
+Node to node: the bag node is tied to the osculating circle of the boundary at its own
+soil node (curvature kappa_n of the facet's quadratic geometry on x_n, lagged over the
+increment), not searched along the boundary. A tie to the tangent line instead (g_N =
+G . n) held a node slid by s off a convex boundary by kappa s^2 / 2, and the tie's
+normal, that of the soil node, then pushed the bag along itself: at delta = 0 the
+tension was not uniform (0.86-1.12 of the frictionless bag's at u2 = 1 cm, h = 1 cm,
+slip 8 mm on the r = 2 cm corners) and F_v 3.8 % above the frictionless bag's; with the
+circle 0.98-1.01 and -0.3 % (docs/frictional_interface.md). Where the curvature changes
+along the slip (the ends of the corner arcs) the circle is still an approximation, so
+the slip should stay small against the element size and the radius (``slip_max`` in the
+history).
 """
 
 from __future__ import annotations
@@ -332,6 +342,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.stick_set = fem.Function(D, name="bag_stick_set")
         self.slip_sign = fem.Function(D, name="bag_slip_sign")
         self.blend_set = fem.Function(D, name="bag_blend_set")         # 1 blended
+        # curvature of the soil's boundary on x_n (1/m, > 0 convex; `_update_curvature`)
+        self.curvature = fem.Function(D, name="bag_boundary_curvature")
         self.stick_set.x.array[:] = 1.0
         self._commit_set()
         self._flips = np.zeros(self.stick_set.x.array.size, dtype=np.int64)
@@ -359,8 +371,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         G = self.G_n + self.dG
         t_b = Ft + ufl.dot(ufl.grad(G), tau)
         self._stretch_n = ufl.sqrt(ufl.dot(t_b, t_b))
-        self.g_N = ufl.dot(G, n)
         self.g_T = ufl.dot(G, t)
+        # the gap to the osculating circle of the boundary at the soil node, not to its
+        # tangent line: a bag node slid by g_T along the tangent stands off a convex
+        # boundary by kappa g_T^2 / 2 (module docstring, "Node to node")
+        self.g_N = ufl.dot(G, n) + 0.5 * self.curvature * self.g_T**2
         self._dtheta = ufl.atan2(tau[0] * Ft[1] - tau[1] * Ft[0], ufl.dot(tau, Ft))
         self._domega = problem.domega if problem.micropolar else None
 
@@ -510,6 +525,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         ``fields`` (g_T, tau, p_n, stick) and the current coordinates x1, x2."""
         if name in ("x1", "x2"):
             return ufl.SpatialCoordinate(self.X0.function_space.mesh)[int(name[1]) - 1]
+        if name in ("n1", "n2"):
+            return ufl.FacetNormal(self.X0.function_space.mesh)[int(name[1]) - 1]
         return {"trial": self._trial, "limit": self._limit,
                 "external_pressure": lambda: sum(self._p_ext) + 0.0 * self.g_T,
                 "bag_relative_tangential_displacement": lambda: self.g_T,
@@ -542,6 +559,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         if self._resolving:
             self._resolving = False
             return
+        self._update_curvature()
         if not self._committed:
             self._commit_external_pressure()
         for f, a in zip(self._active_set, self._committed_set):
@@ -551,6 +569,24 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.dG.x.array[:] = 0.0
         for bc in self.dirichlet:
             bc.set(self.dG.x.array)
+
+    def _update_curvature(self):
+        """The curvature kappa (1/m, > 0 where the soil is convex) of the boundary on x_n
+        at the Gauss-Lobatto points, from each facet's quadratic geometry x(xi) through
+        its end points a, b (xi = 0, 1) and midpoint m (xi = 1/2):
+        kappa = -x'' . n / |x'(xi)|^2, x'' = 4 (a + b - 2 m), n the outward normal."""
+        D = self.curvature.function_space
+        x = self._current_point_coordinates()
+        n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
+        cells = D.dofmap.list
+        a, b, m = (x[cells[:, j]] for j in range(3))
+        x2 = 4.0 * (a + b - 2.0 * m)
+        kappa = self.curvature.x.array
+        for j, xi in enumerate((0.0, 1.0, 0.5)):
+            d1 = a * (4 * xi - 3) + b * (4 * xi - 1) + m * (4 - 8 * xi)
+            kappa[cells[:, j]] = (-np.sum(x2 * n[cells[:, j]], axis=1)
+                                  / np.sum(d1 * d1, axis=1))
+        self.curvature.x.scatter_forward()
 
     def commit(self, problem):
         """Record the state, then commit the slip and the external pressure at the
