@@ -31,6 +31,7 @@ from dolfinx import fem
 from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
+from soilbag_fenicsx.fem.bag import la_insert_add
 from soilbag_fenicsx.fem.frictional_bag import (FrictionalBag, blend_excess,
                                               blended_friction, committed_active_set,
                                               switch_active_set)
@@ -429,3 +430,72 @@ def test_the_active_set_a_commit_passes_on():
     assert new_blend.tolist() == [False, False, True, False, False]
     tau = blended_friction(trial[1:2], limit[1:2])
     assert abs(tau[0]) == pytest.approx(100.0, rel=2e-5)
+
+
+def _arc_points(sm, x):
+    """Mask of the points x (n, 2) strictly inside the four corner arcs of the rounded
+    section (m), and the centre of each point's arc."""
+    c1, r = sm.B0 / 2 - sm.r, sm.r
+    centre = np.column_stack([np.sign(x[:, 0]) * c1,
+                              np.where(x[:, 1] < sm.H0 / 2, r, sm.H0 - r)])
+    d = x - centre
+    inside = ((np.abs(np.linalg.norm(d, axis=1) - r) < 1e-9)
+              & (np.abs(x[:, 0]) > c1 + 1e-9)
+              & ((x[:, 1] < r - 1e-9) | (x[:, 1] > sm.H0 - r + 1e-9)))
+    return inside, centre
+
+
+def test_the_gap_follows_the_arc_of_the_boundary():
+    """The normal gap is taken to the boundary's osculating circle at the soil node: with
+    the curvature of each facet's quadratic geometry at the points (1/r on the corner
+    arcs to the P2 approximation of the arc, zero on the flats, and of the current mesh:
+    halved on a mesh scaled by 2), a bag that slides along a corner arc by s = 1 mm (G
+    the rotation of each arc node about the arc's centre) has a gap of a few per cent of
+    kappa s^2 / 2, the gap a tie to the tangent line gives it."""
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
+                         IntegratorSettings(polar=True))
+    sm = build_mesh("rounded", h=0.005, geometry_degree=2)
+    scene = Soilbag(sm, law, p_init=1e4, contact="penalty", confinement_release=None,
+                    interface="frictional", friction_angle=0.0, slip_rotation="free")
+    bag = scene.bag
+    D = bag.curvature.function_space
+    bag._update_curvature()
+    x = D.tabulate_dof_coordinates()[:, :2]
+    on_arc, _ = _arc_points(sm, x)
+    kappa = bag.curvature.x.array
+    # the flats and the sides: the points outside the arcs' quadrants
+    c1 = sm.B0 / 2 - sm.r
+    straight = (np.abs(x[:, 0]) < c1 - 1e-9) | ((x[:, 1] > sm.r + 1e-9)
+                                                 & (x[:, 1] < sm.H0 - sm.r - 1e-9))
+    assert on_arc.sum() > 20 and straight.sum() > 100
+    assert np.allclose(kappa[on_arc], 1.0 / sm.r, rtol=0.02)
+    assert np.max(np.abs(kappa[straight])) < 1e-6 / sm.r
+
+    # the current mesh, not the initial one
+    scene.problem.mesh.geometry.x[:, :2] *= 2.0
+    bag._update_curvature()
+    assert np.allclose(bag.curvature.x.array[on_arc], 0.5 / sm.r, rtol=0.02)
+    scene.problem.mesh.geometry.x[:, :2] /= 2.0
+    bag._update_curvature()
+
+    s = 1e-3
+    Vg = bag.G_n.function_space
+    xg = Vg.tabulate_dof_coordinates()[:, :2]
+    arc_g, centre = _arc_points(sm, xg)
+    phi = s / sm.r
+    rot = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
+    d = xg - centre
+    G = np.where(arc_g[:, None], d @ rot.T - d, 0.0)
+    bag.G_n.x.array[:] = G.ravel()
+    bag.G_n.x.scatter_forward()
+    psi = ufl.TestFunction(D)
+    moments = [fem.assemble_vector(fem.form(q * psi * bag.ds, entity_maps=bag.entity_maps))
+               for q in (bag.g_N, 1.0 + 0.0 * bag.g_N)]
+    for v in moments:
+        v.scatter_reverse(la_insert_add())
+    g_N = moments[0].array / moments[1].array
+    tangent_line_gap = 0.5 * s**2 / sm.r
+    ratio = np.max(np.abs(g_N[on_arc])) / tangent_line_gap
+    print(f"kappa r on the arcs {np.min(kappa[on_arc]) * sm.r:.4f} .. "
+          f"{np.max(kappa[on_arc]) * sm.r:.4f}, largest |g_N| / (kappa s^2 / 2) {ratio:.2e}")
+    assert ratio < 0.05          # measured 0.030 (h = 0.5 cm); the tangent line: 1.01
