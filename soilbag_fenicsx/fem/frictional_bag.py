@@ -522,7 +522,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def _point_expression(self, name):
         """The UFL expression of the interface quantity ``name`` of `_points` (SI): the
         trial friction and its limit, the external pressure p_ext, the fields of
-        ``fields`` (g_T, tau, p_n, stick) and the current coordinates x1, x2."""
+        ``fields`` (g_T, tau, p_n, stick), the current coordinates x1, x2 and the
+        outward normal n1, n2."""
         if name in ("x1", "x2"):
             return ufl.SpatialCoordinate(self.X0.function_space.mesh)[int(name[1]) - 1]
         if name in ("n1", "n2"):
