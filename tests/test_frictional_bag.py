@@ -448,10 +448,9 @@ def _arc_points(sm, x):
 def test_the_gap_follows_the_arc_of_the_boundary():
     """The normal gap is taken to the boundary's osculating circle at the soil node: with
     the curvature of each facet's quadratic geometry at the points (1/r on the corner
-    arcs to the P2 approximation of the arc, zero on the flats, and of the current mesh:
-    halved on a mesh scaled by 2), a bag that slides along a corner arc by s = 1 mm (G
-    the rotation of each arc node about the arc's centre) has a gap of a few per cent of
-    kappa s^2 / 2, the gap a tie to the tangent line gives it."""
+    arcs to the P2 approximation of the arc, zero on the flats), a bag that slides along
+    a corner arc by s = 1 mm (G the rotation of each arc node about the arc's centre) has
+    a gap of a few per cent of kappa s^2 / 2, the gap a tie to the tangent line gives it."""
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
                          IntegratorSettings(polar=True))
     sm = build_mesh("rounded", h=0.005, geometry_degree=2)
@@ -459,7 +458,6 @@ def test_the_gap_follows_the_arc_of_the_boundary():
                     interface="frictional", friction_angle=0.0, slip_rotation="free")
     bag = scene.bag
     D = bag.curvature.function_space
-    bag._update_curvature()
     x = D.tabulate_dof_coordinates()[:, :2]
     on_arc, _ = _arc_points(sm, x)
     kappa = bag.curvature.x.array
@@ -470,13 +468,6 @@ def test_the_gap_follows_the_arc_of_the_boundary():
     assert on_arc.sum() > 20 and straight.sum() > 100
     assert np.allclose(kappa[on_arc], 1.0 / sm.r, rtol=0.02)
     assert np.max(np.abs(kappa[straight])) < 1e-6 / sm.r
-
-    # the current mesh, not the initial one
-    scene.problem.mesh.geometry.x[:, :2] *= 2.0
-    bag._update_curvature()
-    assert np.allclose(bag.curvature.x.array[on_arc], 0.5 / sm.r, rtol=0.02)
-    scene.problem.mesh.geometry.x[:, :2] /= 2.0
-    bag._update_curvature()
 
     s = 1e-3
     Vg = bag.G_n.function_space

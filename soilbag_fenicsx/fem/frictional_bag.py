@@ -15,10 +15,11 @@ tangent, plus a small stiffness in compression (`COMPRESSION_STIFFNESS`). With
 t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and outward normal,
 the relative tangential displacement and the gap are
 
-    g_T = G . t,    g_N = G . n + kappa_n g_T^2 / 2      (m),
+    g_T = G . t,    g_N = G . n + kappa_0 g_T^2 / 2      (m),
 
-kappa_n the curvature of the boundary on x_n at the point (1/m, > 0 convex): the gap to
-the boundary's osculating circle at the soil node (`_update_curvature`, "Node to node").
+kappa_0 the curvature of the soil's boundary at the point in the configuration the
+coupling is built on, the stress-free bag's (1/m, > 0 convex; `_set_curvature`): the gap
+to an osculating circle of the boundary at the soil node ("Node to node").
 
 Normal contact: bilateral (no separation) by a stiff penalty, the pressure of the soil on
 the bag p = -k_t g_N (Pa, positive in compression). The bag is in tension around a soil
@@ -112,17 +113,23 @@ The virtual work of the coupling (residual of the soil field W and of dG):
 
 chi = 1 (full stick, or ``slip_rotation`` "tied") or the stick set ("free").
 
-Node to node: the bag node is tied to the osculating circle of the boundary at its own
-soil node (curvature kappa_n of the facet's quadratic geometry on x_n, lagged over the
-increment), not searched along the boundary. A tie to the tangent line instead (g_N =
+Node to node: the bag node is tied to a circle through its own soil node, tangent to the
+boundary there, of the boundary's initial curvature kappa_0 there (from the facet's
+quadratic geometry), not searched along the boundary. A tie to the tangent line (g_N =
 G . n) held a node slid by s off a convex boundary by kappa s^2 / 2, and the tie's
 normal, that of the soil node, then pushed the bag along itself: at delta = 0 the
 tension was not uniform (0.86-1.12 of the frictionless bag's at u2 = 1 cm, h = 1 cm,
 slip 8 mm on the r = 2 cm corners) and F_v 3.8 % above the frictionless bag's; with the
-circle 0.98-1.01 and -0.3 % (docs/frictional_interface.md). Where the curvature changes
-along the slip (the ends of the corner arcs) the circle is still an approximation, so
-the slip should stay small against the element size and the radius (``slip_max`` in the
-history).
+circle 0.95-1.01 and -0.5 % (docs/frictional_interface.md). The curvature is that of
+the start, not of the deformed boundary: with the curvature of x_n, lagged over each
+increment, the gap of every slid node moved by (kappa_n+1 - kappa_n) s^2 / 2 at the start
+of the next increment, whose first residual then stayed at 194 kN/m however short the
+step (h = 0.2 cm, u2 = 7.3 mm, where the run stopped; h = 1 cm: 1.73 cm); with the
+curvature of the iterate (implicit, through grad grad du) the run at h = 1 cm stopped
+at 0.95 cm, its Newton iterates driven by the element-scale curvature of the deformed
+boundary times s^2. Where the curvature changes along the slip (the ends of the corner
+arcs) or with the deformation, the circle is an approximation, so the slip should stay
+small against the element size and the radius (``slip_max`` in the history).
 """
 
 from __future__ import annotations
@@ -297,6 +304,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         facets = _measure_facets(self.ds, msh)
         self._init_unknowns(problem, facets, pin_vertices, pin_rate)
         self._init_history(msh, facets)
+        self._set_curvature()
         self._k_t = fem.Constant(msh, PETSc.ScalarType(stick_stiffness))
         # a Constant, so that delta = 0 does not simplify the limit to a zero form
         self._mu = fem.Constant(msh, PETSc.ScalarType(
@@ -342,7 +350,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.stick_set = fem.Function(D, name="bag_stick_set")
         self.slip_sign = fem.Function(D, name="bag_slip_sign")
         self.blend_set = fem.Function(D, name="bag_blend_set")         # 1 blended
-        # curvature of the soil's boundary on x_n (1/m, > 0 convex; `_update_curvature`)
+        # curvature of the soil's boundary at the start (1/m, > 0 convex; `_set_curvature`)
         self.curvature = fem.Function(D, name="bag_boundary_curvature")
         self.stick_set.x.array[:] = 1.0
         self._commit_set()
@@ -560,7 +568,6 @@ class FrictionalBag(BoundaryTruss, Coupling):
         if self._resolving:
             self._resolving = False
             return
-        self._update_curvature()
         if not self._committed:
             self._commit_external_pressure()
         for f, a in zip(self._active_set, self._committed_set):
@@ -571,11 +578,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
         for bc in self.dirichlet:
             bc.set(self.dG.x.array)
 
-    def _update_curvature(self):
-        """The curvature kappa (1/m, > 0 where the soil is convex) of the boundary on x_n
-        at the Gauss-Lobatto points, from each facet's quadratic geometry x(xi) through
-        its end points a, b (xi = 0, 1) and midpoint m (xi = 1/2):
-        kappa = -x'' . n / |x'(xi)|^2, x'' = 4 (a + b - 2 m), n the outward normal."""
+    def _set_curvature(self):
+        """The curvature kappa_0 (1/m, > 0 where the soil is convex) of the boundary on
+        the mesh at construction (the configuration of the stress-free bag, as X0; a
+        restart builds the coupling on it too) at the Gauss-Lobatto points, from each
+        facet's quadratic geometry x(xi) through its end points a, b (xi = 0, 1) and
+        midpoint m (xi = 1/2): kappa = -x'' . n / |x'(xi)|^2, x'' = 4 (a + b - 2 m), n the
+        outward normal."""
         D = self.curvature.function_space
         x = self._current_point_coordinates()
         n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
