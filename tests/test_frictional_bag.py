@@ -266,7 +266,7 @@ def test_limits(reference, delta):
 
 
 @needs_mpirun
-@pytest.mark.parametrize("delta", [90.0, pytest.param(0.0, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("delta", [90.0, 0.0])
 def test_soilbag_on_two_ranks_equals_serial(delta):
     """The frictional soilbag (tests/mpi/soilbag_short.py: h = 2 cm, u2 = 1 mm) on 1 and
     2 ranks: the bag's parent-mesh field, the history on the facet submesh (ghosts), the
