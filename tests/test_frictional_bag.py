@@ -31,7 +31,6 @@ from dolfinx import fem
 from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
-from soilbag_fenicsx.fem.bag import la_insert_add
 from soilbag_fenicsx.fem.frictional_bag import (FrictionalBag, blend_excess,
                                               blended_friction, committed_active_set,
                                               switch_active_set)
@@ -479,12 +478,9 @@ def test_the_gap_follows_the_arc_of_the_boundary():
     G = np.where(arc_g[:, None], d @ rot.T - d, 0.0)
     bag.G_n.x.array[:] = G.ravel()
     bag.G_n.x.scatter_forward()
-    psi = ufl.TestFunction(D)
-    moments = [fem.assemble_vector(fem.form(q * psi * bag.ds, entity_maps=bag.entity_maps))
-               for q in (bag.g_N, 1.0 + 0.0 * bag.g_N)]
-    for v in moments:
-        v.scatter_reverse(la_insert_add())
-    g_N = moments[0].array / moments[1].array
+    # the tie's pressure p = p_n - p_ext = -k_t g_N at the points
+    k_t = float(bag._k_t.value)
+    g_N = (bag._points("external_pressure") - bag._points("bag_interface_pressure")) / k_t
     tangent_line_gap = 0.5 * s**2 / sm.r
     ratio = np.max(np.abs(g_N[on_arc])) / tangent_line_gap
     print(f"kappa r on the arcs {np.min(kappa[on_arc]) * sm.r:.4f} .. "

@@ -244,16 +244,14 @@ class BoundaryTruss:
     def _state_form(self, name):
         """The compiled form ``name`` of the bag state: the integral over the stress-free
         bag (ds_0 = |grad X0 tau_n| ds_n) of the tension T ("tension") or of sigma_bag
-        ("stress") or of 1 ("reference_length"), or the moments of T and sigma_bag
-        against the DG0 basis of the boundary cells on x_n ("tension_cells",
-        "stress_cells"). Each is compiled at its first use and kept: its coefficients
+        ("stress"), or the moments of T and sigma_bag against the DG0 basis of the
+        boundary cells on x_n ("tension_cells", "stress_cells"). Each is compiled at its first use and kept: its coefficients
         (the displacements, eps_p) and the mesh are read at every assembly."""
         form = self._state_forms.get(name)
         if form is None:
             tension = self.tension()
             stress = tension / self.material.thickness(self.stretch, 1.0)
             integrand = {"tension": tension * self._ref, "stress": stress * self._ref,
-                         "reference_length": self._ref,
                          "tension_cells": tension * self._test0,
                          "stress_cells": stress * self._test0}[name]
             form = self._state_forms[name] = fem.form(integrand * self.ds)
@@ -283,15 +281,15 @@ class BoundaryTruss:
     def truss_state(self) -> dict:
         """L, dL/L0, T and sigma_bag (mean over the stress-free length, min, max) and
         T_max / T_limit of the current increment iterate (evaluate before the mesh moves).
-        The means are per unit length of the stress-free bag: the integrals run on x_n,
-        and divided by L0 instead of the reference length they carried the boundary's
-        stretch since the start (5.7 % too high at u2 = 1 cm, h = 1 cm)."""
+        The means are per unit length of the stress-free bag: integrals over ds_0 (the
+        same rule on the initial facets as L0, so they divide by L0 exactly); integrals
+        over ds_n divided by L0 carried the boundary's stretch since the start (5.7 % too
+        high at u2 = 1 cm, h = 1 cm)."""
         def integral(name):
             return self.comm.allreduce(fem.assemble_scalar(self._state_form(name)))
 
         L = self.comm.allreduce(fem.assemble_scalar(self._L_form))
-        length = integral("reference_length")
-        T_int, s_int = integral("tension") / length, integral("stress") / length
+        T_int, s_int = integral("tension") / self.L0, integral("stress") / self.L0
         T_cells, _ = self._facet_means("tension_cells")
         s_cells, _ = self._facet_means("stress_cells")
         big = 1e300
