@@ -74,6 +74,8 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "mobilisation_max": ("1", "frictional bag: largest friction stress over its limit, over the points pressed onto the soil (p_n > 0)"),
     "blend_fraction": ("1", "frictional bag: fraction of the interface points blended "
                        "(cycling between stick and slip: friction 0.9-1 times the limit)"),
+    "tie_gap_error": ("m", "frictional bag: largest distance of a bag node from the soil's "
+                      "boundary (searched along it) less the gap of the node-to-node tie"),
 }
 LOG_UNITS = {   # log.csv: one row per attempted increment
     "lambda0": ("m", "platen travel (u2 of a compression) at the start of the attempt"),

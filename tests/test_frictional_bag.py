@@ -444,45 +444,72 @@ def _arc_points(sm, x):
     return inside, centre
 
 
-def test_the_gap_follows_the_arc_of_the_boundary():
-    """The normal gap is taken to the boundary's osculating circle at the soil node: with
-    the curvature of each facet's quadratic geometry at the points (1/r on the corner
-    arcs to the P2 approximation of the arc, zero on the flats), a bag that slides along
-    a corner arc by s = 1 mm (G the rotation of each arc node about the arc's centre) has
-    a gap of a few per cent of kappa s^2 / 2, the gap a tie to the tangent line gives it."""
+def _gap_scene(h=0.005):
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
                          IntegratorSettings(polar=True))
-    sm = build_mesh("rounded", h=0.005, geometry_degree=2)
+    sm = build_mesh("rounded", h=h, geometry_degree=2)
     scene = Soilbag(sm, law, p_init=1e4, contact="penalty", confinement_release=None,
                     interface="frictional", friction_angle=0.0, slip_rotation="free")
-    bag = scene.bag
-    D = bag.curvature.function_space
-    x = D.tabulate_dof_coordinates()[:, :2]
-    on_arc, _ = _arc_points(sm, x)
-    kappa = bag.curvature.x.array
-    # the flats and the sides: the points outside the arcs' quadrants
-    c1 = sm.B0 / 2 - sm.r
-    straight = (np.abs(x[:, 0]) < c1 - 1e-9) | ((x[:, 1] > sm.r + 1e-9)
-                                                 & (x[:, 1] < sm.H0 - sm.r - 1e-9))
-    assert on_arc.sum() > 20 and straight.sum() > 100
-    assert np.allclose(kappa[on_arc], 1.0 / sm.r, rtol=0.02)
-    assert np.max(np.abs(kappa[straight])) < 1e-6 / sm.r
+    return sm, scene.bag
 
+
+def _set_G(bag, G):
+    bag.G_n.x.array[:] = G.ravel()
+    bag.G_n.x.scatter_forward()
+
+
+def test_the_gap_follows_the_arc_of_the_boundary():
+    """A bag that slides along a corner arc by s = 1 mm (G the rotation of each arc node
+    about the arc's centre) stays on the boundary: its gap is a few per cent of
+    kappa s^2 / 2, the gap a tie to the tangent line gives it, and the search of the
+    boundary (`tie_gap_error`) finds the nodes where the tie puts them."""
+    sm, bag = _gap_scene()
     s = 1e-3
-    Vg = bag.G_n.function_space
-    xg = Vg.tabulate_dof_coordinates()[:, :2]
+    xg = bag.G_n.function_space.tabulate_dof_coordinates()[:, :2]
     arc_g, centre = _arc_points(sm, xg)
     phi = s / sm.r
     rot = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
     d = xg - centre
-    G = np.where(arc_g[:, None], d @ rot.T - d, 0.0)
-    bag.G_n.x.array[:] = G.ravel()
-    bag.G_n.x.scatter_forward()
-    # the tie's pressure p = p_n - p_ext = -k_t g_N at the points
-    k_t = float(bag._k_t.value)
-    g_N = (bag._points("external_pressure") - bag._points("bag_interface_pressure")) / k_t
+    _set_G(bag, np.where(arc_g[:, None], d @ rot.T - d, 0.0))
+    x = bag.slip_n.function_space.tabulate_dof_coordinates()[:, :2]
+    on_arc, _ = _arc_points(sm, x)
+    g_N = bag._points("gap")
     tangent_line_gap = 0.5 * s**2 / sm.r
     ratio = np.max(np.abs(g_N[on_arc])) / tangent_line_gap
-    print(f"kappa r on the arcs {np.min(kappa[on_arc]) * sm.r:.4f} .. "
-          f"{np.max(kappa[on_arc]) * sm.r:.4f}, largest |g_N| / (kappa s^2 / 2) {ratio:.2e}")
+    error = bag.tie_gap_error()
+    print(f"largest |g_N| / (kappa s^2 / 2) {ratio:.2e}, tie_gap_error {error:.2e} m")
     assert ratio < 0.05          # measured 0.030 (h = 0.5 cm); the tangent line: 1.01
+    assert error < 0.05 * tangent_line_gap
+
+
+def test_the_gap_follows_the_boundary_past_the_end_of_an_arc():
+    """The bottom flat slid by s = 5 mm along itself towards the right-hand corner: its
+    nodes within s of the corner now lie under the arc, off the boundary by
+    r - sqrt(r^2 - e^2) (e how far past the arc's start; up to 0.64 mm). The tie's gap
+    there (the height of the boundary over the flat's tangent line) is that distance
+    within 2 % of the largest, and the search of the boundary agrees to 5 % (a circle of
+    the flat's own curvature, zero, would give the gap 0: the error of the whole
+    distance)."""
+    sm, bag = _gap_scene()
+    s, c1 = 5e-3, sm.B0 / 2 - sm.r
+    xg = bag.G_n.function_space.tabulate_dof_coordinates()[:, :2]
+    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= c1 + 1e-12)
+    _set_G(bag, np.where(flat[:, None], np.array([s, 0.0]), 0.0))
+    D = bag.slip_n.function_space
+    x = D.tabulate_dof_coordinates()[:, :2]
+    cells = D.dofmap.list
+    whole = np.zeros(len(x), dtype=bool)          # points of facets slid as a whole
+    on_flat = (np.abs(x[:, 1]) < 1e-12) & (np.abs(x[:, 0]) <= c1 + 1e-12)
+    whole[cells[np.all(on_flat[cells], axis=1)].ravel()] = True
+    e = np.maximum(x[:, 0] + s - c1, 0.0)
+    exact = np.where(whole, sm.r - np.sqrt(sm.r**2 - np.minimum(e, sm.r)**2), 0.0)
+    g_N = bag._points("gap")
+    error = bag.tie_gap_error()
+    print(f"largest distance {exact.max():.3e} m, largest |g_N - distance| "
+          f"{np.max(np.abs(g_N - exact)[whole]):.2e} m, tie_gap_error {error:.2e} m")
+    assert exact.max() > 5e-4                     # the case has the signal it tests
+    assert np.max(np.abs(g_N - exact)[whole]) < 0.02 * exact.max()    # measured 0.3 %
+    # over all points, 3.4 % (h = 0.5 cm): the arc's first facet, slid at its first node
+    # only, has there the normal of its own quadratic geometry, which differs from the
+    # flat's by the kink of the P2 boundary at the arc's end (about 4e-3 rad: 5 mm x 4e-3)
+    assert error < 0.05 * exact.max()

@@ -15,11 +15,13 @@ tangent, plus a small stiffness in compression (`COMPRESSION_STIFFNESS`). With
 t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and outward normal,
 the relative tangential displacement and the gap are
 
-    g_T = G . t,    g_N = G . n + kappa_0 g_T^2 / 2      (m),
+    g_T = G . t,    g_N = G . n + f(g_T)      (m),
 
-kappa_0 the curvature of the soil's boundary at the point in the configuration the
-coupling is built on, the stress-free bag's (1/m, > 0 convex; `_set_curvature`): the gap
-to an osculating circle of the boundary at the soil node ("Node to node").
+f(s) the height of the soil's boundary over its tangent line at the point, s along it
+(m, > 0 where the boundary bends away from the tangent), a fixed quadratic spline of the
+boundary in the configuration the coupling is built on, the stress-free bag's
+(`_set_height`, module `boundary_geometry`): the gap to the boundary of the start around
+the soil node ("Node to node").
 
 Normal contact: bilateral (no separation) by a stiff penalty, the pressure of the soil on
 the bag p = -k_t g_N (Pa, positive in compression). The bag is in tension around a soil
@@ -113,23 +115,29 @@ The virtual work of the coupling (residual of the soil field W and of dG):
 
 chi = 1 (full stick, or ``slip_rotation`` "tied") or the stick set ("free").
 
-Node to node: the bag node is tied to a circle through its own soil node, tangent to the
-boundary there, of the boundary's initial curvature kappa_0 there (from the facet's
-quadratic geometry), not searched along the boundary. A tie to the tangent line (g_N =
-G . n) held a node slid by s off a convex boundary by kappa s^2 / 2, and the tie's
-normal, that of the soil node, then pushed the bag along itself: at delta = 0 the
-tension was not uniform (0.86-1.12 of the frictionless bag's at u2 = 1 cm, h = 1 cm,
-slip 8 mm on the r = 2 cm corners) and F_v 3.8 % above the frictionless bag's; with the
-circle 0.95-1.01 and -0.5 % (docs/frictional_interface.md). The curvature is that of
-the start, not of the deformed boundary: with the curvature of x_n, lagged over each
-increment, the gap of every slid node moved by (kappa_n+1 - kappa_n) s^2 / 2 at the start
-of the next increment, whose first residual then stayed at 194 kN/m however short the
-step (h = 0.2 cm, u2 = 7.3 mm, where the run stopped; h = 1 cm: 1.73 cm); with the
-curvature of the iterate (implicit, through grad grad du) the run at h = 1 cm stopped
-at 0.95 cm, its Newton iterates driven by the element-scale curvature of the deformed
-boundary times s^2. Where the curvature changes along the slip (the ends of the corner
-arcs) or with the deformation, the circle is an approximation, so the slip should stay
-small against the element size and the radius (``slip_max`` in the history).
+Node to node: the bag node is tied to the boundary of the start around its own soil
+node (its height over the tangent line at the soil node, carried along with the soil
+node's tangent and normal), not searched along the current boundary. A tie to the
+tangent line (g_N = G . n) held a node slid by s off a convex boundary by kappa s^2 / 2,
+and the tie's normal, that of the soil node, then pushed the bag along itself: at delta
+= 0 the tension was not uniform (0.86-1.12 of the frictionless bag's at u2 = 1 cm,
+h = 1 cm, slip 8 mm on the r = 2 cm corners) and F_v 3.8 % above the frictionless bag's.
+A circle of the point's curvature kappa_0 (g_N = G . n + kappa_0 g_T^2 / 2) took the
+tension to 0.95-1.01, but it misses the boundary under a node that slides past the end
+of a corner arc by the whole height there; the spline follows the start's boundary past
+the ends of the arcs to 0.2 (h / r)^2 of s^2 / 2r (tests/test_boundary_geometry.py).
+Curvatures of the deformed boundary were measured and rejected
+(docs/frictional_interface.md, "Which curvature"): that of x_n, lagged over each
+increment, moved the gap of every slid node at the start of the next increment, whose
+first residual then stayed at 194 kN/m however short the step (h = 0.2 cm, u2 = 7.3 mm,
+where the run stopped); that of the iterate (implicit, through grad grad du) stopped the
+run at h = 1 cm at 0.95 cm, its Newton iterates driven by the element-scale curvature of
+the deformed boundary times s^2. The boundary deforms under a sliding node, which a
+function of the start cannot follow: `tie_gap_error` (in the history) searches the
+boundary of the iterate for the node's distance from it and gives how far the tie is
+off (h = 1 cm, delta = 0: 0.07 / 0.35 / 0.73 mm at u2 = 5 / 10 / 15 mm, slip up to
+18 mm; docs/frictional_interface.md), so the slip should stay small against the element
+size and the radius (``slip_max``).
 """
 
 from __future__ import annotations
@@ -144,6 +152,7 @@ from dolfinx import mesh as dmesh
 from petsc4py import PETSc
 
 from .bag import BoundaryTruss, _measure_facets, _mpi_max, _mpi_min, la_insert_add
+from .boundary_geometry import VERTEX_ROUNDING, FacetChain, height_splines
 from .coupling import Coupling
 from .quadrature import nodal_boundary_measure
 
@@ -186,6 +195,9 @@ EXTERNAL_PRESSURE_PASSES = 8
 ACTIVE_SET_PRESSURE = 1.0e3     # Pa
 #: the Cosserat rotation at slipping points (module docstring)
 SLIP_ROTATIONS = ("tied", "free")
+#: how far along its tangent (m) the gap of a point follows the boundary of the start
+#: (`boundary_geometry`); beyond it the boundary is taken straight on
+HEIGHT_REACH = 0.03
 
 
 def switch_active_set(stick, sign, blend, trial, limit, tol, switches,
@@ -304,7 +316,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         facets = _measure_facets(self.ds, msh)
         self._init_unknowns(problem, facets, pin_vertices, pin_rate)
         self._init_history(msh, facets)
-        self._set_curvature()
+        self._set_height()
         self._k_t = fem.Constant(msh, PETSc.ScalarType(stick_stiffness))
         # a Constant, so that delta = 0 does not simplify the limit to a zero form
         self._mu = fem.Constant(msh, PETSc.ScalarType(
@@ -350,8 +362,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.stick_set = fem.Function(D, name="bag_stick_set")
         self.slip_sign = fem.Function(D, name="bag_slip_sign")
         self.blend_set = fem.Function(D, name="bag_blend_set")         # 1 blended
-        # curvature of the soil's boundary at the start (1/m, > 0 convex; `_set_curvature`)
-        self.curvature = fem.Function(D, name="bag_boundary_curvature")
+        self._height_space_base = D       # the height splines (`_set_height`) on it
         self.stick_set.x.array[:] = 1.0
         self._commit_set()
         self._flips = np.zeros(self.stick_set.x.array.size, dtype=np.int64)
@@ -380,12 +391,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
         t_b = Ft + ufl.dot(ufl.grad(G), tau)
         self._stretch_n = ufl.sqrt(ufl.dot(t_b, t_b))
         self.g_T = ufl.dot(G, t)
-        # the gap to the osculating circle of the boundary at the soil node, not to its
-        # tangent line: a bag node slid by g_T along the tangent stands off a convex
-        # boundary by kappa g_T^2 / 2 (module docstring, "Node to node")
-        self.g_N = ufl.dot(G, n) + 0.5 * self.curvature * self.g_T**2
+        # the gap to the boundary of the start around the soil node, not to its tangent
+        # line: a bag node slid by g_T along the tangent stands off the boundary by the
+        # boundary's height over the tangent there (module docstring, "Node to node")
+        self.g_N = ufl.dot(G, n) + self.height(self.g_T)
         self._dtheta = ufl.atan2(tau[0] * Ft[1] - tau[1] * Ft[0], ufl.dot(tau, Ft))
         self._domega = problem.domega if problem.micropolar else None
+        self._du = du
 
     def add_normal_pressure(self, pressure) -> None:
         """An external pressure (UFL, Pa) on the soil boundary that acts through the bag
@@ -529,15 +541,20 @@ class FrictionalBag(BoundaryTruss, Coupling):
 
     def _point_expression(self, name):
         """The UFL expression of the interface quantity ``name`` of `_points` (SI): the
-        trial friction and its limit, the external pressure p_ext, the fields of
-        ``fields`` (g_T, tau, p_n, stick), the current coordinates x1, x2 and the
-        outward normal n1, n2."""
+        trial friction and its limit, the external pressure p_ext, the tie's gap g_N,
+        the fields of ``fields`` (g_T, tau, p_n, stick), the coordinates x1, x2 and the
+        outward normal n1, n2 on x_n, the soil's displacement increment du1, du2 and the
+        bag's relative displacement G1, G2 of the iterate."""
         if name in ("x1", "x2"):
             return ufl.SpatialCoordinate(self.X0.function_space.mesh)[int(name[1]) - 1]
         if name in ("n1", "n2"):
             return ufl.FacetNormal(self.X0.function_space.mesh)[int(name[1]) - 1]
+        if name in ("du1", "du2", "G1", "G2"):
+            u = self._du if name[0] == "d" else self.G_n + self.dG
+            return u[int(name[-1]) - 1] + 0.0 * self.g_T
         return {"trial": self._trial, "limit": self._limit,
                 "external_pressure": lambda: sum(self._p_ext) + 0.0 * self.g_T,
+                "gap": lambda: self.g_N,
                 "bag_relative_tangential_displacement": lambda: self.g_T,
                 "bag_friction_stress": lambda: self._friction,
                 "bag_interface_pressure": self.interface_pressure,
@@ -578,25 +595,47 @@ class FrictionalBag(BoundaryTruss, Coupling):
         for bc in self.dirichlet:
             bc.set(self.dG.x.array)
 
-    def _set_curvature(self):
-        """The curvature kappa_0 (1/m, > 0 where the soil is convex) of the boundary on
+    def _set_height(self):
+        """The height splines f(s) of the soil's boundary over the tangent line at each
+        Gauss-Lobatto point (`boundary_geometry`), from the facets' quadratic geometry on
         the mesh at construction (the configuration of the stress-free bag, as X0; a
-        restart builds the coupling on it too) at the Gauss-Lobatto points, from each
-        facet's quadratic geometry x(xi) through its end points a, b (xi = 0, 1) and
-        midpoint m (xi = 1/2): kappa = -x'' . n / |x'(xi)|^2, x'' = 4 (a + b - 2 m), n the
-        outward normal."""
-        D = self.curvature.function_space
+        restart builds the coupling on it too): the owned facets of every rank are
+        gathered into one chain, each rank tabulates its own points."""
+        D = self._height_space_base
         x = self._current_point_coordinates()
         n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
-        cells = D.dofmap.list
+        n_owned = D.mesh.topology.index_map(1).size_local
+        cells = D.dofmap.list[:n_owned]
         a, b, m = (x[cells[:, j]] for j in range(3))
-        x2 = 4.0 * (a + b - 2.0 * m)
-        kappa = self.curvature.x.array
-        for j, xi in enumerate((0.0, 1.0, 0.5)):
-            d1 = a * (4 * xi - 3) + b * (4 * xi - 1) + m * (4 - 8 * xi)
-            kappa[cells[:, j]] = (-np.sum(x2 * n[cells[:, j]], axis=1)
-                                  / np.sum(d1 * d1, axis=1))
-        self.curvature.x.scatter_forward()
+        n_mid = n[cells[:, 2]]
+        tangent = np.column_stack([-n_mid[:, 1], n_mid[:, 0]])
+        gathered = [np.vstack(v) for v in zip(*self.comm.allgather((a, b, m, tangent)))]
+        chain = FacetChain(*gathered)
+        index = {tuple(np.round(c / VERTEX_ROUNDING).astype(np.int64)): i
+                 for i, c in enumerate(gathered[2])}
+        facet = np.array([index[tuple(np.round(c / VERTEX_ROUNDING).astype(np.int64))]
+                          for c in m])
+        dofs = cells.ravel()
+        splines = height_splines(chain, x[dofs], n[dofs], np.repeat(facet, 3), HEIGHT_REACH)
+        K = self.comm.allreduce(splines[0].shape[1], op=_mpi_max())
+        V = fem.functionspace(D.mesh, ("DG", 2, (K,)))
+        self._height = []
+        for name, values in zip(("knots_plus", "jumps_plus", "knots_minus", "jumps_minus"),
+                                splines):
+            f = fem.Function(V, name=f"bag_height_{name}")
+            f.x.array.reshape(-1, K)[dofs, :values.shape[1]] = values
+            f.x.scatter_forward()
+            self._height.append(f)
+
+    def height(self, s):
+        """UFL height f(s) (m) of the soil's boundary over the tangent line at the point,
+        s (m) along it (`_set_height`, module `boundary_geometry`)."""
+        S_plus, J_plus, S_minus, J_minus = self._height
+        f = 0.0
+        for k in range(S_plus.function_space.value_shape[0]):
+            f = (f + 0.5 * J_plus[k] * ufl.max_value(s - S_plus[k], 0.0)**2
+                 + 0.5 * J_minus[k] * ufl.max_value(-s - S_minus[k], 0.0)**2)
+        return f
 
     def commit(self, problem):
         """Record the state, then commit the slip and the external pressure at the
@@ -666,6 +705,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
             return self.comm.allreduce(int(np.sum(indicator > 0.5))) / max(n_points, 1)
 
         return dict(
+            tie_gap_error=self.tie_gap_error(),
             slip_max=red(np.abs(s), np.max, 0.0),
             g_T_max=red(np.abs(f["bag_relative_tangential_displacement"]), np.max, 0.0),
             friction_max=red(np.abs(f["bag_friction_stress"]), np.max, 0.0),
@@ -673,6 +713,27 @@ class FrictionalBag(BoundaryTruss, Coupling):
             p_n_min=red(pn, np.min, 1e300), p_n_max=red(pn, np.max, -1e300),
             stick_fraction=fraction(f["bag_stick"]),
             blend_fraction=fraction(self.blend_set.x.array[:owned]))
+
+    def tie_gap_error(self) -> float:
+        """The largest difference (m) over the bag's points between the distance of the
+        bag node from the soil's boundary of the iterate (x_n + du, searched over all
+        its facets: `FacetChain.signed_distance`) and the gap g_N of the node-to-node
+        tie: how far the tie's boundary (a circle of the start's curvature through the
+        soil node) has left the boundary under the node (collective)."""
+        x = self._current_point_coordinates() + np.column_stack(
+            [self._points(f"du{i + 1}") for i in range(2)])
+        G = np.column_stack([self._points(f"G{i + 1}") for i in range(2)])
+        n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
+        D = self.slip_n.function_space
+        n_owned = D.mesh.topology.index_map(1).size_local
+        cells = D.dofmap.list[:n_owned]
+        tangent = np.column_stack([-n[cells[:, 2], 1], n[cells[:, 2], 0]])
+        mine = (x[cells[:, 0]], x[cells[:, 1]], x[cells[:, 2]], tangent)
+        chain = FacetChain(*[np.vstack(v) for v in zip(*self.comm.allgather(mine))])
+        dofs = cells.ravel()
+        gap = self._points("gap")[dofs]
+        err = np.abs(chain.signed_distance(x[dofs] + G[dofs]) - gap)
+        return self.comm.allreduce(float(err.max(initial=0.0)), op=_mpi_max())
 
     def interface_distribution(self):
         """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m, tau in Pa,

@@ -100,9 +100,9 @@ HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top"
                    "T_over_T_limit", "sigma_bag", "sigma_bag_min", "sigma_bag_max",
                    "dV_over_V0", "u1", "F_h", "F_h_bottom", "sliding_top", "sliding_bottom",
                    "stage", "iterations", "seconds", "slip_max", "friction_max", "p_n_min",
-                   "stick_fraction", "mobilisation_max", "blend_fraction")
+                   "stick_fraction", "mobilisation_max", "blend_fraction", "tie_gap_error")
 #: the interface columns of a frictional bag (NaN for the other interfaces)
-INTERFACE_COLUMNS = HISTORY_COLUMNS[-6:]
+INTERFACE_COLUMNS = HISTORY_COLUMNS[-7:]
 
 
 @dataclass
@@ -139,6 +139,8 @@ class SoilbagState:
     stick_fraction: float = math.nan  # fraction of the interface points in stick
     mobilisation_max: float = math.nan  # largest |tau| / (tan(delta) p_n)
     blend_fraction: float = math.nan  # fraction of the interface points blended
+    tie_gap_error: float = math.nan   # largest distance of a bag node from the soil's
+    #                                   boundary beyond the tie's gap (m)
 
 
 class Soilbag:

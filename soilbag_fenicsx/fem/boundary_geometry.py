@@ -1,0 +1,190 @@
+"""Geometry of a chain of quadratic facets (the P2 geometry of the bag's facets): the
+height of the chain over the tangent line at a point, as a quadratic spline, and the
+signed distance of points from the chain.
+
+A bag node that slides by s along the tangent of its soil node stands off the boundary by
+the height f(s) of the boundary over that tangent line (m, > 0 where the boundary bends
+away from the tangent, towards the inside of a convex soil). This module tabulates f for
+every point of a chain of quadratic facets (the P2 geometry of the bag's facets) from the
+geometry alone, so that the coupling can use it as a fixed function of s (no search at
+run time):
+
+    f(s) = sum_k J+_k <s - S+_k>^2 / 2 + sum_k J-_k <-s - S-_k>^2 / 2,   <x> = max(x, 0),
+
+a quadratic spline on each side of the point (+ along the tangent t0, - against it), C1,
+with knots S_k at the facet ends and midpoints met along the chain (their tangential
+coordinate) and
+curvature jumps J_k (1/m). On each piece between two knots the curvature is the change of
+the slope f' = tan(angle of the boundary to t0) from the one knot to the next over their
+distance, so f' is exact at the knots and linear between them (f to O(h^2 f''')).
+The walk along the chain stops at ``reach`` (m, along t0), where the boundary turns by
+more than `MAX_TURN` against t0 (the height over the tangent line stops being a function
+of s there) or at the end of an open chain; beyond the last knot f goes on straight.
+Knots whose jump is below ``1e-6`` times the largest curvature of the chain are dropped
+(the flats).
+
+`FacetChain.signed_distance` measures what such a fixed function leaves out: the distance
+of points (the bag nodes) from the chain of the current boundary, found by a search over
+all facets, against which the gap of the tie can be checked. Pure numpy: the coupling
+gathers the facets and calls these.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: the largest turn of the boundary against the point's tangent the walk follows (rad)
+MAX_TURN = math.radians(60.0)
+#: rounding of the facet end coordinates that identifies shared vertices (m)
+VERTEX_ROUNDING = 1e-9
+
+
+def _quadratic_tangents(a, b, m):
+    """Unit tangents (n, 2) of the facets x(xi) through a (xi = 0), b (xi = 1) and the
+    midpoint m at their two ends."""
+    t_a = -3.0 * a - b + 4.0 * m
+    t_b = a + 3.0 * b - 4.0 * m
+    unit = (lambda v: v / np.linalg.norm(v, axis=1)[:, None])
+    return unit(t_a), unit(t_b)
+
+
+class FacetChain:
+    """Quadratic facets (end points a, b and midpoint m, (n, 2) each, m) joined at their
+    shared end points into a chain oriented along ``tangent`` (n, 2: a tangent of each
+    facet, any length, its sign chooses the direction)."""
+
+    def __init__(self, a, b, m, tangent):
+        a, b, m = (np.asarray(v, dtype=float).copy() for v in (a, b, m))
+        flip = np.sum((b - a) * np.asarray(tangent), axis=1) < 0.0
+        a[flip], b[flip] = b[flip].copy(), a[flip].copy()
+        self.a, self.b, self.m = a, b, m
+        self.t_a, self.t_b = _quadratic_tangents(a, b, m)
+        self.flipped = flip
+        key = (lambda x: tuple(np.round(x / VERTEX_ROUNDING).astype(np.int64)))
+        starts = {key(x): i for i, x in enumerate(a)}
+        ends = {key(x): i for i, x in enumerate(b)}
+        self.next = np.array([starts.get(key(x), -1) for x in b])
+        self.prev = np.array([ends.get(key(x), -1) for x in a])
+        kappa = np.abs(np.sum((self.t_b - self.t_a)
+                              * np.column_stack([-self.t_a[:, 1], self.t_a[:, 0]]), axis=1))
+        self.largest_curvature = float(np.max(kappa / np.linalg.norm(b - a, axis=1),
+                                              initial=0.0))
+
+    def _knots(self, facet, forward):
+        """The facet midpoints and ends met walking from ``facet`` (its own first), with
+        the chain's unit tangent there in the walk's direction (at an end the mean of the
+        two facets' end tangents)."""
+        unit = (lambda v: v / np.linalg.norm(v))
+        f = facet
+        while f >= 0:
+            sign = 1.0 if forward else -1.0
+            yield self.m[f], unit(sign * (self.b[f] - self.a[f]))
+            if forward:
+                x, t, f_next = self.b[f], self.t_b[f], self.next[f]
+                t_other = self.t_a[f_next] if f_next >= 0 else t
+            else:
+                x, t, f_next = self.a[f], -self.t_a[f], self.prev[f]
+                t_other = -self.t_b[f_next] if f_next >= 0 else t
+            yield x, unit(t + t_other)
+            f = f_next
+            if f == facet:
+                return
+
+    def side(self, p, t0, nu, facet, forward, reach):
+        """(knots S, jumps J) of the height spline of point ``p`` on ``facet`` along
+        ``t0`` (forward) or against it, ``nu`` the unit normal towards the inside."""
+        d0 = t0 if forward else -t0
+        s_prev, slope_prev, c_prev = 0.0, 0.0, 0.0
+        S, J = [], []
+        for x, t in self._knots(facet, forward):
+            s = float(np.dot(x - p, d0))
+            along = float(np.dot(t, d0))
+            if s <= 1e-12 * max(reach, 1.0):
+                continue                        # the point itself, or behind it
+            if along < math.cos(MAX_TURN) or s_prev >= reach:
+                break
+            slope = float(np.dot(t, nu)) / along
+            c = (slope - slope_prev) / (s - s_prev)
+            S.append(s_prev)
+            J.append(c - c_prev)
+            s_prev, slope_prev, c_prev = s, slope, c
+        if J:
+            S.append(s_prev)           # straight on beyond the last knot
+            J.append(-c_prev)
+        S, J = np.array(S), np.array(J)
+        keep = np.abs(J) > 1e-6 * self.largest_curvature
+        return S[keep], J[keep]
+
+
+    def _curve(self, f, xi):
+        """Points and unit tangents of facets ``f`` at parameters ``xi`` (same shape)."""
+        a, b, m = self.a[f], self.b[f], self.m[f]
+        x = ((1 - xi) * (1 - 2 * xi))[:, None] * a + (xi * (2 * xi - 1))[:, None] * b \
+            + (4 * xi * (1 - xi))[:, None] * m
+        t = (4 * xi - 3)[:, None] * a + (4 * xi - 1)[:, None] * b + (4 - 8 * xi)[:, None] * m
+        return x, t / np.linalg.norm(t, axis=1)[:, None]
+
+    def signed_distance(self, points, samples=16, iterations=4):
+        """Distance (m) of ``points`` (n, 2) from the chain, > 0 on the side the chain's
+        normal n = (t2, -t1) points to (outside for a chain oriented as the UFL tangent of
+        an outward normal): the nearest of ``samples`` points per facet, then Newton
+        iterations of the projection onto that facet and its neighbours (parameter
+        clipped to the facet)."""
+        from scipy.spatial import cKDTree
+
+        points = np.asarray(points, dtype=float)
+        n_f = len(self.a)
+        xi = (np.arange(samples) + 0.5) / samples
+        sx, _ = self._curve(np.repeat(np.arange(n_f), samples), np.tile(xi, n_f))
+        _, nearest = cKDTree(sx).query(points)
+        f0 = nearest // samples
+        best = np.full(len(points), np.inf)
+        out = np.zeros(len(points))
+        for f in (f0, self.prev[f0], self.next[f0]):
+            ok = f >= 0
+            f = np.where(ok, f, f0)
+            u = (nearest % samples + 0.5) / samples * (f == f0) + 0.5 * (f != f0)
+            for _ in range(iterations):
+                x, t = self._curve(f, u)
+                d = np.linalg.norm(self.b[f] - self.a[f], axis=1)
+                u = np.clip(u + np.sum((points - x) * t, axis=1) / d, 0.0, 1.0)
+            x, t = self._curve(f, u)
+            r = points - x
+            dist = np.linalg.norm(r, axis=1)
+            closer = ok & (dist < best)
+            best[closer] = dist[closer]
+            out[closer] = (r[:, 0] * t[:, 1] - r[:, 1] * t[:, 0])[closer]
+        return out
+
+
+def height_splines(chain, points, normals, facets, reach):
+    """Height splines of ``points`` (n, 2, m) with outward unit ``normals`` (n, 2) on the
+    chain's ``facets`` (n,) (module docstring): arrays S+, J+, S-, J- (n, K) padded with
+    zero jumps, K the most knots of a side (at least 1)."""
+    sides = []
+    for forward in (True, False):
+        rows = []
+        for p, n, f in zip(points, normals, facets):
+            t0 = np.array([-n[1], n[0]])
+            rows.append(chain.side(p, t0, -n, int(f), forward, reach))
+        sides.append(rows)
+    K = max([1] + [len(S) for rows in sides for S, _ in rows])
+    out = []
+    for rows in sides:
+        S = np.zeros((len(rows), K))
+        J = np.zeros((len(rows), K))
+        for i, (s, j) in enumerate(rows):
+            S[i, :len(s)], J[i, :len(j)] = s, j
+        out += [S, J]
+    return tuple(out)
+
+
+def height(S_plus, J_plus, S_minus, J_minus, s):
+    """f(s) of the splines (m; ``s`` (n,) or scalar, m): the numpy form of the coupling's
+    UFL expression, for checks."""
+    s = np.asarray(s, dtype=float)[..., None]
+    up = np.maximum(s - S_plus, 0.0)
+    down = np.maximum(-s - S_minus, 0.0)
+    return 0.5 * np.sum(J_plus * up**2 + J_minus * down**2, axis=-1)
