@@ -319,12 +319,15 @@ def markdown_table(folders):
     reached; p_v and F_v at the u2 of `TABLE_U2` (interpolated between increments); u2,
     F_v and p_v at the first increment with the largest bag stress at LIMIT_FRACTION
     sigma_limit; for a frictional bag the largest slip, the smallest interface pressure
-    after the start and the stick fraction at the end."""
+    after the start, the stick fraction at the end and how far the node-to-node tie is off
+    the boundary (`tie_gap_error`) at sigma_limit, or at the end where it is not reached
+    (a sigma_limit of a tie far off the boundary is not a result)."""
     cm = lambda u: f"{u * 100:g} cm"   # noqa: E731
     head = (["case", "last u2 (cm)"] + [f"p_v at {cm(u)} (kPa)" for u in TABLE_U2["p_v"]]
             + [f"F_v at {cm(u)} (kN/m)" for u in TABLE_U2["F_v"]]
             + ["u2 at σ_limit (cm)", "F_v there (kN/m)", "p_v there (kPa)",
-               "max slip (mm)", "min p_n (kPa)", "stick fraction"])
+               "max slip (mm)", "min p_n (kPa)", "stick fraction",
+               "tie off by (mm), at σ_limit or the end"])
     lines = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
     for case, folder in folders.items():
         h = read_history(folder / "history.csv")
@@ -337,9 +340,12 @@ def markdown_table(folders):
         limit = ([f"{lim['u2_limit'] * 100:.3f}", f"{lim['F_v_limit'] / 1e3:.1f}",
                   f"{lim['p_v_limit'] / 1e3:.0f}"] if math.isfinite(lim["u2_limit"])
                  else ["not reached", "–", "–"])
+        hit = first_limit_index(h["sigma_bag_max"], SIGMA_LIMIT)
+        off = h.get("tie_gap_error", np.full(u.size, np.nan))[-1 if hit is None else hit]
         interface = ([f"{h['slip_max'].max() * 1e3:.2f}", f"{h['p_n_min'][1:].min() / 1e3:.0f}",
-                      f"{h['stick_fraction'][-1]:.2f}"]
-                     if np.isfinite(h.get("slip_max", [np.nan])).any() else ["–"] * 3)
+                      f"{h['stick_fraction'][-1]:.2f}",
+                      f"{off * 1e3:.3f}" if math.isfinite(off) else "–"]
+                     if np.isfinite(h.get("slip_max", [np.nan])).any() else ["–"] * 4)
         cells = ([case, f"{u[-1] * 100:.3f}"] + [at(v, "p_v", 1e3) for v in TABLE_U2["p_v"]]
                  + [at(v, "F_v", 1e3) for v in TABLE_U2["F_v"]] + limit + interface)
         lines.append("| " + " | ".join(cells) + " |")
