@@ -269,8 +269,9 @@ def test_limits(reference, delta):
 def test_soilbag_on_two_ranks_equals_serial(delta):
     """The frictional soilbag (tests/mpi/soilbag_short.py: h = 2 cm, u2 = 1 mm) on 1 and
     2 ranks: the bag's parent-mesh field, the history on the facet submesh (ghosts), the
-    active-set check (delta = 0 with free rotation in slip: every point slips) and the
-    interface extremes."""
+    active-set check (delta = 0 with free rotation in slip: every point slips), the
+    interface extremes and the tie's distance from the boundary searched over the facets
+    of all ranks."""
     import sys
     from pathlib import Path
 
@@ -288,8 +289,12 @@ def test_soilbag_on_two_ranks_equals_serial(delta):
                         *[f"{k}={v}" for k, v in args.items()]], timeout=900)
     assert par["ranks"] == 2
     for key in ("F_v", "F_v_bottom", "T", "L", "sigma_bag_max", "dV_over_V0",
-                "friction_max", "p_n_min"):
+                "friction_max", "p_n_min", "tie_gap_error"):
         assert par[key] == pytest.approx(serial[key], rel=1e-6, abs=1e-9), key
+    if delta == 0.0:
+        # the search of the boundary gathers the facets of both ranks: δ = 0 slips, so
+        # the tie is off the boundary by a measurable amount (full stick: 0)
+        assert serial["tie_gap_error"] > 1e-7
     assert par["stick_fraction"] == serial["stick_fraction"]
 
 
