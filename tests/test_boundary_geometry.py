@@ -33,9 +33,9 @@ def _pieces():
             line((-B0 / 2, H0 - R), (-B0 / 2, R)), arc((-C1, R), math.pi)]
 
 
-def _facets(h, grading=1.2, clockwise=False):
-    """Facets of about size h, graded along each piece; optionally listed and oriented
-    clockwise (the chain must orient them by the tangent it is given)."""
+def _facets(h, grading=1.2):
+    """Facets of about size h, graded along each piece, listed counter-clockwise, with
+    the counter-clockwise tangent (the UFL tangent of the outward normal)."""
     a, b, m = [], [], []
     for at, length in _pieces():
         n = max(2, round(length / h))
@@ -43,10 +43,7 @@ def _facets(h, grading=1.2, clockwise=False):
         u = np.concatenate([[0.0], np.cumsum(w) / w.sum()])
         a.append(at(u[:-1])), b.append(at(u[1:])), m.append(at(0.5 * (u[:-1] + u[1:])))
     a, b, m = (np.vstack(v) for v in (a, b, m))
-    tangent = b - a                      # counter-clockwise: the UFL tangent of n out
-    if clockwise:
-        a, b, tangent = b, a, tangent[::-1][::-1]
-    return a, b, m, tangent
+    return a, b, m, b - a
 
 
 def _dense(ds=2e-5):
