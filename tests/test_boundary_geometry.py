@@ -1,8 +1,8 @@
 """The geometry of a chain of quadratic facets (`soilbag_fenicsx.fem.boundary_geometry`)
 against a rounded rectangle known in closed form: the section of the soilbag, B0 = 0.45,
-H0 = 0.1, r = 0.02 m, cut into facets of graded length (along each piece of the boundary the
-lengths cycle through 1, 1.2, 1.44, 1.73 times the shortest, so no two neighbours are alike), their end points and
-midpoints on the exact curve."""
+H0 = 0.1, r = 0.02 m, cut into facets of graded length (along each piece of the boundary
+the lengths cycle through 1, 1.2, 1.44, 1.73 times the shortest, so no two neighbours are
+alike), their end points and midpoints on the exact curve."""
 
 import math
 

@@ -245,8 +245,9 @@ class BoundaryTruss:
         """The compiled form ``name`` of the bag state: the integral over the stress-free
         bag (ds_0 = |grad X0 tau_n| ds_n) of the tension T ("tension") or of sigma_bag
         ("stress"), or the moments of T and sigma_bag against the DG0 basis of the
-        boundary cells on x_n ("tension_cells", "stress_cells"). Each is compiled at its first use and kept: its coefficients
-        (the displacements, eps_p) and the mesh are read at every assembly."""
+        boundary cells on x_n ("tension_cells", "stress_cells"). Each is compiled at its
+        first use and kept: its coefficients (the displacements, eps_p) and the mesh are
+        read at every assembly."""
         form = self._state_forms.get(name)
         if form is None:
             tension = self.tension()

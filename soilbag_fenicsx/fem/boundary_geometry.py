@@ -5,18 +5,17 @@ signed distance of points from the chain.
 A bag node that slides by s along the tangent of its soil node stands off the boundary by
 the height f(s) of the boundary over that tangent line (m, > 0 where the boundary bends
 away from the tangent, towards the inside of a convex soil). This module tabulates f for
-every point of a chain of quadratic facets (the P2 geometry of the bag's facets) from the
-geometry alone, so that the coupling can use it as a fixed function of s (no search at
-run time):
+every point of the chain from the geometry alone, so that the coupling can use it as a
+fixed function of s (no search at run time):
 
     f(s) = sum_k J+_k <s - S+_k>^2 / 2 + sum_k J-_k <-s - S-_k>^2 / 2,   <x> = max(x, 0),
 
 a quadratic spline on each side of the point (+ along the tangent t0, - against it), C1,
 with knots S_k at the facet ends and midpoints met along the chain (their tangential
-coordinate) and
-curvature jumps J_k (1/m). On each piece between two knots the curvature is the change of
-the slope f' = tan(angle of the boundary to t0) from the one knot to the next over their
-distance, so f' is exact at the knots and linear between them (f to O(h^2 f''')).
+coordinate) and curvature jumps J_k (1/m). On each piece between two knots the curvature
+is the change of the slope f' = tan(angle of the boundary to t0) from the one knot to the
+next over their distance, so f' is exact at the knots and linear between them (f to
+O(h^2 f''')).
 The walk along the chain stops at ``reach`` (m, along t0), where the boundary turns by
 more than `MAX_TURN` against t0 (the height over the tangent line stops being a function
 of s there) or at the end of an open chain; beyond the last knot f goes on straight.
@@ -41,13 +40,9 @@ MAX_TURN = math.radians(60.0)
 VERTEX_ROUNDING = 1e-9
 
 
-def _quadratic_tangents(a, b, m):
-    """Unit tangents (n, 2) of the facets x(xi) through a (xi = 0), b (xi = 1) and the
-    midpoint m at their two ends."""
-    t_a = -3.0 * a - b + 4.0 * m
-    t_b = a + 3.0 * b - 4.0 * m
-    unit = (lambda v: v / np.linalg.norm(v, axis=1)[:, None])
-    return unit(t_a), unit(t_b)
+def _key(x):
+    """A point (m) as a hashable key, rounded to `VERTEX_ROUNDING`."""
+    return tuple(np.round(np.asarray(x) / VERTEX_ROUNDING).astype(np.int64))
 
 
 class FacetChain:
@@ -60,17 +55,22 @@ class FacetChain:
         flip = np.sum((b - a) * np.asarray(tangent), axis=1) < 0.0
         a[flip], b[flip] = b[flip].copy(), a[flip].copy()
         self.a, self.b, self.m = a, b, m
-        self.t_a, self.t_b = _quadratic_tangents(a, b, m)
-        self.flipped = flip
-        key = (lambda x: tuple(np.round(x / VERTEX_ROUNDING).astype(np.int64)))
-        starts = {key(x): i for i, x in enumerate(a)}
-        ends = {key(x): i for i, x in enumerate(b)}
-        self.next = np.array([starts.get(key(x), -1) for x in b])
-        self.prev = np.array([ends.get(key(x), -1) for x in a])
+        every = np.arange(len(a))
+        self.t_a = self._curve(every, np.zeros(len(a)))[1]
+        self.t_b = self._curve(every, np.ones(len(a)))[1]
+        starts = {_key(x): i for i, x in enumerate(a)}
+        ends = {_key(x): i for i, x in enumerate(b)}
+        self.next = np.array([starts.get(_key(x), -1) for x in b])
+        self.prev = np.array([ends.get(_key(x), -1) for x in a])
+        self._by_midpoint = {_key(x): i for i, x in enumerate(m)}
         kappa = np.abs(np.sum((self.t_b - self.t_a)
                               * np.column_stack([-self.t_a[:, 1], self.t_a[:, 0]]), axis=1))
         self.largest_curvature = float(np.max(kappa / np.linalg.norm(b - a, axis=1),
                                               initial=0.0))
+
+    def facets_of(self, midpoints):
+        """Indices in the chain of the facets with these ``midpoints`` (n, 2, m)."""
+        return np.array([self._by_midpoint[_key(x)] for x in midpoints], dtype=np.int64)
 
     def _knots(self, facet, forward):
         """The facet midpoints and ends met walking from ``facet`` (its own first), with
@@ -116,7 +116,6 @@ class FacetChain:
         S, J = np.array(S), np.array(J)
         keep = np.abs(J) > 1e-6 * self.largest_curvature
         return S[keep], J[keep]
-
 
     def _curve(self, f, xi):
         """Points and unit tangents of facets ``f`` at parameters ``xi`` (same shape)."""

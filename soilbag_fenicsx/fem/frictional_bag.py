@@ -152,7 +152,7 @@ from dolfinx import mesh as dmesh
 from petsc4py import PETSc
 
 from .bag import BoundaryTruss, _measure_facets, _mpi_max, _mpi_min, la_insert_add
-from .boundary_geometry import VERTEX_ROUNDING, FacetChain, height_splines
+from .boundary_geometry import FacetChain, height_splines
 from .coupling import Coupling
 from .quadrature import nodal_boundary_measure
 
@@ -362,7 +362,6 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.stick_set = fem.Function(D, name="bag_stick_set")
         self.slip_sign = fem.Function(D, name="bag_slip_sign")
         self.blend_set = fem.Function(D, name="bag_blend_set")         # 1 blended
-        self._height_space_base = D       # the height splines (`_set_height`) on it
         self.stick_set.x.array[:] = 1.0
         self._commit_set()
         self._flips = np.zeros(self.stick_set.x.array.size, dtype=np.int64)
@@ -601,24 +600,14 @@ class FrictionalBag(BoundaryTruss, Coupling):
         the mesh at construction (the configuration of the stress-free bag, as X0; a
         restart builds the coupling on it too): the owned facets of every rank are
         gathered into one chain, each rank tabulates its own points."""
-        D = self._height_space_base
         x = self._current_point_coordinates()
         n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
-        n_owned = D.mesh.topology.index_map(1).size_local
-        cells = D.dofmap.list[:n_owned]
-        a, b, m = (x[cells[:, j]] for j in range(3))
-        n_mid = n[cells[:, 2]]
-        tangent = np.column_stack([-n_mid[:, 1], n_mid[:, 0]])
-        gathered = [np.vstack(v) for v in zip(*self.comm.allgather((a, b, m, tangent)))]
-        chain = FacetChain(*gathered)
-        index = {tuple(np.round(c / VERTEX_ROUNDING).astype(np.int64)): i
-                 for i, c in enumerate(gathered[2])}
-        facet = np.array([index[tuple(np.round(c / VERTEX_ROUNDING).astype(np.int64))]
-                          for c in m])
+        chain, cells = self._gathered_chain(x, n)
         dofs = cells.ravel()
-        splines = height_splines(chain, x[dofs], n[dofs], np.repeat(facet, 3), HEIGHT_REACH)
+        facets = np.repeat(chain.facets_of(x[cells[:, 2]]), cells.shape[1])
+        splines = height_splines(chain, x[dofs], n[dofs], facets, HEIGHT_REACH)
         K = self.comm.allreduce(splines[0].shape[1], op=_mpi_max())
-        V = fem.functionspace(D.mesh, ("DG", 2, (K,)))
+        V = fem.functionspace(self.slip_n.function_space.mesh, ("DG", 2, (K,)))
         self._height = []
         for name, values in zip(("knots_plus", "jumps_plus", "knots_minus", "jumps_minus"),
                                 splines):
@@ -714,22 +703,28 @@ class FrictionalBag(BoundaryTruss, Coupling):
             stick_fraction=fraction(f["bag_stick"]),
             blend_fraction=fraction(self.blend_set.x.array[:owned]))
 
+    def _gathered_chain(self, x, n):
+        """The `FacetChain` of the owned bag facets of every rank, from the coordinates
+        ``x`` (m) and outward normals ``n`` at the points (DG2 dof layout), oriented
+        along the UFL tangent (-n2, n1); and the owned cells' dofs (collective)."""
+        D = self.slip_n.function_space
+        cells = D.dofmap.list[:D.mesh.topology.index_map(1).size_local]
+        mid = cells[:, 2]                                    # the facets' midpoints
+        mine = (x[cells[:, 0]], x[cells[:, 1]], x[mid],
+                np.column_stack([-n[mid, 1], n[mid, 0]]))
+        return FacetChain(*[np.vstack(v) for v in zip(*self.comm.allgather(mine))]), cells
+
     def tie_gap_error(self) -> float:
         """The largest difference (m) over the bag's points between the distance of the
         bag node from the soil's boundary of the iterate (x_n + du, searched over all
         its facets: `FacetChain.signed_distance`) and the gap g_N of the node-to-node
-        tie: how far the tie's boundary (a circle of the start's curvature through the
-        soil node) has left the boundary under the node (collective)."""
+        tie: how far the tie's boundary (that of the start around the soil node) has
+        left the boundary under the node (collective)."""
         x = self._current_point_coordinates() + np.column_stack(
             [self._points(f"du{i + 1}") for i in range(2)])
         G = np.column_stack([self._points(f"G{i + 1}") for i in range(2)])
         n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
-        D = self.slip_n.function_space
-        n_owned = D.mesh.topology.index_map(1).size_local
-        cells = D.dofmap.list[:n_owned]
-        tangent = np.column_stack([-n[cells[:, 2], 1], n[cells[:, 2], 0]])
-        mine = (x[cells[:, 0]], x[cells[:, 1]], x[cells[:, 2]], tangent)
-        chain = FacetChain(*[np.vstack(v) for v in zip(*self.comm.allgather(mine))])
+        chain, cells = self._gathered_chain(x, n)
         dofs = cells.ravel()
         gap = self._points("gap")[dofs]
         err = np.abs(chain.signed_distance(x[dofs] + G[dofs]) - gap)
