@@ -518,3 +518,39 @@ def test_the_gap_follows_the_boundary_past_the_end_of_an_arc():
     # only, has there the normal of its own quadratic geometry, which differs from the
     # flat's by the kink of the P2 boundary at the arc's end (about 4e-3 rad: 5 mm x 4e-3)
     assert error < 0.05 * exact.max()
+
+
+def test_the_tie_follows_the_moved_boundary():
+    """The bottom flat slid by s = 5 mm along itself, then the mesh bent by
+    u2 = a (1 - cos k x1) (a = 1 mm, k = 200 1/m: curvature up to a k^2 = 40 1/m, slope
+    up to 0.2): the boundary then stands up to a k^2 s^2 / 2 = 0.5 mm off the tangent line
+    at the distance s. The tie of the last re-tie (the flat of the start) misses by that
+    much; re-tied to the moved mesh (`FrictionalBag._retie_gap`) it is within 5 % of it
+    again, once the jump of its gap is taken out: by the increment's part of it, nothing
+    at zero length (the committed gap), all of it after `RETIE_TRAVEL`."""
+    from soilbag_fenicsx.fem.frictional_bag import RETIE_TRAVEL
+
+    sm, bag = _gap_scene()
+    s, a, k = 5e-3, 1e-3, 200.0
+    xg = bag.G_n.function_space.tabulate_dof_coordinates()[:, :2]
+    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= sm.B0 / 2 - sm.r - s)
+    _set_G(bag, np.where(flat[:, None], np.array([s, 0.0]), 0.0))
+    before = bag.tie_gap_error()
+    x = bag.G_n.function_space.mesh.geometry.x
+    x[:, 1] += a * (1.0 - np.cos(k * x[:, 0]))
+    # the bend as the increment a commit ends: the tie of the last re-tie on the moved mesh
+    bag.gap_n.x.array[:] = bag._points("gap")
+    missed = bag.tie_gap_error()
+    bag._retie = True
+    errors = []
+    for part in (0.0, 0.25, 1.0):
+        bag._retie_gap(part * RETIE_TRAVEL)
+        errors.append(bag.tie_gap_error())
+    signal = 0.5 * a * k**2 * s**2
+    print(f"tie_gap_error before the bend {before:.2e} m, after it {missed:.2e} m; re-tied "
+          f"after 0, 1/4, all of RETIE_TRAVEL: " + ", ".join(f"{e:.2e}" for e in errors))
+    assert before < 0.02 * signal              # the flat of the start: exact
+    assert missed > 0.8 * signal               # the bend is the signal the test needs
+    assert abs(errors[0] - missed) < 0.02 * missed
+    assert 0.6 * missed < errors[1] < 0.9 * missed
+    assert errors[2] < 0.05 * signal

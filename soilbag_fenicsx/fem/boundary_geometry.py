@@ -92,9 +92,11 @@ class FacetChain:
             if f == facet:
                 return
 
-    def side(self, p, t0, nu, facet, forward, reach):
+    def side(self, p, t0, nu, facet, forward, reach, max_knots=None):
         """(knots S, jumps J) of the height spline of point ``p`` on ``facet`` along
-        ``t0`` (forward) or against it, ``nu`` the unit normal towards the inside."""
+        ``t0`` (forward) or against it, ``nu`` the unit normal towards the inside; at most
+        ``max_knots`` knots (beyond the last of them the spline goes straight on: its
+        reach is shorter)."""
         d0 = t0 if forward else -t0
         s_prev, slope_prev, c_prev = 0.0, 0.0, 0.0
         S, J = [], []
@@ -115,7 +117,11 @@ class FacetChain:
             J.append(-c_prev)
         S, J = np.array(S), np.array(J)
         keep = np.abs(J) > 1e-6 * self.largest_curvature
-        return S[keep], J[keep]
+        S, J = S[keep], J[keep]
+        if max_knots is not None and len(S) > max_knots:
+            S = S[:max_knots]
+            J = np.append(J[:max_knots - 1], -np.sum(J[:max_knots - 1]))
+        return S, J
 
     def _curve(self, f, xi):
         """Points and unit tangents of facets ``f`` at parameters ``xi`` (same shape)."""
@@ -158,16 +164,17 @@ class FacetChain:
         return out
 
 
-def height_splines(chain, points, normals, facets, reach):
+def height_splines(chain, points, normals, facets, reach, max_knots=None):
     """Height splines of ``points`` (n, 2, m) with outward unit ``normals`` (n, 2) on the
     chain's ``facets`` (n,) (module docstring): arrays S+, J+, S-, J- (n, K) padded with
-    zero jumps, K the most knots of a side (at least 1)."""
+    zero jumps, K the most knots of a side (at least 1; at most ``max_knots``, where a
+    side's walk then stops short of ``reach``)."""
     sides = []
     for forward in (True, False):
         rows = []
         for p, n, f in zip(points, normals, facets):
             t0 = np.array([-n[1], n[0]])
-            rows.append(chain.side(p, t0, -n, int(f), forward, reach))
+            rows.append(chain.side(p, t0, -n, int(f), forward, reach, max_knots))
         sides.append(rows)
     K = max([1] + [len(S) for rows in sides for S, _ in rows])
     out = []

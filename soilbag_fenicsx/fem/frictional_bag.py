@@ -15,13 +15,13 @@ tangent, plus a small stiffness in compression (`COMPRESSION_STIFFNESS`). With
 t = F tau_n / |F tau_n| and n = (t2, -t1) the current soil tangent and outward normal,
 the relative tangential displacement and the gap are
 
-    g_T = G . t,    g_N = G . n + f(g_T)      (m),
+    g_T = G . t,    g_N = G . n + f(g_T) - c      (m),
 
 f(s) the height of the soil's boundary over its tangent line at the point, s along it
-(m, > 0 where the boundary bends away from the tangent), a fixed quadratic spline of the
-boundary in the configuration the coupling is built on, the stress-free bag's
-(`_set_height`, module `boundary_geometry`): the gap to the boundary of the start around
-the soil node ("Node to node").
+(m, > 0 where the boundary bends away from the tangent), a quadratic spline of the
+boundary of the last converged state x_n around the soil node, rebuilt at every
+increment (`_set_height`, module `boundary_geometry`), and c the part of the jump of
+the gap at that re-tie still to be taken out ("Node to node").
 
 Normal contact: bilateral (no separation) by a stiff penalty, the pressure of the soil on
 the bag p = -k_t g_N (Pa, positive in compression). The bag is in tension around a soil
@@ -115,29 +115,34 @@ The virtual work of the coupling (residual of the soil field W and of dG):
 
 chi = 1 (full stick, or ``slip_rotation`` "tied") or the stick set ("free").
 
-Node to node: the bag node is tied to the boundary of the start around its own soil
-node (its height over the tangent line at the soil node, carried along with the soil
-node's tangent and normal), not searched along the current boundary. A tie to the
-tangent line (g_N = G . n) held a node slid by s off a convex boundary by kappa s^2 / 2,
-and the tie's normal, that of the soil node, then pushed the bag along itself: at delta
-= 0 the tension was not uniform (0.86-1.12 of the frictionless bag's at u2 = 1 cm,
-h = 1 cm, slip 8 mm on the r = 2 cm corners) and F_v 3.8 % above the frictionless bag's.
-A circle of the point's curvature kappa_0 (g_N = G . n + kappa_0 g_T^2 / 2) took the
-tension to 0.95-1.01, but it misses the boundary under a node that slides past the end
-of a corner arc by the whole height there; the spline follows the start's boundary past
-the ends of the arcs to 0.2 (h / r)^2 of s^2 / 2r (tests/test_boundary_geometry.py).
-Curvatures of the deformed boundary were measured and rejected
-(docs/frictional_interface.md, "Which curvature"): that of x_n, lagged over each
-increment, moved the gap of every slid node at the start of the next increment, whose
-first residual then stayed at 194 kN/m however short the step (h = 0.2 cm, u2 = 7.3 mm,
-where the run stopped); that of the iterate (implicit, through grad grad du) stopped the
-run at h = 1 cm at 0.95 cm, its Newton iterates driven by the element-scale curvature of
-the deformed boundary times s^2. The boundary deforms under a sliding node, which a
-function of the start cannot follow: `tie_gap_error` (in the history) searches the
-boundary of the iterate for the node's distance from it and gives how far the tie is
-off (h = 1 cm, delta = 0: 0.07 / 0.35 / 0.73 mm at u2 = 5 / 10 / 15 mm, slip up to
-18 mm; docs/frictional_interface.md), so the slip should stay small against the element
-size and the radius (``slip_max``).
+Node to node: the bag node is tied to the boundary of x_n around its own soil node (its
+height over the tangent line at the soil node, carried along with the soil node's
+tangent and normal through the increment), not searched along the current boundary. A
+tie to the tangent line (g_N = G . n) held a node slid by s off a convex boundary by
+kappa s^2 / 2, and the tie's normal, that of the soil node, then pushed the bag along
+itself: at delta = 0 the tension was not uniform (0.86-1.12 of the frictionless bag's at
+u2 = 1 cm, h = 1 cm, slip 8 mm on the r = 2 cm corners) and F_v 3.8 % above the
+frictionless bag's. A circle of the point's curvature kappa_0 (g_N = G . n + kappa_0
+g_T^2 / 2) took the tension to 0.95-1.01, but it misses the boundary under a node that
+slides past the end of a corner arc by the whole height there; the spline follows the
+boundary past the ends of the arcs to 0.2 (h / r)^2 of s^2 / 2r
+(tests/test_boundary_geometry.py). A spline of the start only cannot follow the boundary
+as it deforms under a sliding node (h = 1 cm, delta = 0: the nodes 0.35 / 0.73 mm off it
+at u2 = 1 / 1.5 cm, sigma_bag 50.6-56.1 MPa against the frictionless 52.6 at 1.5 cm),
+hence the re-tie at
+every increment: after a commit (the mesh moved to x_n) the splines are rebuilt on x_n,
+which moves the gap of the committed state by the change of the boundary under each slid
+node since the last re-tie (the jump, m); the increment takes out the part
+min(1, d_lambda / `RETIE_TRAVEL`) of it (`_retie_gap`), so that the first residual of an
+increment, and of its retries after a cut-back, jumps by no more than its step allows.
+Taken out at once (or over 0.1 mm of travel), delta = 0 stopped at u2 = 1.32 (1.41) cm
+instead of 1.78, with integrator failures at single points on the sides, where the tie's
+pressure alternated by up to 1.5 MPa between neighbouring points (a jump of 1 um is
+0.1 MPa at k_t = 1e11 Pa/m); the lagged curvature of x_n in a circle failed so too (at
+h = 0.2 cm the first residual stayed at 194 kN/m however short the step, docs). The part not
+yet taken out is the tie's error: `tie_gap_error` (in the history) searches the boundary
+of the iterate for the node's distance from it (h = 1 cm, delta = 0: 30 / 108 um at u2 =
+1 / 1.5 cm; docs/frictional_interface.md).
 """
 
 from __future__ import annotations
@@ -198,6 +203,13 @@ SLIP_ROTATIONS = ("tied", "free")
 #: how far along its tangent (m) the gap of a point follows the boundary of the start
 #: (`boundary_geometry`); beyond it the boundary is taken straight on
 HEIGHT_REACH = 0.03
+#: knots of a side a height spline may have beyond the most of the stress-free mesh
+#: (`FrictionalBag._set_height`)
+KNOT_MARGIN = 4
+#: travel of the load parameter (m of platen travel in the soilbag) over which the jump
+#: of the tie's gap at its re-tie to the moved mesh is taken out
+#: (`FrictionalBag._retie_gap`)
+RETIE_TRAVEL = 5.0e-4
 
 
 def switch_active_set(stick, sign, blend, trial, limit, tol, switches,
@@ -316,6 +328,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         facets = _measure_facets(self.ds, msh)
         self._init_unknowns(problem, facets, pin_vertices, pin_rate)
         self._init_history(msh, facets)
+        self._height = None
         self._set_height()
         self._k_t = fem.Constant(msh, PETSc.ScalarType(stick_stiffness))
         # a Constant, so that delta = 0 does not simplify the limit to a zero form
@@ -362,6 +375,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.stick_set = fem.Function(D, name="bag_stick_set")
         self.slip_sign = fem.Function(D, name="bag_slip_sign")
         self.blend_set = fem.Function(D, name="bag_blend_set")         # 1 blended
+        # the tie's gap g_N of the last commit, and the part of the jump of the gap at
+        # its re-tie to the moved mesh still to be taken out (m; `_retie_gap`)
+        self.gap_n = fem.Function(D, name="bag_committed_gap")
+        self.gap_offset = fem.Function(D, name="bag_gap_offset")
+        self._gap_jump = np.zeros(self.gap_n.x.array.size)
         self.stick_set.x.array[:] = 1.0
         self._commit_set()
         self._flips = np.zeros(self.stick_set.x.array.size, dtype=np.int64)
@@ -393,7 +411,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         # the gap to the boundary of the start around the soil node, not to its tangent
         # line: a bag node slid by g_T along the tangent stands off the boundary by the
         # boundary's height over the tangent there (module docstring, "Node to node")
-        self.g_N = ufl.dot(G, n) + self.height(self.g_T)
+        self.g_N = ufl.dot(G, n) + self.height(self.g_T) - self.gap_offset
+        # the same on x_n with du = 0 and dG = 0: the committed state on the moved mesh
+        n_n = ufl.as_vector([tau[1], -tau[0]])
+        self._g_N_start = (ufl.dot(self.G_n, n_n) + self.height(ufl.dot(self.G_n, tau))
+                           - self.gap_offset)
         self._dtheta = ufl.atan2(tau[0] * Ft[1] - tau[1] * Ft[0], ufl.dot(tau, Ft))
         self._domega = problem.domega if problem.micropolar else None
         self._du = du
@@ -554,6 +576,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return {"trial": self._trial, "limit": self._limit,
                 "external_pressure": lambda: sum(self._p_ext) + 0.0 * self.g_T,
                 "gap": lambda: self.g_N,
+                "gap_at_start": lambda: self._g_N_start,
                 "bag_relative_tangential_displacement": lambda: self.g_T,
                 "bag_friction_stress": lambda: self._friction,
                 "bag_interface_pressure": self.interface_pressure,
@@ -586,6 +609,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
             return
         if not self._committed:
             self._commit_external_pressure()
+        self._retie_gap(dlam)
         for f, a in zip(self._active_set, self._committed_set):
             f.x.array[:] = a
         self._flips[:] = 0
@@ -597,24 +621,43 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def _set_height(self):
         """The height splines f(s) of the soil's boundary over the tangent line at each
         Gauss-Lobatto point (`boundary_geometry`), from the facets' quadratic geometry on
-        the mesh at construction (the configuration of the stress-free bag, as X0; a
-        restart builds the coupling on it too): the owned facets of every rank are
-        gathered into one chain, each rank tabulates its own points."""
+        the current mesh x_n: the owned facets of every rank are gathered into one chain,
+        each rank tabulates its own points. The first call (at construction) sizes the
+        spline fields: the most knots of a side on the stress-free mesh plus
+        `KNOT_MARGIN` (the flats of the start have none, those of a deformed boundary
+        have knots too); later calls (`prepare`, after the mesh has moved) refill them
+        in place, so that the compiled forms stay valid (a side with more knots goes
+        straight on beyond the last of them)."""
         x = self._current_point_coordinates()
         n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
         chain, cells = self._gathered_chain(x, n)
         dofs = cells.ravel()
         facets = np.repeat(chain.facets_of(x[cells[:, 2]]), cells.shape[1])
-        splines = height_splines(chain, x[dofs], n[dofs], facets, HEIGHT_REACH)
-        K = self.comm.allreduce(splines[0].shape[1], op=_mpi_max())
-        V = fem.functionspace(self.slip_n.function_space.mesh, ("DG", 2, (K,)))
-        self._height = []
-        for name, values in zip(("knots_plus", "jumps_plus", "knots_minus", "jumps_minus"),
-                                splines):
-            f = fem.Function(V, name=f"bag_height_{name}")
+        K = None if self._height is None else self._height[0].function_space.value_shape[0]
+        splines = height_splines(chain, x[dofs], n[dofs], facets, HEIGHT_REACH, K)
+        if self._height is None:
+            K = self.comm.allreduce(splines[0].shape[1], op=_mpi_max()) + KNOT_MARGIN
+            V = fem.functionspace(self.slip_n.function_space.mesh, ("DG", 2, (K,)))
+            self._height = [fem.Function(V, name=f"bag_height_{name}") for name in (
+                "knots_plus", "jumps_plus", "knots_minus", "jumps_minus")]
+        for f, values in zip(self._height, splines):
+            f.x.array[:] = 0.0
             f.x.array.reshape(-1, K)[dofs, :values.shape[1]] = values
             f.x.scatter_forward()
-            self._height.append(f)
+        self._retie = False
+
+    def _retie_gap(self, dlam):
+        """The tie of the increment (or of its retry): after a commit, the height splines
+        are rebuilt on the moved mesh (`_set_height`), which moves the gap of the
+        committed state by the change of the boundary under each slid node since the last
+        re-tie (the jump, m); the increment takes out the part min(1, dlam /
+        `RETIE_TRAVEL`) of it, so that a shorter step has a smaller jump to solve."""
+        if self._retie:
+            self._set_height()
+            self.gap_offset.x.array[:] = 0.0
+            self._gap_jump[:] = self._points("gap_at_start") - self.gap_n.x.array
+        self.gap_offset.x.array[:] = (1.0 - min(1.0, dlam / RETIE_TRAVEL)) * self._gap_jump
+        self.gap_offset.x.scatter_forward()
 
     def height(self, s):
         """UFL height f(s) (m) of the soil's boundary over the tangent line at the point,
@@ -635,10 +678,12 @@ class FrictionalBag(BoundaryTruss, Coupling):
         if self.cycling_points == "blend":   # with the slip and p_ext,n of the increment
             self._pass_on_blended_points()
         self.slip_n.x.array[:] = g_T - tau / float(self._k_t.value)
+        self.gap_n.x.array[:] = self._points("gap")
         self._commit_external_pressure()
         self.G_n.x.array[:] += self.dG.x.array
         self._commit_set()
         self._commit_plastic_strain()
+        self._retie = True      # the next increment ties to the boundary the mesh moves to
 
     def _pass_on_blended_points(self):
         """The blended points of the current iterate that the blend puts exactly on the
@@ -750,17 +795,19 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """Committed state for a checkpoint (after a commit): ``functions`` on the parent
         mesh (per cell) the plastic strain and the committed relative displacement G_n
         (m); ``facet_points`` the point values on the bag's facet submesh, the committed
-        slip (m), the external pressure of the next friction limit (Pa) and the active
-        set, with `facet_point_keys` to find them again on any partition (``optional``:
+        slip (m), the external pressure of the next friction limit (Pa), the tie's gap of
+        the commit (m: the next re-tie's jump is taken from it) and the active set, with `facet_point_keys` to find them again on any partition (``optional``:
         those a checkpoint may lack, read as zero); ``scalars`` the
         `state` of the last commit (none before it)."""
         functions = {"bag_committed_slip": self.slip_n, "bag_external_pressure_n": self.p_ext_n,
+                     "bag_committed_gap": self.gap_n,
                      "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign,
                      "bag_blend_set": self.blend_set}
         return {"functions": {"eps_p": self.eps_p, "G": self.G_n},
                 "facet_points": {"keys": self.facet_point_keys(), "functions": functions,
-                                 # none blended: what the code before the blended state had
-                                 "optional": ("bag_blend_set",)},
+                                 # none blended, a zero gap: what the code before the
+                                 # blended state and the re-tie had
+                                 "optional": ("bag_blend_set", "bag_committed_gap")},
                 "scalars": dict(self._last or {})}
 
     def facet_point_keys(self) -> np.ndarray:
@@ -781,6 +828,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         committed one, and the external pressure is committed."""
         self._commit_set()
         self._committed = True
+        self._retie = True      # to the boundary of the checkpoint's mesh
         self._last = dict(state["scalars"])
 
     def _measure(self) -> dict:
