@@ -200,7 +200,7 @@ EXTERNAL_PRESSURE_PASSES = 8
 ACTIVE_SET_PRESSURE = 1.0e3     # Pa
 #: the Cosserat rotation at slipping points (module docstring)
 SLIP_ROTATIONS = ("tied", "free")
-#: how far along its tangent (m) the gap of a point follows the boundary of the start
+#: how far along its tangent (m) the gap of a point follows the boundary of x_n
 #: (`boundary_geometry`); beyond it the boundary is taken straight on
 HEIGHT_REACH = 0.03
 #: knots of a side a height spline may have beyond the most of the stress-free mesh
@@ -408,9 +408,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
         t_b = Ft + ufl.dot(ufl.grad(G), tau)
         self._stretch_n = ufl.sqrt(ufl.dot(t_b, t_b))
         self.g_T = ufl.dot(G, t)
-        # the gap to the boundary of the start around the soil node, not to its tangent
-        # line: a bag node slid by g_T along the tangent stands off the boundary by the
-        # boundary's height over the tangent there (module docstring, "Node to node")
+        # the gap to the boundary of x_n around the soil node, not to its tangent line: a
+        # bag node slid by g_T along the tangent stands off the boundary by the
+        # boundary's height over the tangent there, less the part of the last re-tie's
+        # jump not yet taken out (module docstring, "Node to node")
         self.g_N = ufl.dot(G, n) + self.height(self.g_T) - self.gap_offset
         # the same on x_n with du = 0 and dG = 0: the committed state on the moved mesh
         n_n = ufl.as_vector([tau[1], -tau[0]])
@@ -763,8 +764,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The largest difference (m) over the bag's points between the distance of the
         bag node from the soil's boundary of the iterate (x_n + du, searched over all
         its facets: `FacetChain.signed_distance`) and the gap g_N of the node-to-node
-        tie: how far the tie's boundary (that of the start around the soil node) has
-        left the boundary under the node (collective)."""
+        tie: how far the tie's boundary (that of x_n around the soil node, less the
+        part of the re-tie's jump not yet taken out) has left the boundary under the
+        node (collective)."""
         x = self._current_point_coordinates() + np.column_stack(
             [self._points(f"du{i + 1}") for i in range(2)])
         G = np.column_stack([self._points(f"G{i + 1}") for i in range(2)])
