@@ -72,56 +72,76 @@ class FacetChain:
         """Indices in the chain of the facets with these ``midpoints`` (n, 2, m)."""
         return np.array([self._by_midpoint[_key(x)] for x in midpoints], dtype=np.int64)
 
-    def _knots(self, facet, forward):
-        """The facet midpoints and ends met walking from ``facet`` (its own first), with
-        the chain's unit tangent there in the walk's direction (at an end the mean of the
-        two facets' end tangents)."""
-        unit = (lambda v: v / np.linalg.norm(v))
-        f = facet
-        while f >= 0:
-            sign = 1.0 if forward else -1.0
-            yield self.m[f], unit(sign * (self.b[f] - self.a[f]))
-            if forward:
-                x, t, f_next = self.b[f], self.t_b[f], self.next[f]
-                t_other = self.t_a[f_next] if f_next >= 0 else t
-            else:
-                x, t, f_next = self.a[f], -self.t_a[f], self.prev[f]
-                t_other = -self.t_b[f_next] if f_next >= 0 else t
-            yield x, unit(t + t_other)
-            f = f_next
-            if f == facet:
-                return
+    def _knot(self, f, at_midpoint, forward):
+        """The knots of facets ``f`` (n,) met walking along the chain (``forward`` along
+        its orientation, or against it): the midpoint (``at_midpoint``) or the end the
+        walk leaves the facet by, the chain's unit tangent there in the walk's direction
+        (at an end the mean of the two facets' end tangents), and the facet the walk
+        goes on to (-1 at the end of an open chain)."""
+        unit = (lambda v: v / np.linalg.norm(v, axis=1)[:, None])
+        if forward:
+            f_next, end, t_end = self.next[f], self.b[f], self.t_b[f]
+            t_other = self.t_a[np.maximum(f_next, 0)]
+        else:
+            f_next, end, t_end = self.prev[f], self.a[f], -self.t_a[f]
+            t_other = -self.t_b[np.maximum(f_next, 0)]
+        t_other = np.where((f_next >= 0)[:, None], t_other, t_end)
+        sign = 1.0 if forward else -1.0
+        mid = at_midpoint[:, None]
+        x = np.where(mid, self.m[f], end)
+        t = np.where(mid, unit(sign * (self.b[f] - self.a[f])), unit(t_end + t_other))
+        return x, t, f_next
 
-    def side(self, p, t0, nu, facet, forward, reach, max_knots=None):
-        """(knots S, jumps J) of the height spline of point ``p`` on ``facet`` along
-        ``t0`` (forward) or against it, ``nu`` the unit normal towards the inside; at most
-        ``max_knots`` knots (beyond the last of them the spline goes straight on: its
-        reach is shorter)."""
+    def sides(self, p, t0, nu, facets, forward, reach, max_knots=None):
+        """(knots S, jumps J), (n, K) padded with zero jumps, of the height splines of
+        points ``p`` (n, 2) on ``facets`` (n,) along their tangents ``t0`` (forward) or
+        against them, ``nu`` the unit normals towards the inside: all points walk the
+        chain's knots together, each from its own facet's midpoint, until its walk stops
+        (module docstring). At most ``max_knots`` knots a point (beyond the last of them
+        the spline goes straight on: its reach is shorter)."""
+        n = len(p)
         d0 = t0 if forward else -t0
-        s_prev, slope_prev, c_prev = 0.0, 0.0, 0.0
+        f = np.asarray(facets, dtype=np.int64).copy()
+        start = f.copy()
+        at_midpoint = np.ones(n, dtype=bool)
+        walking = np.ones(n, dtype=bool)
+        s_prev, slope_prev, c_prev = np.zeros(n), np.zeros(n), np.zeros(n)
         S, J = [], []
-        for x, t in self._knots(facet, forward):
-            s = float(np.dot(x - p, d0))
-            along = float(np.dot(t, d0))
-            if s <= 1e-12 * max(reach, 1.0):
-                continue                        # the point itself, or behind it
-            if along < math.cos(MAX_TURN) or s_prev >= reach:
-                break
-            slope = float(np.dot(t, nu)) / along
-            c = (slope - slope_prev) / (s - s_prev)
-            S.append(s_prev)
-            J.append(c - c_prev)
-            s_prev, slope_prev, c_prev = s, slope, c
-        if J:
-            S.append(s_prev)           # straight on beyond the last knot
-            J.append(-c_prev)
-        S, J = np.array(S), np.array(J)
-        keep = np.abs(J) > 1e-6 * self.largest_curvature
-        S, J = S[keep], J[keep]
-        if max_knots is not None and len(S) > max_knots:
-            S = S[:max_knots]
-            J = np.append(J[:max_knots - 1], -np.sum(J[:max_knots - 1]))
-        return S, J
+        behind = 1e-12 * max(reach, 1.0)
+        while walking.any():
+            x, t, f_next = self._knot(f, at_midpoint, forward)
+            s = np.sum((x - p) * d0, axis=1)
+            along = np.sum(t * d0, axis=1)
+            ahead = walking & (s > behind)           # not the point itself, or behind it
+            stop = ahead & ((along < math.cos(MAX_TURN)) | (s_prev >= reach))
+            walking &= ~stop
+            take = ahead & ~stop
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slope = np.sum(t * nu, axis=1) / along
+                c = (slope - slope_prev) / (s - s_prev)
+            S.append(np.where(take, s_prev, np.nan))
+            J.append(np.where(take, c - c_prev, np.nan))
+            s_prev = np.where(take, s, s_prev)
+            slope_prev = np.where(take, slope, slope_prev)
+            c_prev = np.where(take, c, c_prev)
+            leaving = ~at_midpoint
+            walking &= ~(leaving & ((f_next < 0) | (f_next == start)))
+            f = np.where(leaving & (f_next >= 0), f_next, f)
+            at_midpoint = ~at_midpoint
+        # straight on beyond the last knot (for a point with any knot)
+        S, J = np.column_stack(S + [s_prev]), np.column_stack(J + [-c_prev])
+        J[~np.any(np.isfinite(J[:, :-1]), axis=1), -1] = np.nan
+        keep = np.isfinite(J) & (np.abs(np.nan_to_num(J)) > 1e-6 * self.largest_curvature)
+        order = np.argsort(~keep, axis=1, kind="stable")     # the kept knots first
+        S = np.take_along_axis(np.where(keep, S, 0.0), order, axis=1)
+        J = np.take_along_axis(np.where(keep, J, 0.0), order, axis=1)
+        count = keep.sum(axis=1)
+        K = max(1, int(count.max(initial=0)))
+        if max_knots is not None and K > max_knots:
+            over = count > max_knots
+            J[over, max_knots - 1] = -np.sum(J[over, :max_knots - 1], axis=1)
+            K = max_knots
+        return S[:, :K], J[:, :K]
 
     def _curve(self, f, xi):
         """Points and unit tangents of facets ``f`` at parameters ``xi`` (same shape)."""
@@ -169,22 +189,12 @@ def height_splines(chain, points, normals, facets, reach, max_knots=None):
     chain's ``facets`` (n,) (module docstring): arrays S+, J+, S-, J- (n, K) padded with
     zero jumps, K the most knots of a side (at least 1; at most ``max_knots``, where a
     side's walk then stops short of ``reach``)."""
-    sides = []
-    for forward in (True, False):
-        rows = []
-        for p, n, f in zip(points, normals, facets):
-            t0 = np.array([-n[1], n[0]])
-            rows.append(chain.side(p, t0, -n, int(f), forward, reach, max_knots))
-        sides.append(rows)
-    K = max([1] + [len(S) for rows in sides for S, _ in rows])
-    out = []
-    for rows in sides:
-        S = np.zeros((len(rows), K))
-        J = np.zeros((len(rows), K))
-        for i, (s, j) in enumerate(rows):
-            S[i, :len(s)], J[i, :len(j)] = s, j
-        out += [S, J]
-    return tuple(out)
+    points, normals = np.asarray(points, dtype=float), np.asarray(normals, dtype=float)
+    t0 = np.column_stack([-normals[:, 1], normals[:, 0]])
+    out = [chain.sides(points, t0, -normals, facets, forward, reach, max_knots)
+           for forward in (True, False)]
+    K = max(S.shape[1] for S, _ in out)
+    return tuple(np.pad(a, ((0, 0), (0, K - a.shape[1]))) for side in out for a in side)
 
 
 def height(S_plus, J_plus, S_minus, J_minus, s):
