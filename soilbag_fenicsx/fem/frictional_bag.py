@@ -680,6 +680,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
             self._pass_on_blended_points()
         self.slip_n.x.array[:] = g_T - tau / float(self._k_t.value)
         self.gap_n.x.array[:] = self._points("gap")
+        self.gap_n.x.scatter_forward()
         self._commit_external_pressure()
         self.G_n.x.array[:] += self.dG.x.array
         self._commit_set()
@@ -798,9 +799,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
         mesh (per cell) the plastic strain and the committed relative displacement G_n
         (m); ``facet_points`` the point values on the bag's facet submesh, the committed
         slip (m), the external pressure of the next friction limit (Pa), the tie's gap of
-        the commit (m: the next re-tie's jump is taken from it) and the active set, with `facet_point_keys` to find them again on any partition (``optional``:
-        those a checkpoint may lack, read as zero); ``scalars`` the
-        `state` of the last commit (none before it)."""
+        the commit (m: the next re-tie's jump is taken from it) and the active set, with
+        `facet_point_keys` to find them again on any partition (``optional``: those a
+        checkpoint may lack, read as zero); ``scalars`` the `state` of the last commit
+        (none before it)."""
         functions = {"bag_committed_slip": self.slip_n, "bag_external_pressure_n": self.p_ext_n,
                      "bag_committed_gap": self.gap_n,
                      "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign,
