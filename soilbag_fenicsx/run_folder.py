@@ -114,14 +114,15 @@ class _Tee:
 
 class ConsoleLog:
     """Context manager: stdout and stderr are also written to ``path`` (appended to if
-    ``append``). `traceback` writes the current exception's traceback to the file only."""
+    ``append``), line by line, so that the file follows a long run as it goes.
+    `traceback` writes the current exception's traceback to the file only."""
 
     def __init__(self, path, append: bool = False):
         self.path = Path(path)
         self.append = append
 
     def __enter__(self):
-        self._log = self.path.open("a" if self.append else "w")
+        self._log = self.path.open("a" if self.append else "w", buffering=1)
         self._old = sys.stdout, sys.stderr
         sys.stdout, sys.stderr = _Tee(sys.stdout, self._log), _Tee(sys.stderr, self._log)
         return self

@@ -569,3 +569,15 @@ def test_largest_step_below_the_first_caps_it():
     assert control.d_max == 2.5e-4 and control.d_lambda == 2.5e-4
     _, control = bag_and_control(resolve_scene({"loading": {"du_first": 1e-4}}))
     assert control.d_lambda == 1e-4 and control.d_max == 5e-4
+
+
+def test_console_log_follows_the_run_line_by_line(tmp_path):
+    """A line printed without a flush is in console.log before the run ends: the file of
+    a long run follows it (before, it lagged behind the screen by the file's buffer)."""
+    from soilbag_fenicsx import run_folder
+
+    path = tmp_path / "console.log"
+    with run_folder.ConsoleLog(path):
+        print("u2 = 0.100 cm (5%): progress")
+        seen = path.read_text()
+    assert "u2 = 0.100 cm (5%): progress\n" in seen
