@@ -330,6 +330,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._init_history(msh, facets)
         self._height = None
         self._set_height()
+        self._retie = False
         self._k_t = fem.Constant(msh, PETSc.ScalarType(stick_stiffness))
         # a Constant, so that delta = 0 does not simplify the limit to a zero form
         self._mu = fem.Constant(msh, PETSc.ScalarType(
@@ -413,10 +414,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
         # boundary's height over the tangent there, less the part of the last re-tie's
         # jump not yet taken out (module docstring, "Node to node")
         self.g_N = ufl.dot(G, n) + self.height(self.g_T) - self.gap_offset
-        # the same on x_n with du = 0 and dG = 0: the committed state on the moved mesh
+        # the gap of the committed state (du = 0, dG = 0) on the moved mesh x_n, before
+        # any offset: the re-tie's jump is this less the committed gap
         n_n = ufl.as_vector([tau[1], -tau[0]])
-        self._g_N_start = (ufl.dot(self.G_n, n_n) + self.height(ufl.dot(self.G_n, tau))
-                           - self.gap_offset)
+        self._g_N_retied = ufl.dot(self.G_n, n_n) + self.height(ufl.dot(self.G_n, tau))
         self._dtheta = ufl.atan2(tau[0] * Ft[1] - tau[1] * Ft[0], ufl.dot(tau, Ft))
         self._domega = problem.domega if problem.micropolar else None
         self._du = du
@@ -563,8 +564,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
 
     def _point_expression(self, name):
         """The UFL expression of the interface quantity ``name`` of `_points` (SI): the
-        trial friction and its limit, the external pressure p_ext, the tie's gap g_N,
-        the fields of ``fields`` (g_T, tau, p_n, stick), the coordinates x1, x2 and the
+        trial friction and its limit, the external pressure p_ext, the tie's gap g_N and
+        that of the committed state re-tied to x_n before any offset ("gap_retied"), the
+        fields of ``fields`` (g_T, tau, p_n, stick), the coordinates x1, x2 and the
         outward normal n1, n2 on x_n, the soil's displacement increment du1, du2 and the
         bag's relative displacement G1, G2 of the iterate."""
         if name in ("x1", "x2"):
@@ -577,7 +579,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return {"trial": self._trial, "limit": self._limit,
                 "external_pressure": lambda: sum(self._p_ext) + 0.0 * self.g_T,
                 "gap": lambda: self.g_N,
-                "gap_at_start": lambda: self._g_N_start,
+                "gap_retied": lambda: self._g_N_retied,
                 "bag_relative_tangential_displacement": lambda: self.g_T,
                 "bag_friction_stress": lambda: self._friction,
                 "bag_interface_pressure": self.interface_pressure,
@@ -645,7 +647,6 @@ class FrictionalBag(BoundaryTruss, Coupling):
             f.x.array[:] = 0.0
             f.x.array.reshape(-1, K)[dofs, :values.shape[1]] = values
             f.x.scatter_forward()
-        self._retie = False
 
     def _retie_gap(self, dlam):
         """The tie of the increment (or of its retry): after a commit, the height splines
@@ -655,8 +656,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         `RETIE_TRAVEL`) of it, so that a shorter step has a smaller jump to solve."""
         if self._retie:
             self._set_height()
-            self.gap_offset.x.array[:] = 0.0
-            self._gap_jump[:] = self._points("gap_at_start") - self.gap_n.x.array
+            self._gap_jump[:] = self._points("gap_retied") - self.gap_n.x.array
+            self._retie = False
         self.gap_offset.x.array[:] = (1.0 - min(1.0, dlam / RETIE_TRAVEL)) * self._gap_jump
         self.gap_offset.x.scatter_forward()
 
