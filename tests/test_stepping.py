@@ -41,3 +41,43 @@ def test_a_step_grows_when_each_pass_is_easy(passes, grows):
 def test_one_pass_is_the_default_record():
     rec = IncrementRecord(True, 6, [], 2, "converged", 0.0, {})
     assert rec.pass_iterations == [6]
+
+
+def test_a_steady_run_of_hard_increments_grows_the_step():
+    """Increments of three passes are not easy: the step stays where it is, unless
+    ``steady_increments`` of them in a row grow it (then the count starts again)."""
+    kept = PassesProblem([2, 1, 1])
+    run_steps(kept, 0.1, StepControl(0.01, 1e-6, 0.1))
+    assert kept.steps[:6] == pytest.approx([0.01] * 6)
+    steady = PassesProblem([2, 1, 1])
+    run_steps(steady, 0.1, StepControl(0.01, 1e-6, 0.1, steady_increments=3))
+    assert steady.steps[:7] == pytest.approx([0.01, 0.01, 0.01, 0.015, 0.015, 0.015,
+                                              0.0225])
+
+
+class FailingProblem(PassesProblem):
+    """Fails the increments whose number is in ``fail`` (counting attempts from 0)."""
+
+    def __init__(self, pass_iterations, fail):
+        super().__init__(pass_iterations)
+        self.fail = set(fail)
+
+    def solve_increment(self, lam0, dlam, guess=None):
+        rec = super().solve_increment(lam0, dlam, guess)
+        if len(self.steps) - 1 in self.fail:
+            rec.converged = False
+        return rec
+
+
+def test_a_cut_back_starts_the_steady_count_again():
+    """Two hard increments, a failure (cut back), then three more before the step grows:
+    the count of the steady run is of converged increments in a row at one step."""
+    problem = FailingProblem([2, 1, 1], fail=[2])
+    run_steps(problem, 0.1, StepControl(0.01, 1e-6, 0.1, steady_increments=3))
+    assert problem.steps[:8] == pytest.approx([0.01, 0.01, 0.01, 0.005, 0.005, 0.005,
+                                               0.0075, 0.0075])
+
+
+def test_steady_increments_cannot_be_negative():
+    with pytest.raises(ValueError, match="steady_increments"):
+        StepControl(0.01, 1e-6, 0.1, steady_increments=-1)

@@ -27,6 +27,11 @@ class StepControl:
                   each change of its stick/slip set; the sum of the passes' iterations
                   kept every step at the size of its last cut-back, measured 7.8 um steps
                   of 7-10 iterations in 2-4 passes at h = 0.5 cm)
+    steady_increments  the step grows also after this many converged increments in a
+                  row at one step that were not easy (0: only after easy ones): where
+                  every increment takes more passes than ``easy_passes`` (a slip front
+                  that crosses points at every step) the step otherwise stays at the
+                  size of its last cut-back to the end of the run
     """
 
     d_lambda: float
@@ -36,6 +41,7 @@ class StepControl:
     grow: float = 1.5
     easy_iterations: int = 4
     easy_passes: int = 2
+    steady_increments: int = 0
 
     def __post_init__(self):
         if not 0 < self.d_min <= self.d_lambda <= self.d_max:
@@ -45,6 +51,9 @@ class StepControl:
             raise ValueError(f"cut must lie in (0, 1), got {self.cut}")
         if self.grow < 1:
             raise ValueError(f"grow must be >= 1, got {self.grow}")
+        if self.steady_increments < 0:
+            raise ValueError(f"steady_increments must be >= 0, got "
+                             f"{self.steady_increments}")
 
 
 @dataclass
@@ -92,6 +101,8 @@ class StepperState:
                 None: the next increment starts from ``predictor`` (or zero)
     stage       index of the stage of a multi-stage run (`load_program`) in progress,
     stage_start load parameter at which that stage started
+    steady      converged increments in a row at the step d_lambda that did not grow it
+                (`StepControl.steady_increments`)
     """
 
     lam: float
@@ -99,6 +110,7 @@ class StepperState:
     prev_dlam: float | None = None
     stage: int = 0
     stage_start: float = 0.0
+    steady: int = 0
 
 
 def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepLog | None = None,
@@ -131,6 +143,7 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
         log.add(lam, dlam, rec)
         if not rec.converged:
             dlam *= control.cut
+            state.steady = 0
             if dlam < control.d_min:
                 raise StepSizeError(
                     f"step size {dlam:.3g} below the minimum {control.d_min:.3g} at lambda = "
@@ -146,9 +159,12 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
         problem.commit()
         prev = (problem.dw.x.array.copy(), dlam)
         lam += dlam
-        if (max(rec.pass_iterations) <= control.easy_iterations
-                and len(rec.pass_iterations) <= control.easy_passes):
+        easy = (max(rec.pass_iterations) <= control.easy_iterations
+                and len(rec.pass_iterations) <= control.easy_passes)
+        state.steady = 0 if easy else state.steady + 1
+        if easy or 0 < control.steady_increments <= state.steady:
             dlam = min(dlam * control.grow, control.d_max)
+            state.steady = 0
         state.lam, state.d_lambda, state.prev_dlam = lam, dlam, prev[1]
         if on_commit is not None:
             on_commit(lam, rec)

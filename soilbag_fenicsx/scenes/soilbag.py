@@ -79,13 +79,15 @@ DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 1.4 % of 0.2
                           # over the run, 1 mm steps cost 6 % (docs/accuracy.md)
 
 
-def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX) -> StepControl:
+def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX, steady_increments=0) -> StepControl:
     """Step control of a soilbag run: first and largest increment of u2 (m), a first
     increment above the largest lowered to it (a largest step below the first used to
     be raised to the first: a scene asking for 0.25 mm steps ran 0.5 mm steps);
-    cut-backs down to 1 um (or the first increment if smaller)."""
+    cut-backs down to 1 um (or the first increment if smaller); the step grows also
+    after ``steady_increments`` converged increments in a row that were not easy
+    (`StepControl`; 0 = only after easy ones)."""
     first = min(du_first, du_max)
-    return StepControl(first, min(1e-6, first), du_max)
+    return StepControl(first, min(1e-6, first), du_max, steady_increments=steady_increments)
 
 
 #: the largest bag stress has reached sigma_limit at this fraction of it (the bag stress is
@@ -533,7 +535,7 @@ def _stage_control(stage: Stage, control: StepControl) -> StepControl:
         return control
     first = control.d_lambda if stage.du_first is None else stage.du_first
     largest = control.d_max if stage.du_max is None else stage.du_max
-    return step_control(first, largest)
+    return step_control(first, largest, control.steady_increments)
 
 
 class _ForceTarget:

@@ -38,7 +38,7 @@ def bag_and_control(scene: dict) -> tuple[BagParameters, StepControl]:
     try:
         bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"],
                             update_section=b["update_section"])
-        return bag, step_control(ld["du_first"], ld["du_max"])
+        return bag, step_control(ld["du_first"], ld["du_max"], ld["steady_growth"])
     except ValueError as err:
         raise SceneError(str(err)) from None
 
