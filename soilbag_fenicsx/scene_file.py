@@ -16,8 +16,8 @@ u2_end = 2.5 cm)::
                 (frictional)
     [platens]   contact = "vi"|"penalty", penalty, tangential_penalty,
                 friction = "frictionless"|"coulomb"|"rough", friction_angle
-    [loading]   u2_end, du_first, du_max, steady_growth, residual_tolerance,
-                confinement_release, keep_confinement
+    [loading]   u2_end, du_first, du_max, steady_growth, limit_step,
+                residual_tolerance, confinement_release, keep_confinement
     [[loading.stages]]  u2 | F_v, u1, du_first, du_max   (a load program, in order)
     [output]    fields_every, checkpoint_every
 
@@ -129,6 +129,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, str, Any]]] = {
         "du_first": (5.0e-4, "float", "positive"),
         "du_max": (5.0e-4, "float", "positive"),
         "steady_growth": (0, "int", "nonneg"),
+        "limit_step": (0.0, "float", "nonneg"),
         "residual_tolerance": (1.0e-6, "float", "nonneg"),
         "confinement_release": (1.0e-3, "float", "positive"),
         "keep_confinement": (False, "bool", None),
@@ -255,6 +256,9 @@ DESCRIPTIONS = {
                              "a row at one step that were not easy (more than 4 Newton "
                              "iterations in a pass or more than 2 active-set passes); "
                              "0 = only after easy ones",
+    "loading.limit_step": "the increment that first takes the bag to sigma_limit is "
+                          "retried with half its step until it is at most this long (m), "
+                          "so that u2 at sigma_limit is located to it; 0 = any step",
     "loading.residual_tolerance": "Newton's absolute residual tolerance relative to the "
                                   "platen force F_v",
     "loading.confinement_release": "platen travel (m) over which the confining pressure "

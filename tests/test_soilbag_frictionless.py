@@ -331,3 +331,33 @@ def test_p_init_at_or_below_the_tension_cutoff_is_rejected():
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0))
     with pytest.raises(ValueError, match="p_cut"):
         Soilbag(build_mesh("rounded", h=0.04), law, p_init=100.0)
+
+
+@pytest.mark.parametrize("interface", ["frictionless", "interlocked"])
+def test_the_first_increment_at_sigma_limit_is_at_most_limit_step_long(interface):
+    """A bag of sigma_limit = 8 MPa on the 2 cm mesh, 0.5 mm steps: with
+    ``limit_step`` = 0.1 mm the increment that first reaches the limit is retried with
+    half steps (the bag's own stress of the iterate, `iterate_stress_max`), so the first
+    state at the limit is at most 0.1 mm beyond the one before it, inside the 0.5 mm
+    increment that first reaches it without; the states before it are the same."""
+    import dataclasses
+
+    from soilbag_fenicsx.material import QUARTZ_SAND
+    from soilbag_fenicsx.scenes.soilbag import LIMIT_FRACTION
+
+    bag = BagParameters(sigma_limit=8e6)
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0))
+    runs = {}
+    for step in (0.0, 1e-4):
+        scene = Soilbag(build_mesh("rounded", h=0.02), law, p_init=1e4, bag=bag,
+                        interface=interface)
+        hist, _ = scene.run(0.006, step_control(5e-4, 5e-4, limit_step=step))
+        at = next(i for i, st in enumerate(hist)
+                  if st.sigma_bag_max >= LIMIT_FRACTION * bag.sigma_limit)
+        runs[step] = (hist, at)
+    (coarse, i), (fine, j) = runs[0.0], runs[1e-4]
+    assert coarse[i].u2 - coarse[i - 1].u2 == pytest.approx(5e-4)
+    assert fine[j].u2 - fine[j - 1].u2 <= 1e-4 * (1 + 1e-9)
+    assert coarse[i - 1].u2 <= fine[j - 1].u2 < fine[j].u2 <= coarse[i].u2
+    assert [st.F_v for st in fine[:i]] == pytest.approx([st.F_v for st in coarse[:i]],
+                                                        rel=1e-9)

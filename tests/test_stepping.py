@@ -81,3 +81,64 @@ def test_a_cut_back_starts_the_steady_count_again():
 def test_steady_increments_cannot_be_negative():
     with pytest.raises(ValueError, match="steady_increments"):
         StepControl(0.01, 1e-6, 0.1, steady_increments=-1)
+
+
+class LinearStressScene:
+    """A stand-in soilbag for `_LimitLocator`: the bag stress grows as k lambda up to its
+    limit (capped there, as the ideally plastic bag); ``history`` holds the committed
+    states."""
+
+    def __init__(self, problem, lam_limit, sigma_limit=70e6):
+        from types import SimpleNamespace
+
+        self.k = sigma_limit / lam_limit
+        self.sigma_limit = sigma_limit
+        self.history = [SimpleNamespace(lam=0.0, sigma_bag_max=0.0)]
+        self.bag = SimpleNamespace(material=SimpleNamespace(sigma_limit=sigma_limit),
+                                   iterate_stress_max=lambda: self.stress(problem.iterate))
+
+    def stress(self, lam):
+        return min(self.k * lam, self.sigma_limit)
+
+    def commit(self, lam, rec):
+        from types import SimpleNamespace
+
+        self.history.append(SimpleNamespace(lam=lam, sigma_bag_max=self.stress(lam)))
+
+
+class IterateProblem(PassesProblem):
+    """Converges every increment in one pass of two iterations; ``iterate`` is the load
+    parameter of its last solve."""
+
+    def __init__(self):
+        super().__init__([2])
+        self.iterate = 0.0
+
+    def solve_increment(self, lam0, dlam, guess=None):
+        self.iterate = lam0 + dlam
+        return super().solve_increment(lam0, dlam, guess)
+
+
+@pytest.mark.parametrize("limit_step", [0.0, 0.01])
+def test_the_first_increment_at_sigma_limit_is_located(limit_step):
+    """The stress reaches sigma_limit at lambda = 1/3 while the steps grow from 0.1 (0.1,
+    0.15, 0.225: the third crosses it). With ``limit_step`` the crossing increment is
+    retried with half steps until it is at most that long, so the first state at the
+    limit is within it of the crossing; without it, within 0.225."""
+    from soilbag_fenicsx.scenes.soilbag import LIMIT_FRACTION, _LimitLocator
+
+    problem = IterateProblem()
+    scene = LinearStressScene(problem, 1.0 / 3.0)
+    control = StepControl(0.1, 1e-6, 0.25, limit_step=limit_step)
+    event = _LimitLocator(scene, limit_step) if limit_step else None
+    run_steps(problem, 0.6, control, on_commit=scene.commit, event=event)
+    at = next(i for i, st in enumerate(scene.history)
+              if st.sigma_bag_max >= LIMIT_FRACTION * scene.sigma_limit)
+    before, first = scene.history[at - 1].lam, scene.history[at].lam
+    crossing = LIMIT_FRACTION / 3.0
+    assert before < crossing <= first
+    if limit_step:
+        assert first - before <= limit_step * (1 + 1e-9)
+        assert max(problem.steps) == pytest.approx(0.225)   # the steps before it grew
+    else:
+        assert first - before == pytest.approx(0.225)

@@ -170,6 +170,11 @@ class UniformTensionBag(Coupling):
         self._set_unknowns(self.T_n, self.L_n)
 
     # -- report ----------------------------------------------------------------------------
+    def iterate_stress_max(self) -> float:
+        """The bag stress T / t (Pa) of the current increment iterate (uniform)."""
+        L = self.length()
+        return self.tension_of(L) / float(self.material.thickness(L, self.L_free))
+
     def state(self) -> dict:
         """Bag quantities after the last commit (SI): L, dL/L0, T, T/T_limit, sigma_bag (and
         its min and max, equal for a uniform tension)."""
@@ -300,6 +305,11 @@ class BoundaryTruss:
         return dict(L=L, dL_over_L0=L / self.L0 - 1.0, T=T_int,
                     T_over_T_limit=T_max / self.material.T_limit, sigma_bag=s_int,
                     sigma_bag_min=s_min, sigma_bag_max=s_max)
+
+    def iterate_stress_max(self) -> float:
+        """The largest bag stress of the current increment iterate (Pa; the facet means of
+        `truss_state`, as the history's sigma_bag_max; collective)."""
+        return self.truss_state()["sigma_bag_max"]
 
 
 ROTATION_TIES = ("penalty", "lagrange")

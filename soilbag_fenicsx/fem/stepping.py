@@ -32,6 +32,9 @@ class StepControl:
                   every increment takes more passes than ``easy_passes`` (a slip front
                   that crosses points at every step) the step otherwise stays at the
                   size of its last cut-back to the end of the run
+    limit_step    the longest step with which an increment may first reach a limit state
+                  that the run locates (the soilbag: the bag at sigma_limit); a longer
+                  one is retried with half its step (0: not located, any step)
     """
 
     d_lambda: float
@@ -42,6 +45,7 @@ class StepControl:
     easy_iterations: int = 4
     easy_passes: int = 2
     steady_increments: int = 0
+    limit_step: float = 0.0
 
     def __post_init__(self):
         if not 0 < self.d_min <= self.d_lambda <= self.d_max:
@@ -51,6 +55,8 @@ class StepControl:
             raise ValueError(f"cut must lie in (0, 1), got {self.cut}")
         if self.grow < 1:
             raise ValueError(f"grow must be >= 1, got {self.grow}")
+        if not self.limit_step >= 0:
+            raise ValueError(f"limit_step must be >= 0, got {self.limit_step}")
         if self.steady_increments < 0:
             raise ValueError(f"steady_increments must be >= 0, got "
                              f"{self.steady_increments}")

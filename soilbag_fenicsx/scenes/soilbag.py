@@ -57,6 +57,7 @@ removed there: it does not accumulate.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -79,15 +80,18 @@ DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 1.4 % of 0.2
                           # over the run, 1 mm steps cost 6 % (docs/accuracy.md)
 
 
-def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX, steady_increments=0) -> StepControl:
+def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX, steady_increments=0,
+                 limit_step=0.0) -> StepControl:
     """Step control of a soilbag run: first and largest increment of u2 (m), a first
     increment above the largest lowered to it (a largest step below the first used to
     be raised to the first: a scene asking for 0.25 mm steps ran 0.5 mm steps);
     cut-backs down to 1 um (or the first increment if smaller); the step grows also
     after ``steady_increments`` converged increments in a row that were not easy
-    (`StepControl`; 0 = only after easy ones)."""
+    (`StepControl`; 0 = only after easy ones); the first increment at sigma_limit is
+    at most ``limit_step`` long (m, `_LimitLocator`; 0 = any)."""
     first = min(du_first, du_max)
-    return StepControl(first, min(1e-6, first), du_max, steady_increments=steady_increments)
+    return StepControl(first, min(1e-6, first), du_max, steady_increments=steady_increments,
+                       limit_step=limit_step)
 
 
 #: the largest bag stress has reached sigma_limit at this fraction of it (the bag stress is
@@ -483,9 +487,13 @@ class Soilbag:
                     if target is not None and target.already_reached():
                         advance()
                         continue
-                    run_steps(self.problem, seg.lam_end, _stage_control(seg.stage, control),
+                    stage_control = _stage_control(seg.stage, control)
+                    locator = (_LimitLocator(self, stage_control.limit_step)
+                               if stage_control.limit_step > 0 else None)
+                    run_steps(self.problem, seg.lam_end, stage_control,
                               on_commit=on_commit, log=log, before_commit=self._before_commit,
-                              predictor=self.platens.predictor, state=stepper, event=target)
+                              predictor=self.platens.predictor, state=stepper,
+                              event=_Events(target, locator))
                     if stepper.stage == seg.index:
                         raise RuntimeError(
                             f"stage {seg.index + 1}: F_v = {seg.stage.F_v:g} N/m not reached "
@@ -535,7 +543,49 @@ def _stage_control(stage: Stage, control: StepControl) -> StepControl:
         return control
     first = control.d_lambda if stage.du_first is None else stage.du_first
     largest = control.d_max if stage.du_max is None else stage.du_max
-    return step_control(first, largest, control.steady_increments)
+    own = step_control(first, largest)
+    return dataclasses.replace(control, d_lambda=own.d_lambda, d_min=own.d_min,
+                               d_max=own.d_max)
+
+
+class _LimitLocator:
+    """Event (`run_steps`) that locates the first increment at sigma_limit: an
+    increment that takes the largest bag stress from below LIMIT_FRACTION sigma_limit to
+    it with a step longer than ``step`` (m of the load parameter) is retried with half
+    of it (not below ``step``). So the first state at sigma_limit in the history is at
+    most ``step`` beyond the one before it: without it the ideally plastic bag, whose
+    stress stops at the limit, gives u2 at sigma_limit only to within the step of that
+    increment (up to du_max)."""
+
+    reached = False     # it never ends the run
+
+    def __init__(self, scene: Soilbag, step: float):
+        self.scene = scene
+        self.step = step
+        self.limit = LIMIT_FRACTION * scene.bag.material.sigma_limit
+
+    def retry_step(self, lam0: float, dlam: float):
+        if (dlam <= self.step * (1 + 1e-9)
+                or self.scene.history[-1].sigma_bag_max >= self.limit
+                or self.scene.bag.iterate_stress_max() < self.limit):
+            return None
+        return max(0.5 * dlam, self.step)
+
+
+class _Events:
+    """The events of one stage (`run_steps`) as one: the shortest retry any of them asks
+    for, and ``reached`` when one of them is."""
+
+    def __init__(self, *events):
+        self.events = [e for e in events if e is not None]
+
+    def retry_step(self, lam0: float, dlam: float):
+        retries = [r for e in self.events if (r := e.retry_step(lam0, dlam)) is not None]
+        return min(retries) if retries else None
+
+    @property
+    def reached(self) -> bool:
+        return any(e.reached for e in self.events)
 
 
 class _ForceTarget:

@@ -38,7 +38,8 @@ def bag_and_control(scene: dict) -> tuple[BagParameters, StepControl]:
     try:
         bag = BagParameters(E=b["E"], t=b["t"], sigma_limit=b["sigma_limit"],
                             update_section=b["update_section"])
-        return bag, step_control(ld["du_first"], ld["du_max"], ld["steady_growth"])
+        return bag, step_control(ld["du_first"], ld["du_max"], ld["steady_growth"],
+                                 ld["limit_step"])
     except ValueError as err:
         raise SceneError(str(err)) from None
 
