@@ -1,5 +1,7 @@
 """Load stepping: when a step grows (`fem.stepping.run_steps`), on a stand-in problem."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -89,8 +91,6 @@ class LinearStressScene:
     states."""
 
     def __init__(self, problem, lam_limit, sigma_limit=70e6):
-        from types import SimpleNamespace
-
         self.k = sigma_limit / lam_limit
         self.sigma_limit = sigma_limit
         self.history = [SimpleNamespace(lam=0.0, sigma_bag_max=0.0)]
@@ -101,8 +101,6 @@ class LinearStressScene:
         return min(self.k * lam, self.sigma_limit)
 
     def commit(self, lam, rec):
-        from types import SimpleNamespace
-
         self.history.append(SimpleNamespace(lam=lam, sigma_bag_max=self.stress(lam)))
 
 
