@@ -176,9 +176,11 @@ def bag_distribution(path, states, sigma_limit, H0, interface):
 
 def interface_along_bag(path, states, friction_angle, H0):
     """The frictional interface against the position angle around the centre, one curve
-    per ``states`` entry (label, rows (n, 6): x1, x2 in m, relative tangential
+    per ``states`` entry (label, rows (n, 7): x1, x2 in m, relative tangential
     displacement g_T in m, friction stress tau in Pa, interface pressure p_n in Pa,
-    stick 0/1): g_T (mm), tau with the friction limit tan(delta) p_n (kPa, dotted), p_n."""
+    stick 0/1, sigma_bag in Pa): g_T (mm), tau with the friction limit tan(delta) p_n
+    (kPa, dotted), p_n (sigma_bag is not drawn here: bag_stress_along_circumference.png
+    has its facet means)."""
     plt = pyplot_agg()
     fig, ax = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
     mu = math.tan(math.radians(friction_angle)) if friction_angle < 90.0 else None

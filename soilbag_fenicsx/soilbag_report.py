@@ -281,14 +281,14 @@ class BagRecord:
 
 class InterfaceRecord:
     """The frictional interface along the bag (`FrictionalBag.interface_distribution`:
-    x1, x2 in m, g_T in m, tau and p_n in Pa, stick 0/1 per point) of the first converged
-    increment at or beyond each u2 of FIELD_STATES, of the first one whose largest bag
-    stress reaches sigma_limit, and of the last one. Recorded before each commit (an
+    x1, x2 in m, g_T in m, tau and p_n in Pa, stick 0/1, sigma_bag in Pa per point) of
+    the first converged increment at or beyond each u2 of FIELD_STATES, of the first one
+    whose largest bag stress reaches sigma_limit, and of the last one. Recorded before each commit (an
     observer of `Soilbag.observe_before_commit`: the values need the mesh of the
     increment's start), collective; ``states`` [(label, u2 in m, rows)] on rank 0. After
     a restart it holds the states after the restart only."""
 
-    COLUMNS = ("x1", "x2", "g_T", "tau", "p_n", "stick")
+    COLUMNS = ("x1", "x2", "g_T", "tau", "p_n", "stick", "sigma_bag")
 
     def __init__(self, scene):
         self.scene = scene

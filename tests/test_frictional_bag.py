@@ -89,7 +89,16 @@ def test_strip_pulled_over_a_rigid_block():
         s_star = math.sqrt(2 * Et * lam / (mu * P0))
         R, R_exact = _held_end_force(bag), mu * P0 * min(s_star, ELL)
         X = bag.interface_distribution()
-        x, g_T, tau, stick = X[:, 0], X[:, 2], X[:, 3], X[:, 5]
+        x, g_T, tau, stick, sigma = X[:, 0], X[:, 2], X[:, 3], X[:, 5], X[:, 6]
+        # the strip's stress at the points: T = mu p0 (min(s*, l) - s) over the slip zone,
+        # zero beyond, with s the distance of the point's soil point from the held end's
+        # on x_n (the block moved by the committed lambda; the friction acts per unit
+        # length of x_n); t = t0. Measured: 1.1e-3, 5.0e-4, 7.3e-5 of the largest stress
+        # partly stuck, 1e-14 all slipping
+        s = x - (lam - dlam)
+        sigma_exact = mu * P0 * np.maximum(min(s_star, ELL) - s, 0.0) / bag.material.t
+        away = np.abs(s - s_star) > ELL / 20        # not in the cell of the slip front
+        assert np.abs(sigma - sigma_exact)[away].max() <= 5e-3 * sigma_exact.max()
         if s_star < ELL:            # partly stuck: the strip beyond s* does not slip
             seen.add("partial")
             assert R == pytest.approx(R_exact, rel=5e-3)

@@ -566,9 +566,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The UFL expression of the interface quantity ``name`` of `_points` (SI): the
         trial friction and its limit, the external pressure p_ext, the tie's gap g_N and
         that of the committed state re-tied to x_n before any offset ("gap_retied"), the
-        fields of ``fields`` (g_T, tau, p_n, stick), the coordinates x1, x2 and the
-        outward normal n1, n2 on x_n, the soil's displacement increment du1, du2 and the
-        bag's relative displacement G1, G2 of the iterate."""
+        fields of ``fields`` (g_T, tau, p_n, stick), the bag stress sigma_bag of the truss
+        law at the point ("bag_stress", Pa: the yield of a single point shows there, not
+        in the facet means of `truss_state`), the coordinates x1, x2 and the outward
+        normal n1, n2 on x_n, the soil's displacement increment du1, du2 and the bag's
+        relative displacement G1, G2 of the iterate."""
         if name in ("x1", "x2"):
             return ufl.SpatialCoordinate(self.X0.function_space.mesh)[int(name[1]) - 1]
         if name in ("n1", "n2"):
@@ -580,6 +582,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
                 "external_pressure": lambda: sum(self._p_ext) + 0.0 * self.g_T,
                 "gap": lambda: self.g_N,
                 "gap_retied": lambda: self._g_N_retied,
+                "bag_stress": lambda: self.material.stress(
+                    self.stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value),
                 "bag_relative_tangential_displacement": lambda: self.g_T,
                 "bag_friction_stress": lambda: self._friction,
                 "bag_interface_pressure": self.interface_pressure,
@@ -781,7 +785,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
 
     def interface_distribution(self):
         """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m, tau in Pa,
-        p_n in Pa, stick 0/1), one row per facet point (call before the mesh moves)."""
+        p_n in Pa, stick 0/1, sigma_bag in Pa), one row per facet point (call before the
+        mesh moves)."""
         self._point_values()
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         # the submesh geometry is the initial one: the points' x_n from the parent's
@@ -789,7 +794,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         cols = [self.fields[k].x.array[:owned] for k in (
             "bag_relative_tangential_displacement", "bag_friction_stress",
             "bag_interface_pressure", "bag_stick")]
-        return np.column_stack([X[:, 0], X[:, 1], *cols])
+        return np.column_stack([X[:, 0], X[:, 1], *cols, self._points("bag_stress")[:owned]])
 
     def _current_point_coordinates(self):
         """x_n at the DG2 dofs of the submesh (the parent mesh's current coordinates)."""
