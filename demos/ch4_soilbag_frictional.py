@@ -48,7 +48,7 @@ from soilbag_fenicsx.scene_file import load_scene, resolve_scene
 from soilbag_fenicsx.scenes.soilbag import DEFAULT_CONFINEMENT_RELEASE, LIMIT_FRACTION
 from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 from soilbag_fenicsx.soilbag_figures import angle
-from soilbag_fenicsx.soilbag_report import first_limit_index
+from soilbag_fenicsx.soilbag_report import first_limit_index, limit_u2
 
 #: the scene defaults every case shares: the bag strength (Pa) and the soilbag height (m)
 _DEFAULTS = resolve_scene({})
@@ -140,15 +140,11 @@ def run_case(case, args, echo=print):
     if truss:
         write_csv(out / "bag_stress.csv", ("x1", "x2", "sigma_bag"),
                   state.get("bag_stress", []))
-    at_limit = first_at(hist, lambda st: st.sigma_bag_max >= limit)
+    lim = limit_values({col: np.array([getattr(st, col) for st in hist]) for col in (
+        "u2", "F_v", "p_v", "sigma_bag", "sigma_bag_max")})
     at_cmp = first_at(hist, lambda st: st.u2 >= args.u2_compare * (1 - 1e-9))
-    nan = math.nan
-
-    def pick(st, *keys):
-        return [getattr(st, k) if st else nan for k in keys]
-
-    return dict(zip(SUMMARY, [case, *pick(at_limit, "u2", "F_v", "p_v", "sigma_bag"),
-                              *pick(at_cmp, "u2", "F_v", "p_v", "sigma_bag"), hist[-1].u2,
+    cmp = [getattr(at_cmp, k) if at_cmp else math.nan for k in ("u2", "F_v", "p_v", "sigma_bag")]
+    return dict(zip(SUMMARY, [case, *(lim[k] for k in SUMMARY[1:5]), *cmp, hist[-1].u2,
                               stopped or "no", time.perf_counter() - t0]))
 
 
@@ -316,12 +312,12 @@ TABLE_U2 = {"p_v": (0.001, 0.002, 0.005, 0.01, 0.015), "F_v": (0.005, 0.01)}
 def markdown_table(folders):
     """The study as a Markdown table, one row per case of ``folders`` ({case: folder})
     from its history.csv: the last u2
-    reached; p_v and F_v at the u2 of `TABLE_U2` (interpolated between increments); u2,
-    F_v and p_v at the first increment with the largest bag stress at LIMIT_FRACTION
-    sigma_limit; for a frictional bag the largest slip, the smallest interface pressure
-    after the start, the stick fraction at the end and how far the node-to-node tie is off
-    the boundary (`tie_gap_error`) at sigma_limit, or at the end where it is not reached
-    (a sigma_limit of a tie far off the boundary is not a result)."""
+    reached; p_v and F_v at the u2 of `TABLE_U2` (interpolated between increments); u2
+    at sigma_limit and F_v, p_v there (`limit_values`); for a frictional bag the largest
+    slip, the smallest interface pressure after the start, the stick fraction at the end
+    and how far the node-to-node tie is off the boundary (`tie_gap_error`) at the first
+    increment at sigma_limit, or at the end where it is not reached (a sigma_limit of a
+    tie far off the boundary is not a result)."""
     cm = lambda u: f"{u * 100:g} cm"   # noqa: E731
     head = (["case", "last u2 (cm)"] + [f"p_v at {cm(u)} (kPa)" for u in TABLE_U2["p_v"]]
             + [f"F_v at {cm(u)} (kN/m)" for u in TABLE_U2["F_v"]]
@@ -353,17 +349,21 @@ def markdown_table(folders):
 
 
 def limit_values(h):
-    """u2, F_v, p_v and sigma_bag at the first increment of the history ``h`` (columns)
-    with the largest bag stress at LIMIT_FRACTION sigma_limit (NaN if none)."""
-    hit = first_limit_index(h["sigma_bag_max"], SIGMA_LIMIT)
-    return {key: float(h[col][hit]) if hit is not None else math.nan
-            for key, col in (("u2_limit", "u2"), ("F_v_limit", "F_v"),
-                             ("p_v_limit", "p_v"), ("sigma_bag_limit", "sigma_bag"))}
+    """u2 at sigma_limit of the history ``h`` (columns) by `limit_u2`, the definition of
+    the run's summary and of `soilbag report` (within the first increment at it, the
+    crossing extrapolated from the increment before), and F_v, p_v, sigma_bag
+    interpolated there (NaN if the limit is not reached)."""
+    u2 = limit_u2(h["u2"], h["sigma_bag_max"], SIGMA_LIMIT)
+    values = {"u2_limit": math.nan if u2 is None else u2}
+    for key, col in (("F_v_limit", "F_v"), ("p_v_limit", "p_v"),
+                     ("sigma_bag_limit", "sigma_bag")):
+        values[key] = math.nan if u2 is None else float(np.interp(u2, h["u2"], h[col]))
+    return values
 
 
 def summary_of(args, case):
-    """The summary row of a case from its history.csv: the first increment at sigma_limit
-    (`limit_values`) and the values at u2_compare, linearly interpolated between
+    """The summary row of a case from its history.csv: u2 at sigma_limit and the values
+    there (`limit_values`) and the values at u2_compare, linearly interpolated between
     increments (NaN if the run did not get there), plus why it stopped (summary.json)."""
     row = json.loads((args.out / case / "summary.json").read_text())
     h = read_history(args.out / case / "history.csv")

@@ -78,3 +78,21 @@ def test_slip_at_limit_reads_the_state_at_sigma_limit(tmp_path):
     assert x1.tolist() == [0.1, 0.2] and x2.tolist() == [0.0, 0.05]
     assert slip.tolist() == [2e-4, 3e-4]
     assert demo.slip_at_limit(tmp_path / "missing") is None
+
+
+def test_the_table_takes_u2_at_sigma_limit_as_the_summary_does():
+    """u2 at sigma_limit is the run summary's (`limit_u2`: the crossing within the first
+    increment at the limit, from the slope of the one before), not the end of that
+    increment, and F_v there is interpolated (synthetic history, sigma_limit = 70 MPa)."""
+    import numpy as np
+
+    sigma_limit = demo.SIGMA_LIMIT
+    h = {"u2": np.array([0.0, 0.01, 0.02, 0.03]),
+         "sigma_bag_max": sigma_limit * np.array([0.0, 3.0, 6.0, 7.0]) / 7.0,
+         "F_v": np.array([0.0, 1e5, 2e5, 4e5]), "p_v": np.zeros(4),
+         "sigma_bag": sigma_limit * np.array([0.0, 3.0, 6.0, 7.0]) / 7.0}
+    values = demo.limit_values(h)
+    assert values["u2_limit"] == pytest.approx(0.02 + 0.01 / 3)
+    assert values["F_v_limit"] == pytest.approx(2e5 + 2e5 / 3)
+    h["sigma_bag_max"] = h["sigma_bag_max"] * 0.9
+    assert all(np.isnan(v) for v in demo.limit_values(h).values())
