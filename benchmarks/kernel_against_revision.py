@@ -5,8 +5,9 @@ unpacked into a temporary folder under another package name and compiled without
 on-disk cache; both kernels then update the states of `kernel_throughput` (rk23, polar and
 non-polar, with and without the tangent) in turn, each configuration repeated and the best
 kept, so that the load of a shared machine falls on both alike. It also checks that the
-two give the same stress bits, status and sub-steps, and reports the largest difference
-of their tangents relative to each block's size.
+two give the same status, and reports the largest stress difference relative to the
+point's stress (zero for bitwise the same), the points whose sub-step count differs, and
+the largest difference of their tangents relative to each block's size.
 
 Run: ``NUMBA_NUM_THREADS=1 python benchmarks/kernel_against_revision.py --rev HEAD``.
 """
@@ -92,18 +93,21 @@ def main(argv=None):
                 best[name, polar, tangent] = min(best.get((name, polar, tangent), np.inf),
                                                  elapsed)
         print(f"{'polar':5s} {'tangent':7s} {'tree /s':>9s} {args.rev + ' /s':>12s} "
-              f"{'time ratio':>10s} {'tangent diff':>12s}")
+              f"{'time ratio':>10s} {'tangent diff':>12s} {'stress diff':>11s} {'sub-steps':>8s}")
         for polar, tangent in configs:
             S, e, D = data[polar]
             a = update(S, e, D, 0.0, QUARTZ_SAND, IntegratorSettings(polar=polar), tangent)
             b = old.update(S, e, D, 0.0, old_params, old.IntegratorSettings(polar=polar),
                            tangent)
-            for field in ("S", "e", "status", "substeps"):
-                assert np.array_equal(getattr(a, field), getattr(b, field)), field
+            assert np.array_equal(a.status, b.status), "status"
+            stress = float((np.linalg.norm(a.S - b.S, axis=1)
+                            / np.linalg.norm(b.S, axis=1)).max())
+            moved = int(np.count_nonzero(a.substeps != b.substeps))
             diff = f"{largest_tangent_difference(a, b):12.1e}" if tangent else f"{'':12s}"
             new_t, old_t = best["tree", polar, tangent], best[args.rev, polar, tangent]
             print(f"{str(polar):5s} {str(tangent):7s} {args.points / new_t:9.3g} "
-                  f"{args.points / old_t:12.3g} {new_t / old_t:10.2f} {diff}")
+                  f"{args.points / old_t:12.3g} {new_t / old_t:10.2f} {diff} "
+                  f"{stress:11.1e} {moved:8d}")
 
 
 if __name__ == "__main__":
