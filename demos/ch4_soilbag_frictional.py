@@ -13,7 +13,8 @@ use the penalty platens (the frictional bag needs the platen pressure as a field
 
 Writes into ``--out``: ``<case>/history.csv`` per run, ``<case>/interface.csv`` (the
 points of the interface at sigma_limit or at the last converged increment: x1, x2 in m, relative tangential
-displacement in m, friction stress in Pa, interface pressure in Pa, stick 0/1),
+displacement in m, friction stress in Pa, interface pressure in Pa, stick 0/1, bag
+stress at the point in Pa),
 ``<case>/bag_stress.csv`` (the bag stress per boundary cell there: x1, x2 in m, sigma_bag
 in Pa; not for the frictionless bag, whose tension is uniform), ``summary.csv`` (per case: u2 at sigma_limit, F_v, p_v,
 sigma_bag there, and F_v, p_v at ``--u2-compare``; the last u2 reached and why a run
@@ -148,7 +149,7 @@ def run_case(case, args, echo=print):
                               stopped or "no", time.perf_counter() - t0]))
 
 
-INTERFACE_COLUMNS = ("x1", "x2", "g_T", "tau", "p_n", "stick")
+INTERFACE_COLUMNS = ("x1", "x2", "g_T", "tau", "p_n", "stick", "sigma_bag")
 
 
 def interface_rows(scene):

@@ -76,6 +76,8 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
                        "(cycling between stick and slip: friction 0.9-1 times the limit)"),
     "tie_gap_error": ("m", "frictional bag: largest distance of a bag node from the soil's "
                       "boundary (searched along it) less the gap of the node-to-node tie"),
+    "sigma_bag_point_max": ("Pa", "frictional bag: largest bag stress at a point of the "
+                            "truss (sigma_bag_max is the largest facet mean)"),
 }
 LOG_UNITS = {   # log.csv: one row per attempted increment
     "lambda0": ("m", "platen travel (u2 of a compression) at the start of the attempt"),

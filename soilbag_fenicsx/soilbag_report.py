@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import time
 from pathlib import Path
 
@@ -387,6 +388,16 @@ def _bag_figures(out, hist, rows, sigma_limit, H0, interface):
                                         sigma_limit, interface)
 
 
+def _point_stress_text(st, sigma_limit) -> str:
+    """For a bag with point stresses (the frictional bag) whose facet means stay below
+    sigma_limit: the largest point stress, if a point reached sigma_limit; else ""."""
+    point = st.sigma_bag_point_max
+    if not (math.isfinite(point) and point >= LIMIT_FRACTION * sigma_limit):
+        return ""
+    return (f"; a point of the bag reached it ({point / 1e6:.2f} MPa; the largest facet "
+            f"mean {st.sigma_bag_max / 1e6:.2f} MPa)")
+
+
 def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
              checkpoint=None, restarted=False, log_rows=(), seconds=None):
     last = hist[-1]
@@ -403,7 +414,8 @@ def _summary(path, hist, stop, wall, stats, bands, sigma_limit, d50, interface,
         f"dL/L0 = {last.dL_over_L0:.4f}, dV/V0 = {last.dV_over_V0:.2e}",
         f"sigma_limit first reached at u2 = {u2_lim * 100:.2f} cm ({thesis})"
         if u2_lim is not None else
-        f"sigma_limit not reached up to u2 = {last.u2 * 100:.2f} cm ({thesis})",
+        f"sigma_limit not reached up to u2 = {last.u2 * 100:.2f} cm ({thesis})"
+        + _point_stress_text(last, sigma_limit),
     ]
     lines += [f"shear bands at {label} (measured at u2 = {u2 * 100:.2f} cm on the deviatoric "
               f"strain rate of that increment, soilbag_fenicsx.shear_bands): {b.describe(d50)}"

@@ -287,6 +287,13 @@ def test_report_of_a_frictional_run_names_the_thesis_limits(tmp_path):
     assert {float(r["stick"]) for r in rows} <= {0.0, 1.0}
     assert max(abs(float(r["tau"])) for r in rows) > 0
     assert (out / "interface_along_bag.png").stat().st_size > 0
+    # the largest point stress of the history is that of the points written for the same
+    # increment, and no facet mean exceeds it
+    with (out / "history.csv").open() as f:
+        last = list(csv.DictReader(f))[-1]
+    point_max = max(float(r["sigma_bag"]) for r in rows)
+    assert float(last["sigma_bag_point_max"]) == pytest.approx(point_max, rel=1e-12)
+    assert float(last["sigma_bag_max"]) <= point_max * (1 + 1e-12)
     limits = "not computed in the thesis; its limits: frictionless 1.9 cm, interlocked 1.4 cm"
     assert limits in (out / "summary.txt").read_text()
     assert cli.main(["report", str(out)]) == 0

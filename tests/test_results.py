@@ -364,3 +364,19 @@ def test_the_summary_says_where_the_wall_time_went(run):
     assert seconds["figures"] > 0
     line = (run / "summary.txt").read_text().splitlines()[1]
     assert "(increments " in line and "then the figures" in line
+
+
+def test_the_summary_names_a_point_at_sigma_limit():
+    """With the facet means short of sigma_limit, the summary says that a point of the
+    bag reached it (the frictional bag's stress varies within a facet); not for a point
+    below it, nor for a bag without point stresses (NaN)."""
+    from types import SimpleNamespace
+
+    from soilbag_fenicsx.soilbag_report import _point_stress_text
+
+    text = _point_stress_text(SimpleNamespace(sigma_bag_point_max=70e6,
+                                              sigma_bag_max=69e6), 70e6)
+    assert text == "; a point of the bag reached it (70.00 MPa; the largest facet mean 69.00 MPa)"
+    for point in (69.8e6, float("nan")):
+        assert _point_stress_text(SimpleNamespace(sigma_bag_point_max=point,
+                                                  sigma_bag_max=65e6), 70e6) == ""

@@ -723,7 +723,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         stress and its largest mobilisation |tau| / (tan(delta) p_n) over the points with
         p_n > 0 (0 if there are none, and for full stick), the smallest and
         largest interface pressure p_n (Pa), the stick and the blended fractions of the
-        points."""
+        points, and the largest bag stress at a point (Pa: a point reaches sigma_limit
+        before the facet means of `truss_state` do)."""
         self._point_values()
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         f = {k: v.x.array[:owned] for k, v in self.fields.items()}
@@ -753,7 +754,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
             mobilisation_max=red(mob, np.max, 0.0),
             p_n_min=red(pn, np.min, 1e300), p_n_max=red(pn, np.max, -1e300),
             stick_fraction=fraction(f["bag_stick"]),
-            blend_fraction=fraction(self.blend_set.x.array[:owned]))
+            blend_fraction=fraction(self.blend_set.x.array[:owned]),
+            sigma_bag_point_max=red(self._points("bag_stress")[:owned], np.max, 0.0))
 
     def _gathered_chain(self, x, n):
         """The `FacetChain` of the owned bag facets of every rank, from the coordinates

@@ -106,9 +106,10 @@ HISTORY_COLUMNS = ("u2", "F_v", "F_v_bottom", "p_v", "p_v_bottom", "contact_top"
                    "T_over_T_limit", "sigma_bag", "sigma_bag_min", "sigma_bag_max",
                    "dV_over_V0", "u1", "F_h", "F_h_bottom", "sliding_top", "sliding_bottom",
                    "stage", "iterations", "seconds", "slip_max", "friction_max", "p_n_min",
-                   "stick_fraction", "mobilisation_max", "blend_fraction", "tie_gap_error")
+                   "stick_fraction", "mobilisation_max", "blend_fraction", "tie_gap_error",
+                   "sigma_bag_point_max")
 #: the interface columns of a frictional bag (NaN for the other interfaces)
-INTERFACE_COLUMNS = HISTORY_COLUMNS[-7:]
+INTERFACE_COLUMNS = HISTORY_COLUMNS[-8:]
 
 
 @dataclass
@@ -147,6 +148,8 @@ class SoilbagState:
     blend_fraction: float = math.nan  # fraction of the interface points blended
     tie_gap_error: float = math.nan   # largest distance of a bag node from the soil's
     #                                   boundary beyond the tie's gap (m)
+    sigma_bag_point_max: float = math.nan  # largest bag stress at a point (Pa; the
+    #                                        facet means are sigma_bag_max)
 
 
 class Soilbag:
