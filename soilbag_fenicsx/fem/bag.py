@@ -233,6 +233,11 @@ class BoundaryTruss:
         sig = self.material.stress(stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value)
         return sig * self.material.thickness(stretch, 1.0)
 
+    def stress(self):
+        """UFL bag stress sigma_bag = T / t (Pa) of the current iterate, at any point of
+        the truss: the quantity the bag state (`_state_form`) integrates."""
+        return self.tension() / self.material.thickness(self.stretch, 1.0)
+
     def _commit_plastic_strain(self):
         """eps_p from the facet-mean bag strain of the converged increment."""
         eps = fem.assemble_vector(self._eps_form)
@@ -255,8 +260,7 @@ class BoundaryTruss:
         read at every assembly."""
         form = self._state_forms.get(name)
         if form is None:
-            tension = self.tension()
-            stress = tension / self.material.thickness(self.stretch, 1.0)
+            tension, stress = self.tension(), self.stress()
             integrand = {"tension": tension * self._ref, "stress": stress * self._ref,
                          "tension_cells": tension * self._test0,
                          "stress_cells": stress * self._test0}[name]

@@ -566,11 +566,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The UFL expression of the interface quantity ``name`` of `_points` (SI): the
         trial friction and its limit, the external pressure p_ext, the tie's gap g_N and
         that of the committed state re-tied to x_n before any offset ("gap_retied"), the
-        fields of ``fields`` (g_T, tau, p_n, stick), the bag stress sigma_bag of the truss
-        law at the point ("bag_stress", Pa: the yield of a single point shows there, not
-        in the facet means of `truss_state`), the coordinates x1, x2 and the outward
-        normal n1, n2 on x_n, the soil's displacement increment du1, du2 and the bag's
-        relative displacement G1, G2 of the iterate."""
+        fields of ``fields`` (g_T, tau, p_n, stick), the bag stress sigma_bag at the
+        point ("bag_stress", Pa, `BoundaryTruss.stress`: the yield of a single point shows
+        there, not in the facet means of `truss_state`), the coordinates x1, x2 and the
+        outward normal n1, n2 on x_n, the soil's displacement increment du1, du2 and the
+        bag's relative displacement G1, G2 of the iterate."""
         if name in ("x1", "x2"):
             return ufl.SpatialCoordinate(self.X0.function_space.mesh)[int(name[1]) - 1]
         if name in ("n1", "n2"):
@@ -582,8 +582,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
                 "external_pressure": lambda: sum(self._p_ext) + 0.0 * self.g_T,
                 "gap": lambda: self.g_N,
                 "gap_retied": lambda: self._g_N_retied,
-                "bag_stress": lambda: self.material.stress(
-                    self.stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value),
+                "bag_stress": self.stress,
                 "bag_relative_tangential_displacement": lambda: self.g_T,
                 "bag_friction_stress": lambda: self._friction,
                 "bag_interface_pressure": self.interface_pressure,
