@@ -25,8 +25,7 @@ be run by separate calls), ``table.md`` (the same cases as a Markdown table, see
 With ``--runs DIR [DIR ...]`` nothing is run: the table and the figure are made from the
 results folders of `soilbag run` (one scene per folder, e.g. the thesis-resolution scene
 with the friction angle changed; the case is named by the folder's resolved
-``scene.toml``), and the lower right panel shows the slip along the bag at sigma_limit
-from their ``interface_along_bag.csv``. Only ``table.md`` and ``frictional_study.png``
+``scene.toml``), the values along the bag from their ``interface_along_bag.csv``. Only ``table.md`` and ``frictional_study.png``
 are written then.
 """
 
@@ -180,19 +179,26 @@ def read_history(path):
 
 def figure(path, folders, h):
     """``path`` (frictional_study.png) of the cases ``folders`` ({case: folder}, element
-    size ``h`` in m): p_v, F_v and the largest bag stress against u2 for every case; u2
-    and F_v at sigma_limit against delta (the references as lines); along the bag, against
-    the polar angle about the soilbag's centre (0 = the middle of the right side, 90
-    degrees = top middle), the bag stress at sigma_limit (or at the end) of the cases run
-    here, or the slip at sigma_limit of `soilbag run` folders."""
+    size ``h`` in m). Top: p_v, F_v and the largest bag stress (facet means) against u2
+    for every case, and the bag stress along the bag at sigma_limit (at the last state
+    where it is not reached). Bottom: u2 and F_v at sigma_limit against delta (the
+    references as lines), and the slip and the friction stress along the bag at
+    sigma_limit. Along the bag means against the polar angle about the soilbag's centre
+    (0 = the middle of the right side, 90 degrees = top middle)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
+    fig, axes = plt.subplots(2, 4, figsize=(21, 8.5))
     ax = axes.ravel()
-    angles, at_limit, along = [], {}, "sigma_bag at sigma_limit, or at the last increment (MPa)"
+    angles, at_limit = [], {}
+
+    def along(i, x1, x2, value, case):
+        theta = angle(np.column_stack([x1, x2]), H0) % 360.0
+        order = np.argsort(theta)
+        ax[i].plot(theta[order], value[order], ".-", ms=2, lw=0.8, label=case)
+
     for case, folder in folders.items():
         hist = read_history(folder / "history.csv")
         u = hist["u2"] * 100
@@ -200,58 +206,70 @@ def figure(path, folders, h):
         ax[1].plot(u, hist["F_v"] / 1e3, label=case)
         ax[2].plot(u, hist["sigma_bag_max"] / 1e6, label=case)
         row = limit_values(hist)
+        reached = not np.isnan(row["u2_limit"])
         at_limit[case] = (row["u2_limit"] * 100, row["F_v_limit"] / 1e3)
         if case.startswith("delta_"):
             angles.append((float(case.split("_")[1]), case))
-        stress, slip = folder / "bag_stress.csv", slip_at_limit(folder)
-        if stress.exists():
-            x1, x2, value = np.loadtxt(stress, delimiter=",", skiprows=1, ndmin=2).T
-            value = value / 1e6
-        elif slip is not None:
-            (x1, x2, value), along = slip, "slip g_T along the bag at sigma_limit (mm)"
-            value = value * 1e3
-        else:
-            continue
-        theta = angle(np.column_stack([x1, x2]), H0) % 360.0
-        order = np.argsort(theta)
-        ax[5].plot(theta[order], value[order], ".-", ms=2, lw=0.8, label=case)
+        points = interface_along_bag(folder, reached)
+        if points is not None:
+            along(3, points["x1"], points["x2"], points["sigma_bag"] / 1e6, case)
+            if reached:
+                along(6, points["x1"], points["x2"], points["g_T"] * 1e3, case)
+                along(7, points["x1"], points["x2"], points["tau"] / 1e3, case)
+        elif (folder / "bag_stress.csv").exists():
+            x1, x2, value = np.loadtxt(folder / "bag_stress.csv", delimiter=",",
+                                       skiprows=1, ndmin=2).T
+            along(3, x1, x2, value / 1e6, f"{case} (facet means)")
     angles.sort()
-    for i, label in ((3, "u2 at sigma_limit (cm)"), (4, "F_v at sigma_limit (kN/m)")):
-        ax[i].plot([a for a, _ in angles], [at_limit[c][i - 3] for _, c in angles], "o-",
+    for i, label in ((4, "u2 at sigma_limit (cm)"), (5, "F_v at sigma_limit (kN/m)")):
+        ax[i].plot([a for a, _ in angles], [at_limit[c][i - 4] for _, c in angles], "o-",
                    label="frictional")
         for ref, style in (("frictionless", "--"), ("interlocked", ":")):
             if ref in at_limit:
-                ax[i].axhline(at_limit[ref][i - 3], color="k", ls=style, lw=1, label=ref)
+                ax[i].axhline(at_limit[ref][i - 4], color="k", ls=style, lw=1, label=ref)
         ax[i].set_xlabel("interface friction angle delta (degrees; 90 = full stick)")
         ax[i].set_ylabel(label)
         ax[i].legend(fontsize=8)
     for i, label in enumerate(("p_v (kPa)", "F_v (kN/m)", "largest sigma_bag (MPa)")):
         ax[i].set_xlabel("u2 (cm)")
         ax[i].set_ylabel(label)
-    ax[2].axhline(70.0, color="k", lw=0.5)
-    ax[5].set_xlabel("position along the bag: polar angle about the centre (degrees)")
-    ax[5].set_ylabel(along)
-    ax[5].legend(fontsize=7)
+    ax[2].axhline(SIGMA_LIMIT / 1e6, color="k", lw=0.5)
+    ax[3].axhline(SIGMA_LIMIT / 1e6, color="k", lw=0.5)
+    for i, label in ((3, "sigma_bag at sigma_limit, or at the end (MPa)"),
+                     (6, "slip g_T at sigma_limit (mm)"),
+                     (7, "friction stress tau at sigma_limit (kPa)")):
+        ax[i].set_xlabel("along the bag: polar angle about the centre (degrees)")
+        ax[i].set_ylabel(label)
+        if ax[i].lines:
+            ax[i].legend(fontsize=7)
     ax[0].legend(fontsize=8)
     for a in ax:
         a.grid(alpha=0.3)
     fig.suptitle(f"soilbag, frictional interface, h = {h * 100:g} cm")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
 
 
-def slip_at_limit(folder):
-    """(x1, x2, g_T) in m of the interface points at sigma_limit from the
-    ``interface_along_bag.csv`` of a `soilbag run` folder, or None (no such file or no
-    state at sigma_limit)."""
-    path = folder / "interface_along_bag.csv"
-    if not path.exists():
+def interface_along_bag(folder, reached):
+    """The interface points of a case folder ({column: array}: x1, x2, g_T in m, tau,
+    p_n, sigma_bag in Pa, stick) at sigma_limit, or at the last state if ``reached`` is
+    False; from the demo's ``interface.csv`` (written at sigma_limit or at the last
+    converged increment) or from the ``interface_along_bag.csv`` of a `soilbag run`
+    folder (its state "sigma_limit, ..." or "end, ..."). None if the folder has no
+    interface points there (the references)."""
+    demo_rows, run_rows = folder / "interface.csv", folder / "interface_along_bag.csv"
+    if demo_rows.exists():
+        with demo_rows.open() as f:
+            rows = list(csv.DictReader(f))
+    elif run_rows.exists():
+        state = "sigma_limit" if reached else "end"
+        with run_rows.open() as f:
+            rows = [r for r in csv.DictReader(f) if r["state"].startswith(state)]
+    else:
         return None
-    with path.open() as f:
-        rows = [r for r in csv.DictReader(f) if r["state"].startswith("sigma_limit")]
     if not rows:
         return None
-    return tuple(np.array([float(r[k]) for r in rows]) for k in ("x1", "x2", "g_T"))
+    return {k: np.array([float(r[k]) for r in rows]) for k in INTERFACE_COLUMNS}
 
 
 def case_of_run(folder):

@@ -67,17 +67,26 @@ def test_demo_writes_histories_summary_and_figure(tmp_path):
                    "--out", str(gathered)])
 
 
-def test_slip_at_limit_reads_the_state_at_sigma_limit(tmp_path):
-    rows = ["state,u2,x1,x2,g_T,tau,p_n,stick",
-            "\"u2 = 0.20 cm\",0.002,0.1,0.0,1e-5,0,0,1",
-            "\"sigma_limit, u2 = 1.32 cm\",0.0132,0.1,0.0,2e-4,0,0,0",
-            "\"sigma_limit, u2 = 1.32 cm\",0.0132,0.2,0.05,3e-4,0,0,1",
-            "\"end, u2 = 1.40 cm\",0.014,0.1,0.0,5e-4,0,0,0"]
+def test_the_interface_along_the_bag_is_read_at_sigma_limit_or_at_the_end(tmp_path):
+    rows = ["state,u2,x1,x2,g_T,tau,p_n,stick,sigma_bag",
+            "\"u2 = 0.20 cm\",0.002,0.1,0.0,1e-5,0,0,1,1e6",
+            "\"sigma_limit, u2 = 1.32 cm\",0.0132,0.1,0.0,2e-4,5,0,0,7e7",
+            "\"sigma_limit, u2 = 1.32 cm\",0.0132,0.2,0.05,3e-4,6,0,1,6e7",
+            "\"end, u2 = 1.40 cm\",0.014,0.1,0.0,5e-4,7,0,0,6.5e7"]
     (tmp_path / "interface_along_bag.csv").write_text("\n".join(rows) + "\n")
-    x1, x2, slip = demo.slip_at_limit(tmp_path)
-    assert x1.tolist() == [0.1, 0.2] and x2.tolist() == [0.0, 0.05]
-    assert slip.tolist() == [2e-4, 3e-4]
-    assert demo.slip_at_limit(tmp_path / "missing") is None
+    at_limit = demo.interface_along_bag(tmp_path, reached=True)
+    assert at_limit["x1"].tolist() == [0.1, 0.2] and at_limit["x2"].tolist() == [0.0, 0.05]
+    assert at_limit["g_T"].tolist() == [2e-4, 3e-4] and at_limit["tau"].tolist() == [5, 6]
+    assert at_limit["sigma_bag"].tolist() == [7e7, 6e7]
+    at_end = demo.interface_along_bag(tmp_path, reached=False)
+    assert at_end["g_T"].tolist() == [5e-4] and at_end["sigma_bag"].tolist() == [6.5e7]
+    assert demo.interface_along_bag(tmp_path / "missing", reached=True) is None
+    # the demo's own interface.csv (one state) is taken before a run's file
+    demo.write_csv(tmp_path / "interface.csv", demo.INTERFACE_COLUMNS,
+                   [[0.3, 0.1, 1e-3, 9, 1e5, 0, 5e7]])
+    assert demo.interface_along_bag(tmp_path, reached=True)["x1"].tolist() == [0.3]
+    demo.write_csv(tmp_path / "interface.csv", demo.INTERFACE_COLUMNS, [])   # a reference
+    assert demo.interface_along_bag(tmp_path, reached=True) is None
 
 
 def test_the_table_takes_u2_at_sigma_limit_as_the_summary_does():
