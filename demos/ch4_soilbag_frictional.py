@@ -25,8 +25,8 @@ be run by separate calls), ``table.md`` (the same cases as a Markdown table, see
 With ``--runs DIR [DIR ...]`` nothing is run: the table and the figure are made from the
 results folders of `soilbag run` (one scene per folder, e.g. the thesis-resolution scene
 with the friction angle changed; the case is named by the folder's resolved
-``scene.toml``), the values along the bag from their ``interface_along_bag.csv``. Only ``table.md`` and ``frictional_study.png``
-are written then.
+``scene.toml``), the values along the bag from their ``interface_along_bag.csv``. Only
+``table.md`` and ``frictional_study.png`` are written then.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ from soilbag_fenicsx.scene_file import load_scene, resolve_scene
 from soilbag_fenicsx.scenes.soilbag import DEFAULT_CONFINEMENT_RELEASE, LIMIT_FRACTION
 from soilbag_fenicsx.scenes.soilbag_build import build_soilbag
 from soilbag_fenicsx.soilbag_figures import angle
-from soilbag_fenicsx.soilbag_report import first_limit_index, limit_u2
+from soilbag_fenicsx.soilbag_report import first_limit_index, limit_u2, read_history
 
 #: the scene defaults every case shares: the bag strength (Pa) and the soilbag height (m)
 _DEFAULTS = resolve_scene({})
@@ -169,12 +169,6 @@ def write_csv(path, columns, rows):
         w = csv.writer(f)
         w.writerow(columns)
         w.writerows(rows)
-
-
-def read_history(path):
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    return {k: np.array([float(r[k]) for r in rows]) for k in (rows[0] if rows else ())}
 
 
 def figure(path, folders, h):
