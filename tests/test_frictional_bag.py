@@ -545,7 +545,7 @@ def test_the_tie_follows_the_moved_boundary():
     flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= sm.B0 / 2 - sm.r - s)
     _set_G(bag, np.where(flat[:, None], np.array([s, 0.0]), 0.0))
     before = bag.tie_gap_error()
-    x = bag.G_n.function_space.mesh.geometry.x
+    x = bag.X0.function_space.mesh.geometry.x   # the parent mesh
     x[:, 1] += a * (1.0 - np.cos(k * x[:, 0]))
     # the bend as the increment a commit ends: the tie of the last re-tie on the moved mesh
     bag.gap_n.x.array[:] = bag._points("gap")

@@ -221,9 +221,10 @@ class BoundaryTruss:
         self._ref = ufl.sqrt(ufl.dot(g0, g0))                             # |grad X0 tau_n|
         self.stretch = self._stretch_n / self._ref
         self.strain = self.stretch - 1.0
-        self._eps_form = fem.form(self.strain * self._test0 * self.ds)
-        self._len_form = fem.form(self._test0 * self.ds)
-        self._L_form = fem.form(self._stretch_n * self.ds)
+        maps = self.entity_maps       # of unknowns on submeshes the stretch may carry
+        self._eps_form = fem.form(self.strain * self._test0 * self.ds, entity_maps=maps)
+        self._len_form = fem.form(self._test0 * self.ds, entity_maps=maps)
+        self._L_form = fem.form(self._stretch_n * self.ds, entity_maps=maps)
         self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * self.ds)))
         self._state_forms = {}     # name -> compiled form of `_state_form`
 
@@ -264,7 +265,8 @@ class BoundaryTruss:
             integrand = {"tension": tension * self._ref, "stress": stress * self._ref,
                          "tension_cells": tension * self._test0,
                          "stress_cells": stress * self._test0}[name]
-            form = self._state_forms[name] = fem.form(integrand * self.ds)
+            form = self._state_forms[name] = fem.form(integrand * self.ds,
+                                                      entity_maps=self.entity_maps)
         return form
 
     def _facet_means(self, name):

@@ -3,8 +3,8 @@
 Between the two interfaces of the thesis (section 4.2: frictionless, interlocked) the bag
 carries its own displacement. Its nodes are material points of the bag that start on the
 soil's boundary nodes (node to node); the unknown is their displacement relative to the
-soil, G = x_b - x_s (m, a P2 field of the parent mesh whose dofs off the bag facets are
-held at zero), so that on the mesh x_n of the last converged state
+soil, G = x_b - x_s (m, a P2 field on the cells along the bag whose dofs off the bag
+facets are held at zero), so that on the mesh x_n of the last converged state
 
     x_b = x_n + du + G_n + dG,     t_b = F tau_n + grad(G_n + dG) tau_n
 
@@ -346,21 +346,48 @@ class FrictionalBag(BoundaryTruss, Coupling):
 
     # -- set-up ------------------------------------------------------------------------------
     def _init_unknowns(self, problem, facets, pin_vertices, pin_rate):
-        """dG (P2 vector) and p (P2) on the parent mesh, every dof off the bag facets held
-        at zero, and the pin of G_1."""
+        """dG and G_n (P2 vectors) on the cells along the bag (a submesh of the cells with a
+        bag facet, so that the system has the bag's unknowns and not a second field on
+        the whole mesh), their dofs off the bag facets held at zero, and the pin of G_1.
+
+        The forms are integrated on the parent's facets with the parent's geometry (the
+        cell map among ``entity_maps``), so grad G is that of the moving mesh x_n. Each
+        sub cell has a bag facet, whose form couples all its dofs: every row of G has its
+        diagonal in the sparsity pattern. (G on the whole parent mesh, held at zero off
+        the bag, doubled the unknowns and gave MUMPS a second mesh of stored zeros to
+        factor: 198,822 unknowns against 105,800 at h = 0.2 cm.)"""
         msh = problem.mesh
-        Vg = fem.functionspace(msh, problem.Vu.ufl_element())
+        msh.topology.create_connectivity(1, 2)
+        cells = dmesh.compute_incident_entities(msh.topology, facets, 1, 2)
+        layer, cell_map, vertex_map, _ = dmesh.create_submesh(msh, 2, cells)
+        self._cell_map = cell_map
+        Vg = fem.functionspace(layer, problem.Vu.ufl_element())
         self.dG = fem.Function(Vg, name="bag_dG")
         self.G_n = fem.Function(Vg, name="bag_G")
         self.unknowns = [self.dG]
-        on = fem.locate_dofs_topological(Vg, 1, facets)
-        im = Vg.dofmap.index_map
-        off = np.setdiff1d(np.arange(im.size_local + im.num_ghosts, dtype=np.int32), on)
+        # the parent's P2 space, the layout of G in a checkpoint (`state_arrays`)
+        Vp = fem.functionspace(msh, problem.Vu.ufl_element())
+        self._G_parent = fem.Function(Vp, name="bag_G")
+        n_sub = layer.topology.index_map(2).size_local + layer.topology.index_map(2).num_ghosts
+        sub_cells = np.arange(n_sub, dtype=np.int32)
+        parent_cells = cell_map.sub_topology_to_topology(sub_cells, False)
+        self._parent_nodes = np.empty(Vg.dofmap.index_map.size_local
+                                      + Vg.dofmap.index_map.num_ghosts, dtype=np.int32)
+        self._parent_nodes[Vg.dofmap.list[sub_cells].ravel()] = (
+            Vp.dofmap.list[parent_cells].ravel())
+        on_parent = np.zeros(Vp.dofmap.index_map.size_local + Vp.dofmap.index_map.num_ghosts,
+                             dtype=bool)
+        on_parent[fem.locate_dofs_topological(Vp, 1, facets)] = True
+        off = np.flatnonzero(~on_parent[self._parent_nodes]).astype(np.int32)
         bcs = [fem.dirichletbc(np.zeros(2, dtype=PETSc.ScalarType), off, Vg)]
         self._pin_rate = pin_rate
         self._pin_value = fem.Constant(msh, PETSc.ScalarType(0.0))
         if pin_vertices is not None:
-            pin = fem.locate_dofs_topological(Vg.sub(0), 0, pin_vertices)
+            sub_vertices = vertex_map.sub_topology_to_topology(
+                np.asarray(pin_vertices, dtype=np.int32), True)
+            sub_vertices = sub_vertices[sub_vertices >= 0]
+            layer.topology.create_connectivity(0, 2)
+            pin = fem.locate_dofs_topological(Vg.sub(0), 0, sub_vertices)
             bcs.append(fem.dirichletbc(self._pin_value, pin, Vg.sub(0)))
         self.dirichlet = bcs
 
@@ -368,7 +395,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The committed slip and the interface fields per facet point: DG2 on the bag's
         facet submesh (values at the Gauss-Lobatto points of each facet)."""
         sub, entity_map, _, _ = dmesh.create_submesh(msh, 1, facets)
-        self.entity_maps = [entity_map]
+        self.entity_maps = [entity_map, self._cell_map]
         D = fem.functionspace(sub, ("DG", 2))
         self.slip_n = fem.Function(D, name="bag_committed_slip")       # s_n (m)
         # the active set of the return map: 1 stick / 0 slip, and the slip direction
@@ -494,11 +521,6 @@ class FrictionalBag(BoundaryTruss, Coupling):
         vG = ufl.TestFunction(self.dG.function_space)
         F_W = work(problem.dw, ufl.TestFunction(problem.W)) * self.ds
         F_G = work(self.dG, vG) * self.ds
-        # a zero-valued volume term: it gives the dG block the sparsity of the whole
-        # mesh, so that the rows held off the bag facets get their unit diagonal
-        zero = fem.Constant(problem.mesh, PETSc.ScalarType(0.0))
-        dx0 = ufl.dx(domain=problem.mesh, metadata={"quadrature_degree": 0})
-        F_G = F_G + zero * ufl.inner(self.dG, vG) * dx0
         return F_W, [F_G]
 
     def accept(self, problem) -> bool:
@@ -814,7 +836,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
                      "bag_committed_gap": self.gap_n,
                      "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign,
                      "bag_blend_set": self.blend_set}
-        return {"functions": {"eps_p": self.eps_p, "G": self.G_n},
+        self._G_parent.x.array[:] = 0.0
+        self._G_parent.x.array.reshape(-1, 2)[self._parent_nodes] = (
+            self.G_n.x.array.reshape(-1, 2))
+        return {"functions": {"eps_p": self.eps_p, "G": self._G_parent},
                 "facet_points": {"keys": self.facet_point_keys(), "functions": functions,
                                  # none blended, a zero gap: what the code before the
                                  # blended state and the re-tie had
@@ -837,6 +862,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The committed state of a checkpoint: the parent and the submesh functions are
         loaded in place (`state_arrays`); the active set of the next increment is the
         committed one, and the external pressure is committed."""
+        self.G_n.x.array.reshape(-1, 2)[:] = (
+            self._G_parent.x.array.reshape(-1, 2)[self._parent_nodes])
         self._commit_set()
         self._committed = True
         self._retie = True      # to the boundary of the checkpoint's mesh
