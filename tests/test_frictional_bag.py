@@ -120,10 +120,11 @@ RTOL = 1e-6
 W_STEP = 1e-9
 
 
-def _soilbag(delta, stick_stiffness=1e11, slip_rotation="tied", cycling_points="stick"):
+def _soilbag(delta, stick_stiffness=1e11, slip_rotation="tied", cycling_points="stick",
+             h=0.04):
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
                          IntegratorSettings(polar=True))
-    sm = build_mesh("rounded", h=0.04, geometry_degree=2)
+    sm = build_mesh("rounded", h=h, geometry_degree=2)
     return Soilbag(sm, law, p_init=1e4, confinement_release=None, interface="frictional",
                    friction_angle=delta, contact="penalty", stick_stiffness=stick_stiffness,
                    slip_rotation=slip_rotation, cycling_points=cycling_points,
@@ -563,3 +564,37 @@ def test_the_tie_follows_the_moved_boundary():
     assert abs(errors[0] - missed) < 0.02 * missed
     assert 0.6 * missed < errors[1] < 0.9 * missed
     assert errors[2] < 0.05 * signal
+
+
+def test_the_bag_unknowns_live_on_the_cells_along_the_bag():
+    """G is a field of the cells with a bag facet, not of the whole mesh: on the 1 cm
+    soilbag it has a small fraction of the displacement's nodes; the nodes off the bag
+    facets are held (zero), the rest are the bag's; and `parent_nodes` finds each node's
+    parent node: a smooth field interpolated into both spaces agrees there."""
+    from soilbag_fenicsx.fem.frictional_bag import parent_nodes
+
+    bag = _soilbag(20.0, h=0.01).bag
+    Vg, Vp = bag.dG.function_space, bag._G_parent.function_space
+    n_g, n_p = (V.dofmap.index_map.size_global for V in (Vg, Vp))
+    print(f"G nodes {n_g} of {n_p}")
+    assert n_g < 0.5 * n_p          # the whole mesh before: n_g = n_p
+    nodes = parent_nodes(Vg, Vp, bag._cell_map)
+
+    def field(x):
+        return np.vstack([np.sin(7 * x[0]) + x[1], np.cos(5 * x[1]) * x[0]])
+
+    g, p = fem.Function(Vg), fem.Function(Vp)
+    g.interpolate(field)
+    p.interpolate(field)
+    gv, pv = g.x.array.reshape(-1, 2), p.x.array.reshape(-1, 2)
+    assert np.abs(gv - pv[nodes]).max() < 1e-12 * np.abs(pv).max()
+    # every node is either held at zero or a node of a bag facet
+    held = np.zeros(gv.shape[0], dtype=bool)
+    held[bag.dirichlet[0]._cpp_object.dof_indices()[0] // Vg.dofmap.bs] = True   # unrolled
+    from soilbag_fenicsx.fem.bag import _measure_facets
+
+    facets = _measure_facets(bag.ds, bag.X0.function_space.mesh)
+    on = np.zeros(pv.shape[0], dtype=bool)
+    on[fem.locate_dofs_topological(Vp, 1, facets)] = True
+    assert np.array_equal(held, ~on[nodes])
+    assert 0 < (~held).sum() < held.size

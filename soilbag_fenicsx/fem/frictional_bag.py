@@ -278,6 +278,23 @@ def blended_friction(trial, limit, ops=NUMPY_OPS):
                                         * ops.tanh(ops.minimum(excess, BLEND_CAP))))
 
 
+def _local_size(index_map) -> int:
+    return index_map.size_local + index_map.num_ghosts
+
+
+def parent_nodes(V_sub, V_parent, cell_map) -> np.ndarray:
+    """The parent-space node (block dof) of each local node of ``V_sub``, a space on a
+    codim-0 submesh with the element of ``V_parent`` (``cell_map`` the submesh's
+    `EntityMap` of cells): cell by cell, as a submesh cell keeps its parent's vertex
+    order and both number their dofs alike."""
+    n_cells = _local_size(V_sub.mesh.topology.index_map(V_sub.mesh.topology.dim))
+    cells = np.arange(n_cells, dtype=np.int32)
+    nodes = np.empty(_local_size(V_sub.dofmap.index_map), dtype=np.int32)
+    nodes[V_sub.dofmap.list[cells].ravel()] = V_parent.dofmap.list[
+        cell_map.sub_topology_to_topology(cells, False)].ravel()
+    return nodes
+
+
 class FrictionalBag(BoundaryTruss, Coupling):
     """Coupling of a frictional bag to a `CosseratProblem` (see module docstring).
 
@@ -368,15 +385,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         # the parent's P2 space, the layout of G in a checkpoint (`state_arrays`)
         Vp = fem.functionspace(msh, problem.Vu.ufl_element())
         self._G_parent = fem.Function(Vp, name="bag_G")
-        n_sub = layer.topology.index_map(2).size_local + layer.topology.index_map(2).num_ghosts
-        sub_cells = np.arange(n_sub, dtype=np.int32)
-        parent_cells = cell_map.sub_topology_to_topology(sub_cells, False)
-        self._parent_nodes = np.empty(Vg.dofmap.index_map.size_local
-                                      + Vg.dofmap.index_map.num_ghosts, dtype=np.int32)
-        self._parent_nodes[Vg.dofmap.list[sub_cells].ravel()] = (
-            Vp.dofmap.list[parent_cells].ravel())
-        on_parent = np.zeros(Vp.dofmap.index_map.size_local + Vp.dofmap.index_map.num_ghosts,
-                             dtype=bool)
+        self._parent_nodes = parent_nodes(Vg, Vp, cell_map)
+        on_parent = np.zeros(_local_size(Vp.dofmap.index_map), dtype=bool)
         on_parent[fem.locate_dofs_topological(Vp, 1, facets)] = True
         off = np.flatnonzero(~on_parent[self._parent_nodes]).astype(np.int32)
         bcs = [fem.dirichletbc(np.zeros(2, dtype=PETSc.ScalarType), off, Vg)]
@@ -826,7 +836,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def state_arrays(self) -> dict:
         """Committed state for a checkpoint (after a commit): ``functions`` on the parent
         mesh (per cell) the plastic strain and the committed relative displacement G_n
-        (m); ``facet_points`` the point values on the bag's facet submesh, the committed
+        (m; copied into the parent's P2 layout, zero off the cells along the bag); ``facet_points`` the point values on the bag's facet submesh, the committed
         slip (m), the external pressure of the next friction limit (Pa), the tie's gap of
         the commit (m: the next re-tie's jump is taken from it) and the active set, with
         `facet_point_keys` to find them again on any partition (``optional``: those a
