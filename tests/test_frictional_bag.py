@@ -31,9 +31,9 @@ from dolfinx import fem
 from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
-from soilbag_fenicsx.fem.frictional_bag import (FrictionalBag, blend_excess,
-                                              blended_friction, committed_active_set,
-                                              switch_active_set)
+from soilbag_fenicsx.fem.coulomb_active_set import (blend_excess, blended_friction,
+                                                   committed_active_set, switch_active_set)
+from soilbag_fenicsx.fem.frictional_bag import FrictionalBag
 from soilbag_fenicsx.fem.problem import CosseratProblem
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSettings,

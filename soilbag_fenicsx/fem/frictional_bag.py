@@ -148,7 +148,6 @@ of the iterate for the node's distance from it (h = 1 cm, delta = 0: 30 / 108 um
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import ufl
@@ -158,6 +157,9 @@ from petsc4py import PETSc
 
 from .bag import BoundaryTruss, _measure_facets, _mpi_max, _mpi_min, la_insert_add
 from .boundary_geometry import FacetChain, height_splines
+from .coulomb_active_set import (ACTIVE_SET_TOLERANCE, CYCLING_RULES, UFL_OPS,
+                                 blended_friction, committed_active_set,
+                                 switch_active_set)
 from .coupling import Coupling
 from .quadrature import nodal_boundary_measure
 
@@ -169,30 +171,6 @@ DEFAULT_STICK_STIFFNESS = 1.0e11   # Pa/m
 #: the return map inside Newton) left it in two-cycles. At a compressive strain of 1e-3
 #: the added stress is 0.5 kPa (T = -0.16 N/m against T_limit = 21000 N/m).
 COMPRESSION_STIFFNESS = 1.0e-3
-#: the return map's check of an active set (`FrictionalBag.accept`) accepts a stick point
-#: up to |tau_trial| = limit + tol and a slip point down to tau_trial sign = limit - tol,
-#: tol = 1e-2 max(limit, tan(delta) 1 kPa), so Coulomb's law holds to 1 % at the points:
-#: without it the set cycled between two states at a few points of an advancing slip
-#: front (stick overshooting the limit by 0.6 %, slip then reversing), even at 1 um
-#: steps (h = 2 cm, u2 = 0.29 mm)
-ACTIVE_SET_TOLERANCE = 1.0e-2
-#: switches of one point within one increment before the rule of ``cycling_points``
-#: takes it (`CYCLING_RULES`): the set still cycled at h = 1 cm, delta = 20 (u2 = 0.5 mm)
-#: with the tolerance alone. Kept in slip instead (tau = limit whatever the motion, tried),
-#: delta = 40 stopped at the end of the release of the start pressure (h = 1 cm, 0.996 mm)
-MAX_SWITCHES = 2
-#: what becomes of a point that keeps cycling (module docstring)
-CYCLING_RULES = ("stick", "blend")
-#: a point that cycles between stick and slip within an increment is "blended": its
-#: friction follows the trial friction up to BLEND_ONSET times the limit and then tends
-#: smoothly to the limit, tau = sign(tau_trial) L (a + (1 - a) tanh((|tau_trial| / L - a)
-#: / (1 - a))), a = BLEND_ONSET (C1, monotone in the trial, never above the limit), so
-#: that Newton solves it without a switch; its slip starts at a L
-BLEND_ONSET = 0.9
-#: a blended point rejoins stick or slip at a commit where its friction is exactly the
-#: stick one (|tau_trial| <= a L) or within 2e-5 L of the limit (the tanh argument past
-#: BLEND_SATURATION), so that the next increment starts without a jump of its friction
-BLEND_SATURATION = 4.6
 #: passes of one increment that bring the friction limit's external pressure p_ext,n to
 #: the converged iterate's p_ext (`FrictionalBag._external_pressure_settled`); the
 #: change shrinks 4-70x per pass, 1-5 passes measured (h = 2 cm, delta = 10)
@@ -210,72 +188,6 @@ KNOT_MARGIN = 4
 #: of the tie's gap at its re-tie to the moved mesh is taken out
 #: (`FrictionalBag._retie_gap`)
 RETIE_TRAVEL = 5.0e-4
-
-
-def switch_active_set(stick, sign, blend, trial, limit, tol, switches,
-                      max_switches=MAX_SWITCHES, cycling="stick"):
-    """The return map's check of an active set at the points (arrays, Pa): a stick point
-    (``stick`` True) whose trial friction |trial| exceeds limit + tol slips in the
-    direction of trial; a slip point of direction ``sign`` (+-1) sticks again when
-    trial * sign falls below limit - tol (reversal included), unless the limit vanishes
-    (limit <= tol: it slips freely whatever the direction). A blended point (``blend``
-    True) satisfies its law by construction and stays blended. A point that has switched
-    ``max_switches`` times (``switches``, this increment) and would switch again is, by
-    ``cycling`` (`CYCLING_RULES`), kept in stick or blended (`BLEND_ONSET`), and not
-    counted as switched. Returns the new stick set, slip directions (0 where stick or
-    blended) and blended set, and the points that switched (bool)."""
-    new_stick = np.where(stick, np.abs(trial) <= limit + tol,
-                         (trial * sign < limit - tol) & (limit > tol)) & ~blend
-    new_sign = np.where(new_stick | blend, 0.0, np.sign(trial))
-    flips = (new_stick != stick) & ~blend
-    cycles = flips & (switches >= max_switches)
-    blended = cycling == "blend"
-    new_stick[cycles] = not blended
-    new_sign[cycles] = 0.0
-    return new_stick, new_sign, blend | (cycles & blended), flips & ~cycles
-
-
-def committed_active_set(stick, sign, blend, trial, limit):
-    """The active set a committed state passes to the next increment (arrays, Pa): a
-    blended point becomes stick where its friction is the stick one (|trial| <= a
-    limit, a = `BLEND_ONSET`), slip in the direction of trial where its friction is
-    within 2e-5 of the limit (`BLEND_SATURATION`), and stays blended in between."""
-    excess = blend_excess(trial, limit)
-    to_stick = blend & (excess <= 0.0)
-    to_slip = blend & (excess >= BLEND_SATURATION)
-    new_stick = stick | to_stick
-    new_sign = np.where(to_slip, np.sign(trial), sign)
-    return new_stick, new_sign, blend & ~(to_stick | to_slip)
-
-
-#: the operations `blended_friction` needs, on arrays and on UFL expressions
-NUMPY_OPS = SimpleNamespace(sign=np.sign, tanh=np.tanh, abs=np.abs, where=np.where,
-                            maximum=np.maximum, minimum=np.minimum)
-UFL_OPS = SimpleNamespace(sign=ufl.sign, tanh=ufl.tanh, abs=abs, where=ufl.conditional,
-                          maximum=ufl.max_value, minimum=ufl.min_value)
-#: the tanh argument is capped there (tanh = 1 in double precision): UFL's derivative of
-#: tanh, 4 cosh(x)^2 / (cosh(2x) + 1)^2, is inf / inf past x = 355
-BLEND_CAP = 20.0
-
-
-def blend_excess(trial, limit, ops=NUMPY_OPS):
-    """(|trial| - a L) / ((1 - a) L), a = `BLEND_ONSET`: where the blend of a point
-    stands (<= 0 on the stick line); trial and L in Pa, on arrays or (``ops=UFL_OPS``)
-    UFL expressions. The width (1 - a) L has a floor of 1 uPa, so that where the limit
-    vanishes the form and its derivative stay finite."""
-    a = BLEND_ONSET
-    return (ops.abs(trial) - a * limit) / ops.maximum((1.0 - a) * limit, 1e-6)
-
-
-def blended_friction(trial, limit, ops=NUMPY_OPS):
-    """Friction (Pa) of a blended point (`BLEND_ONSET`) for the trial friction and the
-    limit (Pa), on arrays or (``ops=UFL_OPS``) UFL expressions (zero where the limit
-    vanishes)."""
-    a = BLEND_ONSET
-    excess = blend_excess(trial, limit, ops)
-    return ops.where(excess <= 0.0, trial,
-                     ops.sign(trial) * (a * limit + (1.0 - a) * limit
-                                        * ops.tanh(ops.minimum(excess, BLEND_CAP))))
 
 
 def _local_size(index_map) -> int:
