@@ -26,12 +26,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from dolfinx import fem
-from dolfinx.fem.petsc import NonlinearProblem, assemble_jacobian, assemble_residual
+from dolfinx.fem.petsc import NonlinearProblem, assemble_jacobian
 from mpi4py import MPI
 from petsc4py import PETSc
 
 from ..material.state import STRESS, VOID_RATIO
 from .material_points import MaterialPoints
+from .residual_assembly import assemble_residual_lifted_if_needed
 
 DEFAULT_PETSC_OPTIONS = {
     "snes_type": "newtonls",
@@ -411,7 +412,7 @@ class QuadratureLawProblem:
             return
         self._before_assembly()
         t0 = time.perf_counter()
-        assemble_residual(snes, x, b, **ctx)
+        assemble_residual_lifted_if_needed(snes, x, b, **ctx)
         self._after_residual(x, b)
         self.timers["residual"] += time.perf_counter() - t0
 
