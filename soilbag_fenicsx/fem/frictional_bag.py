@@ -748,9 +748,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def state_arrays(self) -> dict:
         """Committed state for a checkpoint (after a commit): ``functions`` on the parent
         mesh (per cell) the plastic strain and the committed relative displacement G_n
-        (m; copied into the parent's P2 layout, zero off the cells along the bag); ``facet_points`` the point values on the bag's facet submesh, the committed
-        slip (m), the external pressure of the next friction limit (Pa), the tie's gap of
-        the commit (m: the next re-tie's jump is taken from it) and the active set, with
+        (m; copied into the parent's P2 layout, zero off the cells along the bag);
+        ``facet_points`` the point values on the bag's facet submesh, the committed slip
+        (m), the external pressure of the next friction limit (Pa), the tie's gap of the
+        commit (m: the next re-tie's jump is taken from it) and the active set, with
         `facet_point_keys` to find them again on any partition (``optional``: those a
         checkpoint may lack, read as zero); ``scalars`` the `state` of the last commit
         (none before it)."""
