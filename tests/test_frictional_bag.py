@@ -33,7 +33,8 @@ from mpi4py import MPI
 
 from soilbag_fenicsx.fem.coulomb_active_set import (blend_excess, blended_friction,
                                                    committed_active_set, switch_active_set)
-from soilbag_fenicsx.fem.frictional_bag import FrictionalBag
+from soilbag_fenicsx.fem.bag import _measure_facets
+from soilbag_fenicsx.fem.frictional_bag import FrictionalBag, parent_nodes
 from soilbag_fenicsx.fem.problem import CosseratProblem
 from soilbag_fenicsx.fem.stepping import StepControl, StepSizeError
 from soilbag_fenicsx.material import (QUARTZ_SAND, HypoplasticLaw, IntegratorSettings,
@@ -571,8 +572,6 @@ def test_the_bag_unknowns_live_on_the_cells_along_the_bag():
     soilbag it has a small fraction of the displacement's nodes; the nodes off the bag
     facets are held (zero), the rest are the bag's; and `parent_nodes` finds each node's
     parent node: a smooth field interpolated into both spaces agrees there."""
-    from soilbag_fenicsx.fem.frictional_bag import parent_nodes
-
     bag = _soilbag(20.0, h=0.01).bag
     Vg, Vp = bag.dG.function_space, bag._G_parent.function_space
     n_g, n_p = (V.dofmap.index_map.size_global for V in (Vg, Vp))
@@ -590,9 +589,7 @@ def test_the_bag_unknowns_live_on_the_cells_along_the_bag():
     assert np.abs(gv - pv[nodes]).max() < 1e-12 * np.abs(pv).max()
     # every node is either held at zero or a node of a bag facet
     held = np.zeros(gv.shape[0], dtype=bool)
-    held[bag.dirichlet[0]._cpp_object.dof_indices()[0] // Vg.dofmap.bs] = True   # unrolled
-    from soilbag_fenicsx.fem.bag import _measure_facets
-
+    held[bag.dirichlet[0].dof_indices()[0] // Vg.dofmap.bs] = True   # unrolled indices
     facets = _measure_facets(bag.ds, bag.X0.function_space.mesh)
     on = np.zeros(pv.shape[0], dtype=bool)
     on[fem.locate_dofs_topological(Vp, 1, facets)] = True

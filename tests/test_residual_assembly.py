@@ -16,7 +16,7 @@ from soilbag_fenicsx.material import QUARTZ_SAND, HypoplasticLaw, IntegratorSett
 from soilbag_fenicsx.material.truss import BagParameters
 from soilbag_fenicsx.mesh_soilbag import build_mesh
 from soilbag_fenicsx.scenes.soilbag import Soilbag
-from block_jacobian import dirichlet_dofs, solved_increment
+from block_jacobian import solved_increment
 
 
 def test_the_residual_is_dolfinx_s_with_and_without_the_lifting():
