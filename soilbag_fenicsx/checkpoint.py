@@ -389,6 +389,9 @@ def load(directory, scene, scene_dict, stop: StopRequest | None = None, every=1)
             raise CheckpointError(f"checkpoint in {directory} lacks {missing}")
         for name, f in st.get("functions", {}).items():
             key = f"functions.{comp}.{name}"
+            if key not in arrays and name in st.get("optional_functions", ()):
+                f.x.array[:] = 0.0       # written before the function existed
+                continue
             if key not in arrays:
                 raise CheckpointError(f"checkpoint in {directory} lacks {key}")
             V = f.function_space

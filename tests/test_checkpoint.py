@@ -145,12 +145,32 @@ def test_frictional_restart_equals_uninterrupted_bitwise(frictional_runs):
     r = frictional_runs
     assert r["rc"] == 128 + signal.SIGTERM and r["rc_restart"] == 0
     arrays = _arrays(r["part"])
-    for key in ("functions.bag.G", "functions.bag.eps_p", "facet_points.bag.keys",
+    for key in ("functions.bag.G", "functions.bag.G_rate", "functions.bag.eps_p",
+                "facet_points.bag.keys",
                 "facet_points.bag.bag_committed_slip", "facet_points.bag.bag_stick_set"):
         assert key in arrays, key
     # the interface moved and partly slipped before the stop: a state worth restoring
     assert np.abs(_arrays(r["interrupted"])["facet_points.bag.bag_committed_slip"]).max() > 0
     _assert_same_run(r["full"], r["part"])
+
+
+def test_frictional_checkpoint_without_the_predictor_restarts(frictional_runs, tmp_path):
+    """A checkpoint written before the bag's predictor existed (no G_rate) restarts: the
+    next increment starts the bag from dG = 0, so the run ends with the same increments,
+    its forces to Newton's tolerance."""
+    r = frictional_runs
+    old = tmp_path / "old"
+    shutil.copytree(r["interrupted"], old)
+    path = old / checkpoint.FILE
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k != "functions.bag.G_rate"}
+    np.savez(path, **arrays)
+    assert cli.main(["run", "--restart", str(old)]) == 0
+    full, restarted = _rows(r["full"]), _rows(old)
+    assert [row["u2"] for row in restarted] == [row["u2"] for row in full]
+    F_full = np.array([float(row["F_v"]) for row in full])
+    F_old = np.array([float(row["F_v"]) for row in restarted])
+    assert np.allclose(F_old, F_full, rtol=1e-6, atol=1e-6 * np.abs(F_full).max())
 
 
 # coarse interlocked bag on Coulomb platens: compressed to F_v = 20 kN/m (3 increments),

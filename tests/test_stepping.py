@@ -17,7 +17,7 @@ class PassesProblem:
         self.dw = type("F", (), {"x": type("X", (), {"array": np.zeros(1)})()})()
         self.steps = []
 
-    def solve_increment(self, lam0, dlam, guess=None):
+    def solve_increment(self, lam0, dlam, guess=None, extrapolated=False):
         self.steps.append(dlam)
         return IncrementRecord(True, sum(self.pass_iterations), [1.0, 0.0], 2, "converged",
                                0.0, dict(law=0.0, residual=0.0, jacobian=0.0),
@@ -64,7 +64,7 @@ class FailingProblem(PassesProblem):
         super().__init__(pass_iterations)
         self.fail = set(fail)
 
-    def solve_increment(self, lam0, dlam, guess=None):
+    def solve_increment(self, lam0, dlam, guess=None, extrapolated=False):
         rec = super().solve_increment(lam0, dlam, guess)
         if len(self.steps) - 1 in self.fail:
             rec.converged = False
@@ -112,9 +112,9 @@ class IterateProblem(PassesProblem):
         super().__init__([2])
         self.iterate = 0.0
 
-    def solve_increment(self, lam0, dlam, guess=None):
+    def solve_increment(self, lam0, dlam, guess=None, extrapolated=False):
         self.iterate = lam0 + dlam
-        return super().solve_increment(lam0, dlam, guess)
+        return super().solve_increment(lam0, dlam, guess, extrapolated)
 
 
 @pytest.mark.parametrize("limit_step", [0.0, 0.01])

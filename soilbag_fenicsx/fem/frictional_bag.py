@@ -297,6 +297,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         # the parent's P2 space, the layout of G in a checkpoint (`state_arrays`)
         Vp = fem.functionspace(msh, problem.Vu.ufl_element())
         self._G_parent = fem.Function(Vp, name="bag_G")
+        self._G_rate_parent = fem.Function(Vp, name="bag_G_rate")
+        # the predictor: dG / d_lambda of the last committed increment (m per unit load
+        # parameter; `prepare`), and the step of the increment being solved
+        self._G_rate = np.zeros_like(self.dG.x.array)
+        self._dlam = 0.0
         self._parent_nodes = parent_nodes(Vg, Vp, cell_map)
         on_parent = np.zeros(_local_size(Vp.dofmap.index_map), dtype=bool)
         on_parent[fem.locate_dofs_topological(Vp, 1, facets)] = True
@@ -550,10 +555,17 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return vec.array / weight.array
 
     def prepare(self, problem, lam0, dlam):
-        """Start the increment (or its retry after a cut-back) from dG = 0 (the bag moves
-        with the soil's guess) on the committed active set; a new pass of `accept` keeps
-        the iterate and the updated set. Set the pin."""
+        """Start the increment on the committed active set. Where the soil's guess is its
+        last committed increment scaled to the step (``problem.guess_is_extrapolated``:
+        the stepper's predictor), the bag's is too: the rate dG / d_lambda of the last
+        commit times d_lambda; otherwise dG = 0 (the bag moves with the soil's guess).
+        The predictor is consistent only with the soil's: the bag's rate (up to 0.04 m
+        per m of platen travel) against the platens' linear field as the soil's guess, on
+        an increment of 10 um (h = 2 cm, delta = 5), lost Newton in its second pass (a
+        point integrator failed), which from dG = 0 converges. A new pass of `accept` keeps the iterate and the updated set. Set
+        the pin."""
         self._pin_value.value = self._pin_rate * dlam
+        self._dlam = dlam
         if self._resolving:
             self._resolving = False
             return
@@ -564,7 +576,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
             f.x.array[:] = a
         self._flips[:] = 0
         self._pressure_passes = 0
-        self.dG.x.array[:] = 0.0
+        self.dG.x.array[:] = self._G_rate * dlam if problem.guess_is_extrapolated else 0.0
         for bc in self.dirichlet:
             bc.set(self.dG.x.array)
 
@@ -631,6 +643,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.gap_n.x.scatter_forward()
         self._commit_external_pressure()
         self.G_n.x.array[:] += self.dG.x.array
+        # (a commit of the start, d_lambda = 0, leaves no rate)
+        self._G_rate[:] = self.dG.x.array / self._dlam if self._dlam > 0.0 else 0.0
         self._commit_set()
         self._commit_plastic_strain()
         self._retie = True      # the next increment ties to the boundary the mesh moves to
@@ -748,8 +762,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def state_arrays(self) -> dict:
         """Committed state for a checkpoint (after a commit): ``functions`` on the parent
         mesh (per cell) the plastic strain and the committed relative displacement G_n
-        (m; copied into the parent's P2 layout, zero off the cells along the bag);
-        ``facet_points`` the point values on the bag's facet submesh, the committed slip
+        (m; copied into the parent's P2 layout, zero off the cells along the bag) and
+        the predictor's rate dG / d_lambda (``optional_functions``: a checkpoint may lack
+        it, read as zero: no predictor); ``facet_points`` the point values on the bag's facet submesh, the committed slip
         (m), the external pressure of the next friction limit (Pa), the tie's gap of the
         commit (m: the next re-tie's jump is taken from it) and the active set, with
         `facet_point_keys` to find them again on any partition (``optional``: those a
@@ -759,10 +774,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
                      "bag_committed_gap": self.gap_n,
                      "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign,
                      "bag_blend_set": self.blend_set}
-        self._G_parent.x.array[:] = 0.0
-        self._G_parent.x.array.reshape(-1, 2)[self._parent_nodes] = (
-            self.G_n.x.array.reshape(-1, 2))
-        return {"functions": {"eps_p": self.eps_p, "G": self._G_parent},
+        for buffer, values in ((self._G_parent, self.G_n.x.array),
+                               (self._G_rate_parent, self._G_rate)):
+            buffer.x.array[:] = 0.0
+            buffer.x.array.reshape(-1, 2)[self._parent_nodes] = values.reshape(-1, 2)
+        return {"functions": {"eps_p": self.eps_p, "G": self._G_parent,
+                              "G_rate": self._G_rate_parent},
+                "optional_functions": ("G_rate",),
                 "facet_points": {"keys": self.facet_point_keys(), "functions": functions,
                                  # none blended, a zero gap: what the code before the
                                  # blended state and the re-tie had
@@ -785,8 +803,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The committed state of a checkpoint: the parent and the submesh functions are
         loaded in place (`state_arrays`); the active set of the next increment is the
         committed one, and the external pressure is committed."""
-        self.G_n.x.array.reshape(-1, 2)[:] = (
-            self._G_parent.x.array.reshape(-1, 2)[self._parent_nodes])
+        for buffer, values in ((self._G_parent, self.G_n.x.array),
+                               (self._G_rate_parent, self._G_rate)):
+            values.reshape(-1, 2)[:] = buffer.x.array.reshape(-1, 2)[self._parent_nodes]
         self._commit_set()
         self._committed = True
         self._retie = True      # to the boundary of the checkpoint's mesh

@@ -201,6 +201,10 @@ def geometry_degree(msh) -> int:
 class QuadratureLawProblem:
     """Base class: the law in the SNES callbacks, one increment, commit (see module)."""
 
+    #: whether the guess of the increment being solved is the last committed increment
+    #: scaled to its step (`solve_increment`)
+    guess_is_extrapolated = False
+
     def _init_spaces(self, u_degree, w_degree):
         """W = P(u_degree)^2 x P(w_degree) for a micro-polar law, else the displacement
         space alone (the rotation is left out); total fields u, omega and increment dw."""
@@ -437,9 +441,14 @@ class QuadratureLawProblem:
         self.timers["jacobian"] += time.perf_counter() - t0
 
     # ----- one increment -----------------------------------------------------------------
-    def solve_increment(self, lam0: float, dlam: float, guess=None) -> IncrementRecord:
+    def solve_increment(self, lam0: float, dlam: float, guess=None,
+                        extrapolated: bool = False) -> IncrementRecord:
         """Solve for the increment from load factor lam0 to lam0 + dlam (state unchanged
-        until `commit`). ``guess``: initial increment array (e.g. a scaled predictor)."""
+        until `commit`). ``guess``: initial increment array (e.g. a scaled predictor);
+        ``extrapolated``: it is the last committed increment scaled to this step (the
+        stepper's predictor), so that `prepare` may extrapolate other unknowns alike
+        (``guess_is_extrapolated``)."""
+        self.guess_is_extrapolated = bool(extrapolated and guess is not None)
         self.prepare(lam0, dlam)
         self.dw.x.array[:] = 0.0 if guess is None else guess
         for bc in self._dirichlet:

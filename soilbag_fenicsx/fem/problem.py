@@ -214,12 +214,12 @@ class CosseratProblem(QuadratureLawProblem):
         for c in self.couplings:
             c.prepare(self, lam0, dlam)
 
-    def solve_increment(self, lam0: float, dlam: float, guess=None):
+    def solve_increment(self, lam0: float, dlam: float, guess=None, extrapolated=False):
         """Solve the increment (`QuadratureLawProblem.solve_increment`) until every
         coupling accepts the converged iterate (`Coupling.accept`), at most
         ``MAX_ACTIVE_SET_PASSES`` times, each pass from the iterate of the last; the record
         sums the passes (``pass_iterations`` lists their Newton iterations)."""
-        rec = super().solve_increment(lam0, dlam, guess)
+        rec = super().solve_increment(lam0, dlam, guess, extrapolated)
         while rec.converged and not all([c.accept(self) for c in self.couplings]):
             if len(rec.pass_iterations) == MAX_ACTIVE_SET_PASSES:
                 rec.converged = False

@@ -145,7 +145,7 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
             guess = prev[0] * (dlam / prev[1])
         else:
             guess = predictor(lam, dlam) if predictor is not None else None
-        rec = problem.solve_increment(lam, dlam, guess)
+        rec = problem.solve_increment(lam, dlam, guess, extrapolated=prev is not None)
         log.add(lam, dlam, rec)
         if not rec.converged:
             dlam *= control.cut
