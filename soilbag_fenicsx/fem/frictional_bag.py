@@ -555,15 +555,21 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return vec.array / weight.array
 
     def prepare(self, problem, lam0, dlam):
-        """Start the increment on the committed active set. Where the soil's guess is its
-        last committed increment scaled to the step (``problem.guess_is_extrapolated``:
-        the stepper's predictor), the bag's is too: the rate dG / d_lambda of the last
-        commit times d_lambda; otherwise dG = 0 (the bag moves with the soil's guess).
-        The predictor is consistent only with the soil's: the bag's rate (up to 0.04 m
-        per m of platen travel) against the platens' linear field as the soil's guess, on
-        an increment of 10 um (h = 2 cm, delta = 5), lost Newton in its second pass (a
-        point integrator failed), which from dG = 0 converges. A new pass of `accept` keeps the iterate and the updated set. Set
-        the pin."""
+        """Start the increment on the committed active set, from the bag's predictor
+        where the soil's guess is its last committed increment scaled to the step
+        (``problem.guess_is_extrapolated``: the stepper's predictor) and the bag has not
+        yielded: dG = the rate dG / d_lambda of the last commit times d_lambda; otherwise
+        from dG = 0 (the bag moves with the soil's guess). A new pass of `accept` keeps
+        the iterate and the updated set. Set the pin.
+
+        Measured (docs/frictional_interface.md, "The bag's predictor"): where the bag
+        slips, half the Newton iterations. It is consistent only with the soil's
+        predictor: against the platens' linear field as the soil's guess, on an
+        increment of 10 um (h = 2 cm, delta = 5), the predicted slip lost Newton in its
+        second pass (a point integrator failed). A yielded bag softens (its neck grows)
+        and its last increment predicts the next one badly: after sigma_limit on
+        `scenes/frictional.toml` the runs failed 40 attempts with the predictor, 27 with
+        it off once the bag has yielded, 23 without it."""
         self._pin_value.value = self._pin_rate * dlam
         self._dlam = dlam
         if self._resolving:
@@ -576,9 +582,15 @@ class FrictionalBag(BoundaryTruss, Coupling):
             f.x.array[:] = a
         self._flips[:] = 0
         self._pressure_passes = 0
-        self.dG.x.array[:] = self._G_rate * dlam if problem.guess_is_extrapolated else 0.0
+        predict = problem.guess_is_extrapolated and not self._yielded()
+        self.dG.x.array[:] = self._G_rate * dlam if predict else 0.0
         for bc in self.dirichlet:
             bc.set(self.dG.x.array)
+
+    def _yielded(self) -> bool:
+        """True once the bag has a committed plastic strain anywhere (collective)."""
+        return self.comm.allreduce(float(self.eps_p.x.array.max(initial=0.0)),
+                                   op=_mpi_max()) > 0.0
 
     def _set_height(self):
         """The height splines f(s) of the soil's boundary over the tangent line at each
