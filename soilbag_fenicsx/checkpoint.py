@@ -12,7 +12,10 @@ continue the run exactly:
   state variable the law declares, by its name: for the laws here the stress in Pa and
   Pa m and the void ratio; the last strain increment) and the cell dof values of
   its Functions (u in m, omega in rad, the last increment dw, which is the next Newton
-  guess), and those of the bag (e.g. the interlocked bag's plastic strain);
+  guess), and those of the bag (e.g. the interlocked bag's plastic strain; the frictional
+  bag's relative displacement and the rate of its last increment, its next Newton guess:
+  a Function a component names among ``optional_functions`` may be missing from an
+  older checkpoint and is then read as zero);
 * the bag scalars (frictionless: L0, L_free, L_n in m, T_n in N/m, eps_p);
 * the frictional bag's values at the points of its facet submesh (committed slip,
   external pressure of the friction limit, active set), one row per point keyed by the

@@ -775,13 +775,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """Committed state for a checkpoint (after a commit): ``functions`` on the parent
         mesh (per cell) the plastic strain and the committed relative displacement G_n
         (m; copied into the parent's P2 layout, zero off the cells along the bag) and
-        the predictor's rate dG / d_lambda (``optional_functions``: a checkpoint may lack
-        it, read as zero: no predictor); ``facet_points`` the point values on the bag's facet submesh, the committed slip
-        (m), the external pressure of the next friction limit (Pa), the tie's gap of the
-        commit (m: the next re-tie's jump is taken from it) and the active set, with
-        `facet_point_keys` to find them again on any partition (``optional``: those a
-        checkpoint may lack, read as zero); ``scalars`` the `state` of the last commit
-        (none before it)."""
+        the predictor's rate dG / d_lambda (``optional_functions``: a checkpoint may
+        lack it, read as zero: no predictor); ``facet_points`` the point values on the
+        bag's facet submesh, the committed slip (m), the external pressure of the next
+        friction limit (Pa), the tie's gap of the commit (m: the next re-tie's jump is
+        taken from it) and the active set, with `facet_point_keys` to find them again on
+        any partition (``optional``: those a checkpoint may lack, read as zero);
+        ``scalars`` the `state` of the last commit (none before it)."""
         functions = {"bag_committed_slip": self.slip_n, "bag_external_pressure_n": self.p_ext_n,
                      "bag_committed_gap": self.gap_n,
                      "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign,
