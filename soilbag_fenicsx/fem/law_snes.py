@@ -201,8 +201,8 @@ def geometry_degree(msh) -> int:
 class QuadratureLawProblem:
     """Base class: the law in the SNES callbacks, one increment, commit (see module)."""
 
-    #: whether the guess of the increment being solved is the last committed increment
-    #: scaled to its step (`solve_increment`)
+    #: whether the guess of the increment being prepared is the last committed increment
+    #: scaled to its step (set by `solve_increment` around its `prepare`)
     guess_is_extrapolated = False
 
     def _init_spaces(self, u_degree, w_degree):
@@ -449,7 +449,10 @@ class QuadratureLawProblem:
         stepper's predictor), so that `prepare` may extrapolate other unknowns alike
         (``guess_is_extrapolated``)."""
         self.guess_is_extrapolated = bool(extrapolated and guess is not None)
-        self.prepare(lam0, dlam)
+        try:
+            self.prepare(lam0, dlam)
+        finally:
+            self.guess_is_extrapolated = False     # it describes this guess only
         self.dw.x.array[:] = 0.0 if guess is None else guess
         for bc in self._dirichlet:
             bc.set(self.dw.x.array)
