@@ -127,7 +127,9 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
     increment while the mesh is still x_n (e.g. reactions from the residual),
     ``on_commit(lam, record)`` after the commit (history output, checkpoints).
     ``predictor(lam0, dlam)`` gives the first Newton guess of an increment when there is
-    no previous increment to extrapolate (the start, and after a cut-back).
+    no previous increment to extrapolate (the start, and after a cut-back); otherwise the
+    guess is the last increment scaled to the step, and ``solve_increment`` is told so
+    (``extrapolated``: couplings may then extrapolate their own unknowns alike).
     ``state``: a `StepperState` to continue from (a restart; lam_start is then ignored);
     it is updated in place before each ``on_commit``, so a checkpoint written there can
     continue the run exactly. ``event``: an object whose ``retry_step(lam0, dlam)`` is
