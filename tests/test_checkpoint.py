@@ -24,6 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 # The interlocked restart runs on curved cells.
 SCENE = "[geometry]\nh = 0.02\ndegree = 1\n[loading]\nu2_end = 0.0015\ndu_first = 2.5e-4\n"
 STOP_AFTER = 2   # checkpoints before the simulated SIGTERM
+#: how far apart two 2-rank runs of one scene may be, relative to a column's largest
+#: magnitude: round-off of the linear solves carried through Newton (measured 2.5e-13)
+TWO_RANK_RTOL = 1.0e-9
 
 
 def _rows(directory):
@@ -74,6 +77,41 @@ def _assert_same_run(full, part):
     assert set(a) == set(b)
     for key in a:                                       # state, mesh, increment, fields
         assert np.array_equal(a[key], b[key]), key
+
+
+def _numbers(value):
+    try:
+        return float(value)
+    except ValueError:
+        return None
+
+
+def _assert_same_run_within(full, part, rtol):
+    """The runs in ``full`` and ``part`` took the same steps (every u2, every text
+    column to its digits) and agree in every number to ``rtol`` of that column's (or
+    checkpoint array's) largest magnitude; integer arrays exactly."""
+    rows_f, rows_p = _rows(full), _rows(part)
+    assert [r["u2"] for r in rows_p] == [r["u2"] for r in rows_f]
+    for key in rows_f[0]:
+        f = [_numbers(r[key]) for r in rows_f]
+        p = [_numbers(r[key]) for r in rows_p]
+        if None in f or None in p:
+            assert [r[key] for r in rows_p] == [r[key] for r in rows_f], key
+            continue
+        f, p = np.array(f), np.array(p)
+        scale = np.nanmax(np.abs(f)) if np.isfinite(f).any() else 0.0
+        assert np.array_equal(np.isnan(f), np.isnan(p)), key
+        ok = ~np.isnan(f)
+        assert np.all(np.abs(f[ok] - p[ok]) <= rtol * scale), key
+    a, b = _arrays(full), _arrays(part)
+    assert set(a) == set(b)
+    for key in a:
+        assert a[key].shape == b[key].shape, key
+        if not np.issubdtype(a[key].dtype, np.floating):
+            assert np.array_equal(a[key], b[key]), key
+            continue
+        scale = np.max(np.abs(a[key]), initial=0.0)
+        assert np.allclose(a[key], b[key], rtol=0.0, atol=rtol * scale), key
 
 
 @pytest.fixture(scope="module")
@@ -376,7 +414,13 @@ def _cli(*args, **popen):
 @pytest.mark.slow
 def test_sigterm_under_mpirun_then_restart_on_two_ranks_is_bitwise(tmp_path):
     """A real SIGTERM to `soilbag run --np 2` once the first checkpoint exists: exit 143
-    with the restart hint; the restart on 2 ranks equals an uninterrupted 2-rank run."""
+    with the restart hint; the restart on 2 ranks equals an uninterrupted 2-rank run to
+    round-off (`TWO_RANK_RTOL`), as two uninterrupted 2-rank runs do: not bitwise, because
+    MUMPS on 2 ranks is not bitwise reproducible from one process to the next (measured:
+    one of three 2-rank runs of this kind of scene differed at 1e-13 relative after its
+    first increment's linear solves, while the first residual of every increment, the
+    assembly of one state, had the same bits; a restart on 1 rank is bitwise, tests
+    above)."""
     import time
 
     scene = tmp_path / "long.toml"
@@ -400,7 +444,7 @@ def test_sigterm_under_mpirun_then_restart_on_two_ranks_is_bitwise(tmp_path):
         _, err = p.communicate(timeout=600)
         assert p.returncode == 0, err[-2000:]
     assert _rows(part)[: len(stopped)] == stopped
-    _assert_same_run(full, part)
+    _assert_same_run_within(full, part, TWO_RANK_RTOL)
 
 
 def test_a_key_newer_than_the_checkpoint_is_accepted_at_its_default(tmp_path):
