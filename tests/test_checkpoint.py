@@ -412,7 +412,7 @@ def _cli(*args, **popen):
 
 
 @pytest.mark.slow
-def test_sigterm_under_mpirun_then_restart_on_two_ranks_is_bitwise(tmp_path):
+def test_sigterm_under_mpirun_then_restart_on_two_ranks_to_round_off(tmp_path):
     """A real SIGTERM to `soilbag run --np 2` once the first checkpoint exists: exit 143
     with the restart hint; the restart on 2 ranks equals an uninterrupted 2-rank run to
     round-off (`TWO_RANK_RTOL`), as two uninterrupted 2-rank runs do: not bitwise, because
