@@ -192,6 +192,34 @@ def test_frictional_restart_equals_uninterrupted_bitwise(frictional_runs):
     _assert_same_run(r["full"], r["part"])
 
 
+@pytest.fixture(scope="module")
+def reanchored_runs(tmp_path_factory):
+    """delta = 0 (rotation free in slip) with the bag re-anchored at every commit at
+    which any point has slid (`REANCHOR_FRACTION` 0: the module's default re-anchors
+    only after half a facet of slip, which this coarse run does not reach)."""
+    from soilbag_fenicsx.fem import frictional_bag
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(frictional_bag, "REANCHOR_FRACTION", 0.0)
+    text = FRICTIONAL_SCENE.replace("friction_angle = 20.0",
+                                    'friction_angle = 0.0\nslip_rotation = "free"')
+    try:
+        return _run_interrupted_and_restarted(tmp_path_factory.mktemp("reanchored"), text)
+    finally:
+        mp.undo()
+
+
+def test_a_restart_across_reanchoring_equals_uninterrupted_bitwise(reanchored_runs):
+    """The re-anchored bag's reference coordinates (as their shift from the start) and
+    the slip carried from before each re-anchoring are in the checkpoint."""
+    r = reanchored_runs
+    assert r["rc"] == 128 + signal.SIGTERM and r["rc_restart"] == 0
+    stopped = _arrays(r["interrupted"])
+    assert np.abs(stopped["functions.bag.X0_shift"]).max() > 0
+    assert np.abs(stopped["facet_points.bag.bag_carried_slip"]).max() > 0
+    _assert_same_run(r["full"], r["part"])
+
+
 def test_frictional_checkpoint_without_the_predictor_restarts(frictional_runs, tmp_path):
     """A checkpoint written before the bag's predictor existed (no G_rate) restarts: the
     next increment starts the bag from dG = 0, so the run ends with the same increments,

@@ -595,3 +595,48 @@ def test_the_bag_unknowns_live_on_the_cells_along_the_bag():
     on[fem.locate_dofs_topological(Vp, 1, facets)] = True
     assert np.array_equal(held, ~on[nodes])
     assert 0 < (~held).sum() < held.size
+
+
+def test_reanchoring_keeps_the_bag():
+    """The bottom flat's bag slid and stretched along itself (G1 = s (1 - (x1/c)^2), s =
+    5 mm, up to a strain of 2 s / c = 6 %: 32 MPa), with an elastic slip of 1 um at
+    every point, re-anchored onto the soil points it lies over (`_reanchor`): its length,
+    mean and extreme stresses and the tie's gap stay (to the error of the quadratic
+    facets), the trial friction stays at every point, G is taken out (the bag material
+    at each point is now the one over it: X0 moved by the slide), and the slip of the
+    outputs is still the material's displacement along the flat."""
+    sm, bag = _gap_scene()
+    s, c = 5e-3, sm.B0 / 2 - sm.r
+    xg = bag.G_n.function_space.tabulate_dof_coordinates()[:, :2]
+    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= c + 1e-12)
+    G1 = np.where(flat, s * (1.0 - (xg[:, 0] / c) ** 2), 0.0)
+    _set_G(bag, np.column_stack([G1, np.zeros_like(G1)]))
+    g_T = bag._points("bag_relative_tangential_displacement")
+    bag.slip_n.x.array[:] = g_T - 1e-6
+    before = bag.truss_state()
+    trial = bag._points("trial")
+    gap = bag.tie_gap_error()
+    bag._reanchor()
+    after = bag.truss_state()
+    print({k: (before[k], after[k]) for k in before})
+    assert bag.reanchored == 1
+    assert before["sigma_bag_max"] > 2e7                 # the case has the signal
+    for k in ("L", "sigma_bag", "T"):               # over the whole bag (measured 1e-7)
+        assert after[k] == pytest.approx(before[k], rel=1e-6), k
+    # the facet means are over other pieces of the material now (the facets cut the slid
+    # bag elsewhere): within the stress gradient E 2 s / c^2 over half a facet (measured
+    # 2.1e4 Pa of the 4e5 Pa bound)
+    bound = bag.material.E * 2.0 * s / c**2 * 0.5 * 0.005
+    for k in ("sigma_bag_min", "sigma_bag_max"):
+        assert abs(after[k] - before[k]) < bound, k
+    assert np.allclose(bag._points("trial"), trial, rtol=1e-6, atol=1e-6 * np.abs(trial).max())
+    assert np.abs(bag.G_n.x.array).max() < 1e-3 * s
+    assert bag.tie_gap_error() < 1e-9 + gap
+    x = bag._current_point_coordinates()
+    X0 = np.column_stack([bag._points(f"X0{i + 1}") for i in range(2)])
+    # the outputs' slip (`interface_distribution`): g_T since the re-anchoring plus the
+    # carried one
+    g_T_total = bag._points("bag_relative_tangential_displacement") + bag.slip_carried.x.array
+    moved = (np.abs(x[:, 1]) < 1e-12) & (np.abs(x[:, 0]) < c - s)
+    assert np.abs(X0[moved, 0] - x[moved, 0]).max() > 0.5 * s
+    assert np.allclose(g_T_total[moved], x[moved, 0] - X0[moved, 0], atol=1e-9)

@@ -162,6 +162,7 @@ from .coulomb_active_set import (ACTIVE_SET_TOLERANCE, CYCLING_RULES, UFL_OPS,
                                  switch_active_set)
 from .coupling import Coupling
 from .quadrature import nodal_boundary_measure
+from .reanchor import crossings, basis, interpolate
 
 DEFAULT_STICK_STIFFNESS = 1.0e11   # Pa/m
 #: stiffness of the bag in compression, a fraction of E: a slack bag (the truss law has
@@ -188,6 +189,10 @@ KNOT_MARGIN = 4
 #: of the tie's gap at its re-tie to the moved mesh is taken out
 #: (`FrictionalBag._retie_gap`)
 RETIE_TRAVEL = 5.0e-4
+#: the largest tangential relative displacement, as a fraction of the shortest bag
+#: facet, before the bag is re-anchored onto the soil points it lies over
+#: (`FrictionalBag._reanchor`)
+REANCHOR_FRACTION = 0.5
 
 
 def _local_size(index_map) -> int:
@@ -205,6 +210,20 @@ def parent_nodes(V_sub, V_parent, cell_map) -> np.ndarray:
     nodes[V_sub.dofmap.list[cells].ravel()] = V_parent.dofmap.list[
         cell_map.sub_topology_to_topology(cells, False)].ravel()
     return nodes
+
+
+def _mean_normals(x, n, x_all, n_all):
+    """The unit normal at each point ``x`` (m, (k, 2)): the mean of the normals ``n_all``
+    of every point of ``x_all`` at the same place (the facets of all ranks; at a vertex
+    its two facets', as the tie acts there), ``n`` where there is none."""
+    keys_all = np.round(x_all / 1e-9).astype(np.int64)
+    keys, inverse = np.unique(keys_all, axis=0, return_inverse=True)
+    total = np.zeros((len(keys), 2))
+    np.add.at(total, inverse.ravel(), n_all)
+    lookup = {tuple(k): i for i, k in enumerate(keys)}
+    rows = np.array([lookup.get(tuple(k), -1) for k in np.round(x / 1e-9).astype(np.int64)])
+    mean = np.where((rows >= 0)[:, None], total[np.maximum(rows, 0)], n)
+    return mean / np.linalg.norm(mean, axis=1)[:, None]
 
 
 class FrictionalBag(BoundaryTruss, Coupling):
@@ -257,6 +276,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         facets = _measure_facets(self.ds, msh)
         self._init_unknowns(problem, facets, pin_vertices, pin_rate)
         self._init_history(msh, facets)
+        self._init_point_maps()
         self._height = None
         self._set_height()
         self._retie = False
@@ -334,6 +354,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
         # its re-tie to the moved mesh still to be taken out (m; `_retie_gap`)
         self.gap_n = fem.Function(D, name="bag_committed_gap")
         self.gap_offset = fem.Function(D, name="bag_gap_offset")
+        # the tangential relative displacement of the bag material at the point before
+        # its last re-anchoring (m; `_reanchor`): what the slip and g_T of the outputs
+        # add to those since then
+        self.slip_carried = fem.Function(D, name="bag_carried_slip")
         self._gap_jump = np.zeros(self.gap_n.x.array.size)
         self.stick_set.x.array[:] = 1.0
         self._commit_set()
@@ -351,6 +375,29 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._weight_form = fem.form(psi * self.ds, entity_maps=self.entity_maps)
         self._point_forms = {}     # name -> compiled form of `_points`
         self._sub_facets = facets
+
+    def _init_point_maps(self):
+        """Per point of the facet submesh (DG2 dofs): its node of G (block dof of the
+        layer's P2 space) and its node of X0 (block dof, -1 where X0 has none: the
+        midpoints of straight cells), found by their initial coordinates."""
+        D = self.slip_n.function_space
+        keys = np.round(D.tabulate_dof_coordinates()[:, :2], 9)
+
+        def lookup(V, x):
+            table = {tuple(k): i for i, k in enumerate(np.round(x[:, :2], 9))}
+            return np.array([table.get(tuple(k), -1) for k in keys], dtype=np.int64)
+
+        self._point_G_nodes = lookup(self.G_n.function_space,
+                                     self.G_n.function_space.tabulate_dof_coordinates())
+        self._point_X0_nodes = lookup(self.X0.function_space,
+                                      self.X0.x.array.reshape(-1, 2))
+        if np.any(self._point_G_nodes < 0):
+            raise RuntimeError("a bag point without its node of G")
+        # the bag's reference coordinates of the start (m): a checkpoint keeps X0 as
+        # its shift from them (zero in a checkpoint of the code before re-anchoring)
+        self._X_start = self.X0.x.array.copy()
+        self._X0_shift = fem.Function(self.X0.function_space, name="bag_X0_shift")
+        self.reanchored = 0
 
     def _kinematics(self, problem):
         du = problem.du
@@ -524,6 +571,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
             return ufl.SpatialCoordinate(self.X0.function_space.mesh)[int(name[1]) - 1]
         if name in ("n1", "n2"):
             return ufl.FacetNormal(self.X0.function_space.mesh)[int(name[1]) - 1]
+        if name in ("X01", "X02"):
+            return self.X0[int(name[-1]) - 1] + 0.0 * self.g_T
         if name in ("du1", "du2", "G1", "G2"):
             u = self._du if name[0] == "d" else self.G_n + self.dG
             return u[int(name[-1]) - 1] + 0.0 * self.g_T
@@ -626,11 +675,72 @@ class FrictionalBag(BoundaryTruss, Coupling):
         re-tie (the jump, m); the increment takes out the part min(1, dlam /
         `RETIE_TRAVEL`) of it, so that a shorter step has a smaller jump to solve."""
         if self._retie:
+            self._reanchor()
             self._set_height()
             self._gap_jump[:] = self._points("gap_retied") - self.gap_n.x.array
             self._retie = False
         self.gap_offset.x.array[:] = (1.0 - min(1.0, dlam / RETIE_TRAVEL)) * self._gap_jump
         self.gap_offset.x.scatter_forward()
+
+    def _reanchor(self):
+        """Re-describe the committed bag on the soil points it lies over, once a point's
+        tangential relative displacement exceeds `REANCHOR_FRACTION` of the shortest bag
+        facet (on the moved mesh x_n, before the re-tie; collective): each point takes
+        the bag point that crosses its normal line (`reanchor.crossings`; at a vertex
+        the mean normal of its facets), G becomes that point's position less the soil
+        point's, and the bag's reference coordinates X0, its elastic slip g_T - s_n, the
+        committed gap, the predictor's rate and the committed active set are read there
+        (the sets at the nearest point). Not once the bag has yielded (eps_p is not
+        carried)."""
+        owned = self.slip_n.function_space.dofmap.index_map.size_local
+        x = self._current_point_coordinates()
+        n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
+        tau = np.column_stack([-n[:, 1], n[:, 0]])
+        G = self.G_n.x.array.reshape(-1, 2)[self._point_G_nodes]
+        g_T = np.sum(G * tau, axis=1)
+        D = self.slip_n.function_space
+        cells = D.dofmap.list
+        length = np.linalg.norm(x[cells[:, 1]] - x[cells[:, 0]], axis=1)
+        shortest = self.comm.allreduce(float(length.min(initial=np.inf)), op=_mpi_min())
+        largest = self.comm.allreduce(float(np.abs(g_T[:owned]).max(initial=0.0)),
+                                      op=_mpi_max())
+        if largest <= REANCHOR_FRACTION * shortest or self._yielded():
+            return
+        X0 = np.column_stack([self._points(f"X0{i + 1}") for i in range(2)])
+        rate = self._G_rate.reshape(-1, 2)[self._point_G_nodes]
+        elastic = g_T - self.slip_n.x.array
+        point_values = dict(curve=x + G, X0=X0, elastic=elastic, gap=self.gap_n.x.array,
+                            rate=rate, carried=self.slip_carried.x.array + g_T)
+        point_values.update({f"set{k}": a for k, a in enumerate(self._committed_set)})
+        mine = cells[:D.mesh.topology.index_map(1).size_local]
+        facets = {k: np.concatenate(self.comm.allgather(v[mine]))
+                  for k, v in point_values.items()}
+        n_point = _mean_normals(
+            x, n, np.concatenate(self.comm.allgather(x[mine])).reshape(-1, 2),
+            np.concatenate(self.comm.allgather(n[mine])).reshape(-1, 2))
+        reach = 2.0 * largest + 2.0 * self.comm.allreduce(float(length.max(initial=0.0)),
+                                                          op=_mpi_max())
+        f, xi, _ = crossings(facets["curve"], x, n_point, reach)
+        if np.any(f < 0):
+            raise RuntimeError("re-anchoring: a bag point over no bag facet")
+        G_new = interpolate(facets["curve"], f, xi) - x
+        g_T_new = np.sum(G_new * tau, axis=1)
+        nearest = np.argmax(basis(xi), axis=1)
+        node = self._point_G_nodes
+        G_nodes = self.G_n.x.array.reshape(-1, 2)
+        G_nodes[node] = G_new
+        self._G_rate.reshape(-1, 2)[node] = interpolate(facets["rate"], f, xi)
+        has = self._point_X0_nodes >= 0
+        self.X0.x.array.reshape(-1, 2)[self._point_X0_nodes[has]] = interpolate(
+            facets["X0"], f, xi)[has]
+        self.slip_n.x.array[:] = g_T_new - interpolate(facets["elastic"], f, xi)
+        self.slip_carried.x.array[:] = interpolate(facets["carried"], f, xi) - g_T_new
+        self.gap_n.x.array[:] = interpolate(facets["gap"], f, xi)
+        self._committed_set = tuple(facets[f"set{k}"][f, nearest]
+                                    for k in range(len(self._committed_set)))
+        for fn in (self.G_n, self.X0, self.slip_n, self.slip_carried, self.gap_n):
+            fn.x.scatter_forward()
+        self.reanchored += 1
 
     def height(self, s):
         """UFL height f(s) (m) of the soil's boundary over the tangent line at the point,
@@ -697,8 +807,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._point_values()
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         f = {k: v.x.array[:owned] for k, v in self.fields.items()}
-        s = f["bag_relative_tangential_displacement"] - f["bag_friction_stress"] / float(
-            self._k_t.value)
+        carried = self.slip_carried.x.array[:owned]
+        g_T = f["bag_relative_tangential_displacement"] + carried
+        s = g_T - f["bag_friction_stress"] / float(self._k_t.value)
         mu = float(self._mu.value)           # 0 for full stick: no limit
         pn = f["bag_interface_pressure"]
         # the mobilisation is undefined where the bag does not press on the soil (p_n <= 0)
@@ -718,7 +829,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return dict(
             tie_gap_error=self.tie_gap_error(),
             slip_max=red(np.abs(s), np.max, 0.0),
-            g_T_max=red(np.abs(f["bag_relative_tangential_displacement"]), np.max, 0.0),
+            g_T_max=red(np.abs(g_T), np.max, 0.0),
             friction_max=red(np.abs(f["bag_friction_stress"]), np.max, 0.0),
             mobilisation_max=red(mob, np.max, 0.0),
             p_n_min=red(pn, np.min, 1e300), p_n_max=red(pn, np.max, -1e300),
@@ -755,16 +866,18 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return self.comm.allreduce(float(err.max(initial=0.0)), op=_mpi_max())
 
     def interface_distribution(self):
-        """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m, tau in Pa,
+        """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m (since the
+        start: that before the last re-anchoring added), tau in Pa,
         p_n in Pa, stick 0/1, sigma_bag in Pa), one row per facet point (call before the
         mesh moves)."""
         self._point_values()
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         # the submesh geometry is the initial one: the points' x_n from the parent's
         X = self._current_point_coordinates()[:owned]
-        cols = [self.fields[k].x.array[:owned] for k in (
-            "bag_relative_tangential_displacement", "bag_friction_stress",
-            "bag_interface_pressure", "bag_stick")]
+        g_T = (self.fields["bag_relative_tangential_displacement"].x.array[:owned]
+               + self.slip_carried.x.array[:owned])
+        cols = [g_T] + [self.fields[k].x.array[:owned] for k in (
+            "bag_friction_stress", "bag_interface_pressure", "bag_stick")]
         return np.column_stack([X[:, 0], X[:, 1], *cols, self._points("bag_stress")[:owned]])
 
     def _current_point_coordinates(self):
@@ -783,20 +896,22 @@ class FrictionalBag(BoundaryTruss, Coupling):
         any partition (``optional``: those a checkpoint may lack, read as zero);
         ``scalars`` the `state` of the last commit (none before it)."""
         functions = {"bag_committed_slip": self.slip_n, "bag_external_pressure_n": self.p_ext_n,
-                     "bag_committed_gap": self.gap_n,
+                     "bag_committed_gap": self.gap_n, "bag_carried_slip": self.slip_carried,
                      "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign,
                      "bag_blend_set": self.blend_set}
         for buffer, values in ((self._G_parent, self.G_n.x.array),
                                (self._G_rate_parent, self._G_rate)):
             buffer.x.array[:] = 0.0
             buffer.x.array.reshape(-1, 2)[self._parent_nodes] = values.reshape(-1, 2)
+        self._X0_shift.x.array[:] = self.X0.x.array - self._X_start
         return {"functions": {"eps_p": self.eps_p, "G": self._G_parent,
-                              "G_rate": self._G_rate_parent},
-                "optional_functions": ("G_rate",),
+                              "G_rate": self._G_rate_parent, "X0_shift": self._X0_shift},
+                "optional_functions": ("G_rate", "X0_shift"),
                 "facet_points": {"keys": self.facet_point_keys(), "functions": functions,
                                  # none blended, a zero gap: what the code before the
                                  # blended state and the re-tie had
-                                 "optional": ("bag_blend_set", "bag_committed_gap")},
+                                 "optional": ("bag_blend_set", "bag_committed_gap",
+                                              "bag_carried_slip")},
                 "scalars": dict(self._last or {})}
 
     def facet_point_keys(self) -> np.ndarray:
@@ -818,6 +933,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         for buffer, values in ((self._G_parent, self.G_n.x.array),
                                (self._G_rate_parent, self._G_rate)):
             values.reshape(-1, 2)[:] = buffer.x.array.reshape(-1, 2)[self._parent_nodes]
+        self.X0.x.array[:] = self._X_start + self._X0_shift.x.array
         self._commit_set()
         self._committed = True
         self._retie = True      # to the boundary of the checkpoint's mesh
