@@ -179,6 +179,16 @@ def test_soilbag_jacobian(delta, slip_rotation):
     _assert_blocks(errors)
 
 
+def test_soilbag_jacobian_of_the_frictionless_limit():
+    """delta = 0 (rotation free in slip): every point slips, and the truss is integrated
+    on its 2 Gauss points per facet, the tie and the rotation tie on the nodal points."""
+    errors, st = _compare(_soilbag(0.0, slip_rotation="free"), 4e-4)
+    print({k: f"{v[0]:.1e}" for k, v in errors.items()}, st["stick_fraction"])
+    assert {("W", "W"), ("W", "bag_dG"), ("bag_dG", "W"), ("bag_dG", "bag_dG")} <= set(errors)
+    assert st["stick_fraction"] == 0.0
+    _assert_blocks(errors)
+
+
 def test_soilbag_jacobian_with_blended_points():
     """Every point blended, on the increment of the delta = 5 case: the points that
     stuck lie on the stick branch of the blend, and some of those that slipped on its

@@ -201,6 +201,12 @@ class BoundaryTruss:
     after each converged increment (`_commit_plastic_strain`).
     """
 
+    @property
+    def truss_ds(self):
+        """The measure of the truss's forms (its state; a subclass's virtual work of the
+        tension): the coupling's ``ds`` unless the subclass has a rule of its own."""
+        return self.ds
+
     def _init_reference(self, msh):
         """X0 and the unit tangent ``_tau`` of the boundary on x_n (call first)."""
         # the original coordinates on the geometry's nodes: grad X0 is then exact on
@@ -222,10 +228,10 @@ class BoundaryTruss:
         self.stretch = self._stretch_n / self._ref
         self.strain = self.stretch - 1.0
         maps = self.entity_maps       # of unknowns on submeshes the stretch may carry
-        self._eps_form = fem.form(self.strain * self._test0 * self.ds, entity_maps=maps)
-        self._len_form = fem.form(self._test0 * self.ds, entity_maps=maps)
-        self._L_form = fem.form(self._stretch_n * self.ds, entity_maps=maps)
-        self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * self.ds)))
+        self._eps_form = fem.form(self.strain * self._test0 * self.truss_ds, entity_maps=maps)
+        self._len_form = fem.form(self._test0 * self.truss_ds, entity_maps=maps)
+        self._L_form = fem.form(self._stretch_n * self.truss_ds, entity_maps=maps)
+        self.L0 = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * self.truss_ds)))
         self._state_forms = {}     # name -> compiled form of `_state_form`
 
     def tension(self):
@@ -265,7 +271,7 @@ class BoundaryTruss:
             integrand = {"tension": tension * self._ref, "stress": stress * self._ref,
                          "tension_cells": tension * self._test0,
                          "stress_cells": stress * self._test0}[name]
-            form = self._state_forms[name] = fem.form(integrand * self.ds,
+            form = self._state_forms[name] = fem.form(integrand * self.truss_ds,
                                                       entity_maps=self.entity_maps)
         return form
 

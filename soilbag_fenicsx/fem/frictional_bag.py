@@ -149,6 +149,7 @@ from __future__ import annotations
 
 import math
 
+import basix
 import numpy as np
 import ufl
 from dolfinx import fem
@@ -161,7 +162,8 @@ from .coulomb_active_set import (ACTIVE_SET_TOLERANCE, CYCLING_RULES, UFL_OPS,
                                  blended_friction, committed_active_set,
                                  switch_active_set)
 from .coupling import Coupling
-from .quadrature import nodal_boundary_measure
+from .quadrature import (TRUSS_BOUNDARY_RULE, nodal_boundary_measure,
+                         truss_boundary_measure)
 from .reanchor import crossings, basis, interpolate
 
 DEFAULT_STICK_STIFFNESS = 1.0e11   # Pa/m
@@ -270,6 +272,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.slip_rotation = slip_rotation
         self.cycling_points = cycling_points
         self.ds = nodal_boundary_measure(ds)
+        # the truss's rule: that of the friction it balances, 2 Gauss points where there
+        # is none (delta = 0; `quadrature.TRUSS_BOUNDARY_RULE`)
+        self._truss_on_gauss_points = float(friction_angle) == 0.0
+        self._truss_ds = (truss_boundary_measure(ds) if self._truss_on_gauss_points
+                          else self.ds)
         msh = problem.mesh
         self.comm = msh.comm
         self._init_reference(msh)
@@ -292,6 +299,14 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._init_truss(msh)
         self._last = None
         problem.add_coupling(self)
+
+    @property
+    def truss_ds(self):
+        """The measure of the truss's virtual work and state: the nodal rule of the
+        friction, or at delta = 0 (no friction) 2 Gauss points per facet
+        (`quadrature.TRUSS_BOUNDARY_RULE`); the tie, the friction and the rotation tie
+        keep the nodal rule of the history."""
+        return self._truss_ds
 
     # -- set-up ------------------------------------------------------------------------------
     def _init_unknowns(self, problem, facets, pin_vertices, pin_rate):
@@ -374,6 +389,16 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._psi = psi
         self._weight_form = fem.form(psi * self.ds, entity_maps=self.entity_maps)
         self._point_forms = {}     # name -> compiled form of `_points`
+        # the truss's points (`_truss_points`): moments against the DG1 basis of the
+        # facets under the truss rule, and the rule's weighted basis on the reference facet
+        D1 = fem.functionspace(sub, ("DG", 1))
+        self._psi1 = ufl.TestFunction(D1)
+        self._truss_weight_form = None
+        self._truss_forms = {}
+        points, weights = basix.make_quadrature(basix.CellType.interval,
+                                                TRUSS_BOUNDARY_RULE["quadrature_degree"])
+        xi = points[:, 0]
+        self._truss_basis_inverse = np.linalg.inv(weights * np.vstack([1.0 - xi, xi]))
         self._sub_facets = facets
 
     def _init_point_maps(self):
@@ -484,17 +509,17 @@ class FrictionalBag(BoundaryTruss, Coupling):
         T = self.tension()
 
         def work(w, v):
-            out = (T * ufl.derivative(self._stretch_n, w, v)
-                   - self.p * ufl.derivative(self.g_N, w, v)
-                   + self._friction * ufl.derivative(self.g_T, w, v))
+            interface = (-self.p * ufl.derivative(self.g_N, w, v)
+                         + self._friction * ufl.derivative(self.g_T, w, v))
             if self._domega is not None:
                 m = self._domega - self._dtheta
-                out = out + self._chi * self._k_w * m * ufl.derivative(m, w, v)
-            return out
+                interface = interface + self._chi * self._k_w * m * ufl.derivative(m, w, v)
+            return (T * ufl.derivative(self._stretch_n, w, v) * self.truss_ds
+                    + interface * self.ds)
 
         vG = ufl.TestFunction(self.dG.function_space)
-        F_W = work(problem.dw, ufl.TestFunction(problem.W)) * self.ds
-        F_G = work(self.dG, vG) * self.ds
+        F_W = work(problem.dw, ufl.TestFunction(problem.W))
+        F_G = work(self.dG, vG)
         return F_W, [F_G]
 
     def accept(self, problem) -> bool:
@@ -562,11 +587,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """The UFL expression of the interface quantity ``name`` of `_points` (SI): the
         trial friction and its limit, the external pressure p_ext, the tie's gap g_N and
         that of the committed state re-tied to x_n before any offset ("gap_retied"), the
-        fields of ``fields`` (g_T, tau, p_n, stick), the bag stress sigma_bag at the
-        point ("bag_stress", Pa, `BoundaryTruss.stress`: the yield of a single point shows
-        there, not in the facet means of `truss_state`), the coordinates x1, x2 and the
-        outward normal n1, n2 on x_n, the soil's displacement increment du1, du2 and the
-        bag's relative displacement G1, G2 of the iterate."""
+        fields of ``fields`` (g_T, tau, p_n, stick), the bag stress sigma_bag
+        ("bag_stress", Pa, `BoundaryTruss.stress`; read at the truss's points,
+        `_truss_points`), the coordinates x1, x2 and the outward normal n1, n2 on x_n,
+        the bag's reference coordinates X01, X02 (m), the soil's displacement increment
+        du1, du2 and the bag's relative displacement G1, G2 of the iterate."""
         if name in ("x1", "x2"):
             return ufl.SpatialCoordinate(self.X0.function_space.mesh)[int(name[1]) - 1]
         if name in ("n1", "n2"):
@@ -602,6 +627,32 @@ class FrictionalBag(BoundaryTruss, Coupling):
         for v in (vec, weight):
             v.scatter_reverse(la_insert_add())
         return vec.array / weight.array
+
+    def _truss_points(self, name):
+        """Values of the quantity ``name`` (`_point_expression`) at the truss's points of
+        every owned facet: its 3 nodal points (n_facets, 3; `_points`) or at delta = 0
+        its two Gauss points (n_facets, 2, order along the facet not kept), these from
+        the moments of the quantity and of 1 against the DG1 basis under the truss rule,
+        each the rule's weighted basis times the point values times the Jacobian, solved
+        on the reference facet (forms compiled at the first use and kept)."""
+        if not self._truss_on_gauss_points:
+            D = self.slip_n.function_space
+            return self._points(name)[D.dofmap.list[:D.mesh.topology.index_map(1).size_local]]
+        if self._truss_weight_form is None:
+            self._truss_weight_form = fem.form(self._psi1 * self.truss_ds,
+                                               entity_maps=self.entity_maps)
+        form = self._truss_forms.get(name)
+        if form is None:
+            form = self._truss_forms[name] = fem.form(
+                self._point_expression(name) * self._psi1 * self.truss_ds,
+                entity_maps=self.entity_maps)
+        vec, weight = (fem.assemble_vector(f) for f in (form, self._truss_weight_form))
+        for v in (vec, weight):
+            v.scatter_reverse(la_insert_add())
+        D1 = self._psi1.ufl_function_space()
+        cells = D1.dofmap.list[:D1.mesh.topology.index_map(1).size_local]
+        inv = self._truss_basis_inverse
+        return (vec.array[cells] @ inv.T) / (weight.array[cells] @ inv.T)
 
     def prepare(self, problem, lam0, dlam):
         """Start the increment on the committed active set, from the bag's predictor
@@ -802,8 +853,10 @@ class FrictionalBag(BoundaryTruss, Coupling):
         stress and its largest mobilisation |tau| / (tan(delta) p_n) over the points with
         p_n > 0 (0 if there are none, and for full stick), the smallest and
         largest interface pressure p_n (Pa), the stick and the blended fractions of the
-        points, and the largest bag stress at a point (Pa: a point reaches sigma_limit
-        before the facet means of `truss_state` do)."""
+        points, and the largest bag stress at a truss point (Pa, `_truss_points`: a
+        point reaches sigma_limit before the facet means of `truss_state` do); the
+        relative displacement and the slip since the start (those carried from before
+        the last re-anchoring added)."""
         self._point_values()
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         f = {k: v.x.array[:owned] for k, v in self.fields.items()}
@@ -835,7 +888,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
             p_n_min=red(pn, np.min, 1e300), p_n_max=red(pn, np.max, -1e300),
             stick_fraction=fraction(f["bag_stick"]),
             blend_fraction=fraction(self.blend_set.x.array[:owned]),
-            sigma_bag_point_max=red(self._points("bag_stress")[:owned], np.max, 0.0))
+            sigma_bag_point_max=red(self._truss_points("bag_stress").ravel(), np.max, 0.0))
 
     def _gathered_chain(self, x, n):
         """The `FacetChain` of the owned bag facets of every rank, from the coordinates
@@ -868,8 +921,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
     def interface_distribution(self):
         """Owned points of the interface: (x1, x2 on the mesh x_n, g_T in m (since the
         start: that before the last re-anchoring added), tau in Pa,
-        p_n in Pa, stick 0/1, sigma_bag in Pa), one row per facet point (call before the
-        mesh moves)."""
+        p_n in Pa, stick 0/1, sigma_bag in Pa by `_facet_truss_stress`), one row per
+        facet point (call before the mesh moves)."""
         self._point_values()
         owned = self.slip_n.function_space.dofmap.index_map.size_local
         # the submesh geometry is the initial one: the points' x_n from the parent's
@@ -878,7 +931,19 @@ class FrictionalBag(BoundaryTruss, Coupling):
                + self.slip_carried.x.array[:owned])
         cols = [g_T] + [self.fields[k].x.array[:owned] for k in (
             "bag_friction_stress", "bag_interface_pressure", "bag_stick")]
-        return np.column_stack([X[:, 0], X[:, 1], *cols, self._points("bag_stress")[:owned]])
+        return np.column_stack([X[:, 0], X[:, 1], *cols, self._facet_truss_stress()[:owned]])
+
+    def _facet_truss_stress(self):
+        """sigma_bag (Pa) at each point (DG2 dofs) where the truss law is evaluated
+        there (the nodal rule), else (delta = 0) the mean of its facet's two truss
+        points (`_truss_points`)."""
+        if not self._truss_on_gauss_points:
+            return self._points("bag_stress")
+        D = self.slip_n.function_space
+        cells = D.dofmap.list[:D.mesh.topology.index_map(1).size_local]
+        out = np.zeros(D.dofmap.index_map.size_local + D.dofmap.index_map.num_ghosts)
+        out[cells] = self._truss_points("bag_stress").mean(axis=1)[:, None]
+        return out
 
     def _current_point_coordinates(self):
         """x_n at the DG2 dofs of the submesh (the parent mesh's current coordinates)."""
