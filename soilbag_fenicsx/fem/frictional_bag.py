@@ -143,6 +143,25 @@ h = 0.2 cm the first residual stayed at 194 kN/m however short the step, docs). 
 yet taken out is the tie's error: `tie_gap_error` (in the history) searches the boundary
 of the iterate for the node's distance from it (h = 1 cm, delta = 0: 30 / 108 um at u2 =
 1 / 1.5 cm; docs/frictional_interface.md).
+
+Re-anchoring: a tie of the bag node to its own soil node does not follow a slip of
+several facets (the bag piece of a facet then lies over other facets; the tie was
+0.3 mm off the boundary after 2 cm of slip at delta = 0, h = 1 cm, and at h = 0.2 cm
+that stopped delta = 0 at u2 = 1.32 cm). So once a point has slid by more than
+`REANCHOR_FRACTION` of the shortest bag facet, the committed bag is described anew on
+the soil points it lies over (`_reanchor`, module `reanchor`): each point takes the bag
+material that crosses its normal line, G becomes that material's position less the soil
+point's (the bag does not move), and what the material carries is read there with the
+facet's quadratic basis: its reference coordinates X0 (the truss's stress-free length
+element |grad X0 tau_n| is the bag's, no longer the soil's), its elastic slip g_T - s_n
+(so the trial friction stays), the committed gap, the predictor's rate, the committed
+active set (at the nearest point) and the slip before (``slip_carried``, which the
+outputs add). The plastic strain is not carried: a yielded bag is not re-anchored.
+
+The truss's rule: the truss is integrated with the nodal rule of the friction it
+balances, except at delta = 0 (no friction), where it takes 2 Gauss points per facet
+(`quadrature.TRUSS_BOUNDARY_RULE`, which says why: with the nodal rule the tension at
+the points of a facet is fixed only in its Simpson mean).
 """
 
 from __future__ import annotations
