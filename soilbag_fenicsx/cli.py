@@ -67,7 +67,8 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "stage": ("1", "index of the load-program stage (from 0)"),
     "iterations": ("1", "Newton iterations of the increment"),
     "seconds": ("s", "wall time of the increment"),
-    "slip_max": ("m", "frictional bag: largest committed slip (NaN for the others)"),
+    "slip_max": ("m", "frictional bag: largest committed slip since the start (NaN for the "
+                 "others)"),
     "friction_max": ("Pa", "frictional bag: largest friction stress"),
     "p_n_min": ("Pa", "frictional bag: smallest soil-bag interface pressure"),
     "stick_fraction": ("1", "frictional bag: fraction of the interface points in stick"),
@@ -77,7 +78,8 @@ HISTORY_UNITS = {   # history.csv: column -> (unit, meaning); "1" = dimensionles
     "tie_gap_error": ("m", "frictional bag: largest distance of a bag node from the soil's "
                       "boundary (searched along it) less the gap of the node-to-node tie"),
     "sigma_bag_point_max": ("Pa", "frictional bag: largest bag stress at a point of the "
-                            "truss (sigma_bag_max is the largest facet mean)"),
+                            "truss, its nodal points or at delta = 0 its Gauss points "
+                            "(sigma_bag_max is the largest facet mean)"),
 }
 LOG_UNITS = {   # log.csv: one row per attempted increment
     "lambda0": ("m", "platen travel (u2 of a compression) at the start of the attempt"),
