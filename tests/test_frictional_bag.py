@@ -286,13 +286,14 @@ def test_limits(reference, delta):
 
 
 @needs_mpirun
-@pytest.mark.parametrize("delta", [90.0, 0.0])
-def test_soilbag_on_two_ranks_equals_serial(delta):
+@pytest.mark.parametrize("delta, reanchor", [(90.0, None), (0.0, None), (0.0, 0.0)])
+def test_soilbag_on_two_ranks_equals_serial(delta, reanchor):
     """The frictional soilbag (tests/mpi/soilbag_short.py: h = 2 cm, u2 = 1 mm) on 1 and
     2 ranks: the bag's parent-mesh field, the history on the facet submesh (ghosts), the
     active-set check (delta = 0 with free rotation in slip: every point slips), the
     interface extremes and the tie's distance from the boundary searched over the facets
-    of all ranks."""
+    of all ranks; and (``reanchor`` 0) the bag re-anchored at every commit, its search
+    over the facets of all ranks."""
     import sys
     from pathlib import Path
 
@@ -305,10 +306,14 @@ def test_soilbag_on_two_ranks_equals_serial(delta):
         # the frictionless limit; with the rotation tied in slip this case (confinement
         # kept, the law's default tension cut-off) stops at u2 = 0.625 mm, serially too
         args["slip_rotation"] = "free"
-    serial = run(**args)
+    if reanchor is not None:
+        args["reanchor_fraction"] = reanchor
+    serial = run(**dict(args))
     par = run_on_ranks([here / "mpi" / "soilbag_short.py",
                         *[f"{k}={v}" for k, v in args.items()]], timeout=900)
     assert par["ranks"] == 2
+    if reanchor is not None:
+        assert serial["reanchored"] > 0 and par["reanchored"] == serial["reanchored"]
     for key in ("F_v", "F_v_bottom", "T", "L", "sigma_bag_max", "dV_over_V0",
                 "friction_max", "p_n_min", "tie_gap_error"):
         assert par[key] == pytest.approx(serial[key], rel=1e-6, abs=1e-9), key
