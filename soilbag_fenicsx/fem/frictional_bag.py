@@ -233,6 +233,17 @@ def parent_nodes(V_sub, V_parent, cell_map) -> np.ndarray:
     return nodes
 
 
+def _assembled(*forms):
+    """The arrays of the assembled vectors of ``forms``, ghost contributions added to
+    their owners (the owners' entries are complete)."""
+    out = []
+    for form in forms:
+        vec = fem.assemble_vector(form)
+        vec.scatter_reverse(la_insert_add())
+        out.append(vec.array)
+    return out
+
+
 def _mean_normals(x, n, x_all, n_all):
     """The unit normal at each point ``x`` (m, (k, 2)): the mean of the normals ``n_all``
     of every point of ``x_all`` at the same place (the facets of all ranks; at a vertex
@@ -637,15 +648,19 @@ class FrictionalBag(BoundaryTruss, Coupling):
         initial mesh scaled every value by the boundary's stretch since the start:
         measured up to 0.4 % at u2 = 0.5 mm). Each form is compiled at its first use and
         kept: its coefficients and the mesh are read at every assembly."""
-        form = self._point_forms.get(name)
+        form = self._moment_form(self._point_forms, name, self._psi, self.ds)
+        vec, weight = _assembled(form, self._weight_form)
+        return vec / weight
+
+    def _moment_form(self, cache, name, test, measure):
+        """The compiled moment form of the quantity ``name`` (`_point_expression`)
+        against ``test`` under ``measure``, from ``cache`` or compiled into it (its
+        coefficients and the mesh are read at every assembly)."""
+        form = cache.get(name)
         if form is None:
-            form = self._point_forms[name] = fem.form(
-                self._point_expression(name) * self._psi * self.ds,
-                entity_maps=self.entity_maps)
-        vec, weight = (fem.assemble_vector(f) for f in (form, self._weight_form))
-        for v in (vec, weight):
-            v.scatter_reverse(la_insert_add())
-        return vec.array / weight.array
+            form = cache[name] = fem.form(self._point_expression(name) * test * measure,
+                                          entity_maps=self.entity_maps)
+        return form
 
     def _truss_points(self, name):
         """Values of the quantity ``name`` (`_point_expression`) at the truss's points of
@@ -660,18 +675,12 @@ class FrictionalBag(BoundaryTruss, Coupling):
         if self._truss_weight_form is None:
             self._truss_weight_form = fem.form(self._psi1 * self.truss_ds,
                                                entity_maps=self.entity_maps)
-        form = self._truss_forms.get(name)
-        if form is None:
-            form = self._truss_forms[name] = fem.form(
-                self._point_expression(name) * self._psi1 * self.truss_ds,
-                entity_maps=self.entity_maps)
-        vec, weight = (fem.assemble_vector(f) for f in (form, self._truss_weight_form))
-        for v in (vec, weight):
-            v.scatter_reverse(la_insert_add())
+        form = self._moment_form(self._truss_forms, name, self._psi1, self.truss_ds)
+        vec, weight = _assembled(form, self._truss_weight_form)
         D1 = self._psi1.ufl_function_space()
         cells = D1.dofmap.list[:D1.mesh.topology.index_map(1).size_local]
         inv = self._truss_basis_inverse
-        return (vec.array[cells] @ inv.T) / (weight.array[cells] @ inv.T)
+        return (vec[cells] @ inv.T) / (weight[cells] @ inv.T)
 
     def prepare(self, problem, lam0, dlam):
         """Start the increment on the committed active set, from the bag's predictor
