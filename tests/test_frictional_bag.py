@@ -631,7 +631,7 @@ def test_reanchoring_keeps_the_bag():
     before = bag.truss_state()
     trial = bag._points("trial")
     gap = bag.tie_gap_error()
-    bag._reanchor()
+    bag._reanchor(*bag._point_geometry())
     after = bag.truss_state()
     print({k: (before[k], after[k]) for k in before})
     assert bag.reanchored == 1

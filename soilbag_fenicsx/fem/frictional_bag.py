@@ -176,14 +176,14 @@ from dolfinx import mesh as dmesh
 from petsc4py import PETSc
 
 from .bag import BoundaryTruss, _measure_facets, _mpi_max, _mpi_min, la_insert_add
-from .boundary_geometry import FacetChain, height_splines
+from .boundary_geometry import VERTEX_ROUNDING, FacetChain, height_splines
 from .coulomb_active_set import (ACTIVE_SET_TOLERANCE, CYCLING_RULES, UFL_OPS,
                                  blended_friction, committed_active_set,
                                  switch_active_set)
 from .coupling import Coupling
 from .quadrature import (TRUSS_BOUNDARY_RULE, nodal_boundary_measure,
                          truss_boundary_measure)
-from .reanchor import crossings, basis, interpolate
+from .reanchor import basis, crossings, interpolate
 
 DEFAULT_STICK_STIFFNESS = 1.0e11   # Pa/m
 #: stiffness of the bag in compression, a fraction of E: a slack bag (the truss law has
@@ -248,12 +248,13 @@ def _mean_normals(x, n, x_all, n_all):
     """The unit normal at each point ``x`` (m, (k, 2)): the mean of the normals ``n_all``
     of every point of ``x_all`` at the same place (the facets of all ranks; at a vertex
     its two facets', as the tie acts there), ``n`` where there is none."""
-    keys_all = np.round(x_all / 1e-9).astype(np.int64)
+    keys_all = np.round(x_all / VERTEX_ROUNDING).astype(np.int64)
     keys, inverse = np.unique(keys_all, axis=0, return_inverse=True)
     total = np.zeros((len(keys), 2))
     np.add.at(total, inverse.ravel(), n_all)
     lookup = {tuple(k): i for i, k in enumerate(keys)}
-    rows = np.array([lookup.get(tuple(k), -1) for k in np.round(x / 1e-9).astype(np.int64)])
+    rows = np.array([lookup.get(tuple(k), -1)
+                     for k in np.round(x / VERTEX_ROUNDING).astype(np.int64)])
     mean = np.where((rows >= 0)[:, None], total[np.maximum(rows, 0)], n)
     return mean / np.linalg.norm(mean, axis=1)[:, None]
 
@@ -315,7 +316,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self._init_history(msh, facets)
         self._init_point_maps()
         self._height = None
-        self._set_height()
+        self._set_height(*self._point_geometry())
         self._retie = False
         self._k_t = fem.Constant(msh, PETSc.ScalarType(stick_stiffness))
         # a Constant, so that delta = 0 does not simplify the limit to a zero form
@@ -720,7 +721,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return self.comm.allreduce(float(self.eps_p.x.array.max(initial=0.0)),
                                    op=_mpi_max()) > 0.0
 
-    def _set_height(self):
+    def _point_geometry(self):
+        """(x, n): the coordinates (m) and outward unit normals at the points (DG2 dofs) on
+        the current mesh x_n."""
+        return (self._current_point_coordinates(),
+                np.column_stack([self._points(f"n{i + 1}") for i in range(2)]))
+
+    def _set_height(self, x, n):
         """The height splines f(s) of the soil's boundary over the tangent line at each
         Gauss-Lobatto point (`boundary_geometry`), from the facets' quadratic geometry on
         the current mesh x_n: the owned facets of every rank are gathered into one chain,
@@ -729,9 +736,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         `KNOT_MARGIN` (the flats of the start have none, those of a deformed boundary
         have knots too); later calls (`prepare`, after the mesh has moved) refill them
         in place, so that the compiled forms stay valid (a side with more knots goes
-        straight on beyond the last of them)."""
-        x = self._current_point_coordinates()
-        n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
+        straight on beyond the last of them). ``x``, ``n``: `_point_geometry`."""
         chain, cells = self._gathered_chain(x, n)
         dofs = cells.ravel()
         facets = np.repeat(chain.facets_of(x[cells[:, 2]]), cells.shape[1])
@@ -754,14 +759,15 @@ class FrictionalBag(BoundaryTruss, Coupling):
         re-tie (the jump, m); the increment takes out the part min(1, dlam /
         `RETIE_TRAVEL`) of it, so that a shorter step has a smaller jump to solve."""
         if self._retie:
-            self._reanchor()
-            self._set_height()
+            x, n = self._point_geometry()      # the mesh does not move in between
+            self._reanchor(x, n)
+            self._set_height(x, n)
             self._gap_jump[:] = self._points("gap_retied") - self.gap_n.x.array
             self._retie = False
         self.gap_offset.x.array[:] = (1.0 - min(1.0, dlam / RETIE_TRAVEL)) * self._gap_jump
         self.gap_offset.x.scatter_forward()
 
-    def _reanchor(self):
+    def _reanchor(self, x, n):
         """Re-describe the committed bag on the soil points it lies over, once a point's
         tangential relative displacement exceeds `REANCHOR_FRACTION` of the shortest bag
         facet (on the moved mesh x_n, before the re-tie; collective): each point takes
@@ -770,10 +776,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         point's, and the bag's reference coordinates X0, its elastic slip g_T - s_n, the
         committed gap, the predictor's rate and the committed active set are read there
         (the sets at the nearest point). Not once the bag has yielded (eps_p is not
-        carried)."""
+        carried). ``x``, ``n``: `_point_geometry`."""
         owned = self.slip_n.function_space.dofmap.index_map.size_local
-        x = self._current_point_coordinates()
-        n = np.column_stack([self._points(f"n{i + 1}") for i in range(2)])
         tau = np.column_stack([-n[:, 1], n[:, 0]])
         G = self.G_n.x.array.reshape(-1, 2)[self._point_G_nodes]
         g_T = np.sum(G * tau, axis=1)
