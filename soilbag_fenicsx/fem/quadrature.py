@@ -35,10 +35,10 @@ NODAL_BOUNDARY_RULE = {"quadrature_rule": "GLL", "quadrature_degree": 3}
 #: fixes two values of the tension per facet. With the 3 nodal points the tension there is
 #: fixed only in its Simpson mean, and the split between the ends and the midpoint follows
 #: the soil's kinematics (measured, delta = 0, h = 1 cm, u2 = 0.5 cm: 9.9-13.5 MPa at the
-#: points about the frictionless bag's uniform 12.3 MPa; the first point reached
-#: sigma_limit at u2 = 1.800 cm, the facet means at 0.96 of it, and the run stopped
-#: there); with 2 points both are fixed, and at delta = 0 the tension is uniform at them
-#: (sigma_limit at 1.851 cm, the frictionless bag's 1.851 cm). With friction the truss
+#: points about the frictionless bag's uniform 12.3 MPa; re-anchored, the first point
+#: reached sigma_limit at u2 = 1.800 cm, the facet means at 0.96 of it, and the run
+#: stopped there); with 2 points both are fixed, and at delta = 0 the tension is uniform
+#: at them (re-anchored: sigma_limit at 1.851 cm, the frictionless bag's 1.851 cm). With friction the truss
 #: keeps the nodal rule of the friction it balances: on the Gauss points, a strip pulled
 #: 2 mm over a block kept 62 % of its points in stick where the whole strip slips, and
 #: delta = 20 at h = 2 cm stopped in the release of the start pressure (measured). The
