@@ -475,12 +475,17 @@ def _arc_points(sm, x):
     return inside, centre
 
 
-def _gap_scene(h=0.005):
+def _gap_soilbag(h=0.005):
+    """(mesh, `Soilbag`) with the frictional bag at delta = 0, free rotation in slip."""
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
                          IntegratorSettings(polar=True))
     sm = build_mesh("rounded", h=h, geometry_degree=2)
-    scene = Soilbag(sm, law, p_init=1e4, contact="penalty", confinement_release=None,
-                    interface="frictional", friction_angle=0.0, slip_rotation="free")
+    return sm, Soilbag(sm, law, p_init=1e4, contact="penalty", confinement_release=None,
+                       interface="frictional", friction_angle=0.0, slip_rotation="free")
+
+
+def _gap_scene(h=0.005):
+    sm, scene = _gap_soilbag(h)
     return sm, scene.bag
 
 
@@ -655,3 +660,30 @@ def test_reanchoring_keeps_the_bag():
     moved = (np.abs(x[:, 1]) < 1e-12) & (np.abs(x[:, 0]) < c - s)
     assert np.abs(X0[moved, 0] - x[moved, 0]).max() > 0.5 * s
     assert np.allclose(g_T_total[moved], x[moved, 0] - X0[moved, 0], atol=1e-9)
+
+
+def test_a_commit_takes_the_plastic_strain_of_its_iterate():
+    """An increment that slides the bottom flat's bag along itself (dG1 = s (1 -
+    (x1/c)^2), s = 8 mm: a strain up to 2 s / c = 8.9 %, 47 MPa, below sigma_limit =
+    70 MPa) committed: no plastic strain, and the committed state (G_n with the
+    increment, dG = 0) has the bag stresses of the iterate. Taken after G_n had the
+    increment, the plastic strain was that of G_n + dG, twice the slide (17.8 % of
+    strain, 4.7 % over the yield strain at the ends of the flat)."""
+    sm, scene = _gap_soilbag()
+    bag = scene.bag
+    bag.residuals(scene.problem)          # the forms of the friction the commit reads
+    s, c = 8e-3, sm.B0 / 2 - sm.r
+    xg = bag.dG.function_space.tabulate_dof_coordinates()[:, :2]
+    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= c + 1e-12)
+    G1 = np.where(flat, s * (1.0 - (xg[:, 0] / c) ** 2), 0.0)
+    bag.dG.x.array[:] = np.column_stack([G1, np.zeros_like(G1)]).ravel()
+    bag.dG.x.scatter_forward()
+    iterate = bag.truss_state()
+    assert iterate["sigma_bag_max"] > 4e7                  # the case has the signal
+    assert 2 * 2 * s / c > bag.material.sigma_limit / bag.material.E
+    bag.commit(scene.problem)
+    assert bag.eps_p.x.array.max() == 0.0
+    bag.dG.x.array[:] = 0.0
+    committed = bag.truss_state()
+    for k in ("L", "sigma_bag", "sigma_bag_min", "sigma_bag_max", "T"):
+        assert committed[k] == pytest.approx(iterate[k], rel=1e-12), k

@@ -837,7 +837,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
 
     def commit(self, problem):
         """Record the state, then commit the slip and the external pressure at the
-        points, G, the active set and the plastic strain (before the mesh moves)."""
+        points, the plastic strain, G and the active set (before the mesh moves). Every
+        quantity of the converged iterate is taken before G_n takes the increment dG:
+        after it, G_n + dG counts the increment twice (the plastic strain was once so
+        taken, from a bag strain too large by that of dG, where the slip changed along
+        the bag)."""
         self._last = self._measure()     # also sets the interface fields at the points
         g_T = self.fields["bag_relative_tangential_displacement"].x.array
         tau = self.fields["bag_friction_stress"].x.array
@@ -847,11 +851,11 @@ class FrictionalBag(BoundaryTruss, Coupling):
         self.gap_n.x.array[:] = self._points("gap")
         self.gap_n.x.scatter_forward()
         self._commit_external_pressure()
+        self._commit_plastic_strain()
         self.G_n.x.array[:] += self.dG.x.array
         # (a commit of the start, d_lambda = 0, leaves no rate)
         self._G_rate[:] = self.dG.x.array / self._dlam if self._dlam > 0.0 else 0.0
         self._commit_set()
-        self._commit_plastic_strain()
         self._retie = True      # the next increment ties to the boundary the mesh moves to
 
     def _pass_on_blended_points(self):
