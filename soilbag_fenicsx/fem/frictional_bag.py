@@ -162,6 +162,19 @@ The truss's rule: the truss is integrated with the nodal rule of the friction it
 balances, except at delta = 0 (no friction), where it takes 2 Gauss points per facet
 (`quadrature.TRUSS_BOUNDARY_RULE`, which says why: with the nodal rule the tension at
 the points of a facet is fixed only in its Simpson mean).
+
+The yield set: with the updated section the capped truss law's tension T = sigma t0 /
+lambda falls beyond the yield stretch, so below its peak T_limit / lambda_y a tension
+has two stretches, elastic and yielded-and-stretched. Newton on the capped law landed
+single truss points of a bag that had not yielded on the second one, a neck in
+equilibrium: at delta = 0, h = 0.5 cm, u2 = 1.80 cm, one Gauss point of a facet on
+each flat at lambda = 1.165 and 70 MPa beside its facet's other at 1.127 and 67.7 MPa
+(the bag's tension, uniform to 1e-5, 0.97 of its peak). So the law is capped only on the
+facets of the yield set (``yield_set``, one value per facet, it only grows); elsewhere
+it is elastic, and `accept` adds a facet to the set once its elastic stress exceeds
+sigma_limit at a truss point of a converged iterate and solves the increment again, so
+a facet yields only where its elastic solution passes the limit, as the frictionless
+bag's single tension does.
 """
 
 from __future__ import annotations
@@ -404,6 +417,9 @@ class FrictionalBag(BoundaryTruss, Coupling):
         # its last re-anchoring (m; `_reanchor`): what the slip and g_T of the outputs
         # add to those since then
         self.slip_carried = fem.Function(D, name="bag_carried_slip")
+        # 1 on the facets whose truss law has its limit (module docstring, "The yield
+        # set"; one value per facet); it only grows
+        self.yield_set = fem.Function(D, name="bag_yield_set")
         self._gap_jump = np.zeros(self.gap_n.x.array.size)
         self.stick_set.x.array[:] = 1.0
         self._commit_set()
@@ -524,14 +540,20 @@ class FrictionalBag(BoundaryTruss, Coupling):
         return self._mu * ufl.max_value(self.p + self.p_ext_n, 0.0)
 
     def tension(self):
-        """UFL tension (N/m): the truss law of `BoundaryTruss` plus the small compression
-        stiffness `COMPRESSION_STIFFNESS` E t0 min(eps - eps_p, 0) of a slack bag."""
+        """UFL tension (N/m): the truss law of `BoundaryTruss` on the facets of the yield
+        set, its elastic branch elsewhere (``yield_set``, module docstring), plus the
+        small compression stiffness `COMPRESSION_STIFFNESS` E t0 min(eps - eps_p, 0) of
+        a slack bag."""
         # min(x, 0) written as x - max(x, 0): at the stress-free start (x = 0 exactly)
         # its derivative is then 1, not 0 as from min_value (no stiffness at all there)
         x = self.strain - self.eps_p
         slack = x - ufl.max_value(x, 0.0)
-        return (BoundaryTruss.tension(self)
-                + COMPRESSION_STIFFNESS * self.material.E * self.material.t * slack)
+        m, stretch = self.material, self.stretch
+        sigma = ufl.conditional(
+            ufl.gt(self.yield_set, 0.5),
+            m.stress(stretch, 1.0, self.eps_p, ufl.max_value, ufl.min_value),
+            m.elastic_stress(stretch, 1.0, self.eps_p, ufl.max_value))
+        return sigma * m.thickness(stretch, 1.0) + COMPRESSION_STIFFNESS * m.E * m.t * slack
 
     # -- coupling protocol ---------------------------------------------------------------------
     def residuals(self, problem):
@@ -561,7 +583,13 @@ class FrictionalBag(BoundaryTruss, Coupling):
         ``cycling_points`` (`switch_active_set`).
         True if no point changed (the increment satisfies Coulomb's law at the points, to
         the blend at blended ones); else the set is updated and the
-        increment must be solved again, from the current iterate (collective)."""
+        increment must be solved again, from the current iterate (collective). Before
+        the friction, the truss: a facet off the yield set whose elastic stress exceeds
+        sigma_limit at one of its truss points joins it (`_yield_onset`), and the
+        increment is solved again."""
+        if self._yield_onset():
+            self._resolving = True
+            return False
         if self.full_stick:
             return True
         trial = self._points("trial")
@@ -585,6 +613,20 @@ class FrictionalBag(BoundaryTruss, Coupling):
         blend[:] = new_blend
         self._resolving = True
         return False
+
+    def _yield_onset(self) -> bool:
+        """The facets off the yield set with an elastic stress above sigma_limit at a
+        truss point of the converged iterate join it; True if any did (collective)."""
+        stress = self._truss_points("bag_stress")
+        D = self.slip_n.function_space
+        dofs = D.dofmap.list[:stress.shape[0]]
+        over = ((self.yield_set.x.array[dofs[:, 0]] < 0.5)
+                & (stress.max(axis=1) > self.material.sigma_limit))
+        if self.comm.allreduce(int(np.sum(over))) == 0:
+            return False
+        self.yield_set.x.array[dofs[over].ravel()] = 1.0
+        self.yield_set.x.scatter_forward()
+        return True
 
     def _external_pressure_settled(self, stick, tol, owned) -> bool:
         """With the active set settled: True if the external pressure p_ext of the
@@ -999,7 +1041,7 @@ class FrictionalBag(BoundaryTruss, Coupling):
         functions = {"bag_committed_slip": self.slip_n, "bag_external_pressure_n": self.p_ext_n,
                      "bag_committed_gap": self.gap_n, "bag_carried_slip": self.slip_carried,
                      "bag_stick_set": self.stick_set, "bag_slip_sign": self.slip_sign,
-                     "bag_blend_set": self.blend_set}
+                     "bag_blend_set": self.blend_set, "bag_yield_set": self.yield_set}
         for buffer, values in ((self._G_parent, self.G_n.x.array),
                                (self._G_rate_parent, self._G_rate)):
             buffer.x.array[:] = 0.0
@@ -1009,10 +1051,12 @@ class FrictionalBag(BoundaryTruss, Coupling):
                               "G_rate": self._G_rate_parent, "X0_shift": self._X0_shift},
                 "optional_functions": ("G_rate", "X0_shift"),
                 "facet_points": {"keys": self.facet_point_keys(), "functions": functions,
-                                 # none blended, a zero gap: what the code before the
-                                 # blended state and the re-tie had
+                                 # none blended, a zero gap, no yield set: what the
+                                 # code before the blended state, the re-tie and the
+                                 # yield set had (a yielded facet off the set joins it
+                                 # when its elastic stress next exceeds the limit)
                                  "optional": ("bag_blend_set", "bag_committed_gap",
-                                              "bag_carried_slip")},
+                                              "bag_carried_slip", "bag_yield_set")},
                 "scalars": dict(self._last or {})}
 
     def facet_point_keys(self) -> np.ndarray:

@@ -42,8 +42,17 @@ class BagParameters:
 
     def stress(self, L, L_free, eps_p, maximum=np.maximum, minimum=np.minimum):
         """sigma_bag (Pa) at length L (m)."""
+        elastic = self.elastic_stress(L, L_free, eps_p, maximum)
+        return minimum(elastic, self.sigma_limit + 0.0 * elastic)
+
+    def elastic_stress(self, L, L_free, eps_p, maximum=np.maximum):
+        """sigma_bag (Pa) at length L (m) on the elastic branch, E (eps - eps_p) >= 0,
+        without the limit. With the updated section the tension of the capped law,
+        sigma_limit t0 L_free / L beyond the yield strain, falls as the piece stretches:
+        T(L) has two branches below its peak (elastic, and yielded and stretched further),
+        and a solver of a piece that has not yielded is to stay on the first."""
         trial = self.E * ((L - L_free) / L_free - eps_p)
-        return minimum(maximum(trial, 0.0 * trial), self.sigma_limit + 0.0 * trial)
+        return maximum(trial, 0.0 * trial)
 
     def thickness(self, L, L_free):
         return self.t * L_free / L if self.update_section else self.t + 0.0 * L
