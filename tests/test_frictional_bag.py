@@ -687,3 +687,79 @@ def test_a_commit_takes_the_plastic_strain_of_its_iterate():
     committed = bag.truss_state()
     for k in ("L", "sigma_bag", "sigma_bag_min", "sigma_bag_max", "T"):
         assert committed[k] == pytest.approx(iterate[k], rel=1e-12), k
+
+
+YIELD_SIGMA_LIMIT = 3.0e6      # Pa: reached at u2 of about 2.5 mm
+
+
+@functools.lru_cache(maxsize=None)
+def _to_sigma_limit(interface):
+    """(u2 at sigma_limit in m, F_v there in N/m, the mean and the smallest facet stress
+    in Pa of the first increment at or past it) of the coarse soilbag (h = 2 cm, confinement kept) with a bag of
+    sigma_limit 3 MPa, run to u2 = 3.5 mm or to where the necking bag stops it: the
+    frictionless bag, or the frictional one at delta = 0 with free rotation in slip."""
+    from soilbag_fenicsx.soilbag_report import history_limit_u2
+
+    law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
+                         IntegratorSettings(polar=True))
+    sm = build_mesh("rounded", h=0.02, geometry_degree=2)
+    kw = (dict(friction_angle=0.0, slip_rotation="free") if interface == "frictional"
+          else {})
+    scene = Soilbag(sm, law, p_init=1e4, contact="penalty", confinement_release=None,
+                    interface=interface, bag=BagParameters(sigma_limit=YIELD_SIGMA_LIMIT),
+                    **kw)
+    try:
+        scene.run(3.5e-3, StepControl(2.5e-4, 1e-6, 2.5e-4, limit_step=5e-5))
+    except StepSizeError:        # the yielded bag necks past its limit
+        pass
+    hist = scene.history
+    u = history_limit_u2(hist, YIELD_SIGMA_LIMIT)
+    F = float(np.interp(u, [st.u2 for st in hist], [st.F_v for st in hist]))
+    first = next(st for st in hist if st.u2 >= u)
+    return u, F, first.sigma_bag, first.sigma_bag_min
+
+
+def test_delta_zero_reaches_sigma_limit_with_the_frictionless_bag():
+    """delta = 0 reaches sigma_limit where the frictionless bag does (u2 and F_v there),
+    with the bag's mean stress at the limit (the frictionless bag's is uniform; at this
+    mesh the facets of the frictional bag spread by 4 % there, measured). The
+    increments are 0.25 mm long, the limit is approached in steps of 0.05 mm.
+    Measured: 1.8652 against 1.8696 mm, F_v 35.09 against 35.07 kN/m (the same with
+    the truss law capped everywhere: this mesh does not show the falling branch the
+    yield set keeps Newton off, `test_the_yield_set`)."""
+    u_ref, F_ref, _, _ = _to_sigma_limit("frictionless")
+    u, F, mean, bottom = _to_sigma_limit("frictional")
+    print(f"frictionless: u2 {u_ref}, F_v {F_ref}; delta = 0: u2 {u}, F_v {F}, "
+          f"sigma_bag {mean} (min {bottom})")
+    assert u_ref is not None and u is not None
+    assert u == pytest.approx(u_ref, abs=5e-5)
+    assert F == pytest.approx(F_ref, rel=0.02)
+    assert mean == pytest.approx(YIELD_SIGMA_LIMIT, rel=LIMIT_RTOL)
+
+
+def test_the_yield_set():
+    """The bottom flat's bag stretched along itself (G1 = s (1 - (x1/c)^2), s = 12 mm: a
+    strain up to 2 s / c = 13.3 %, beyond the yield strain 13.1 % near x1 = -c): off the
+    yield set the truss law is elastic (above sigma_limit there, with the tension of
+    the elastic branch, not the capped sigma_limit t0 / lambda of the falling one); the
+    onset check adds exactly the facets with a point above the limit, whose stress is
+    then capped, and leaves the rest as they were; a second check adds none."""
+    sm, bag = _gap_scene()
+    s, c = 12e-3, sm.B0 / 2 - sm.r
+    xg = bag.G_n.function_space.tabulate_dof_coordinates()[:, :2]
+    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= c + 1e-12)
+    G1 = np.where(flat, s * (1.0 - (xg[:, 0] / c) ** 2), 0.0)
+    _set_G(bag, np.column_stack([G1, np.zeros_like(G1)]))
+    limit = bag.material.sigma_limit
+    elastic = bag._truss_points("bag_stress")
+    over = elastic.max(axis=1) > limit
+    assert 0 < over.sum() < 0.1 * over.size            # the case has the signal
+    assert bag.yield_set.x.array.max() == 0.0
+    assert bag._yield_onset()
+    D = bag.slip_n.function_space
+    in_set = bag.yield_set.x.array[D.dofmap.list[:over.size]]
+    assert np.array_equal(in_set.min(axis=1) > 0.5, over)
+    assert np.array_equal(in_set.max(axis=1) > 0.5, over)
+    capped = bag._truss_points("bag_stress")
+    assert np.allclose(capped, np.minimum(elastic, limit), rtol=1e-12, atol=0.0)
+    assert not bag._yield_onset()
