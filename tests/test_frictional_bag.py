@@ -494,6 +494,17 @@ def _set_G(bag, G):
     bag.G_n.x.scatter_forward()
 
 
+def _flat_slide(sm, bag, s):
+    """(nodes of the bag's relative displacement, 2): the bottom flat's bag slid and
+    stretched along itself, G1 = s (1 - (x1/c)^2) (m) with c the half length of the
+    flat, zero elsewhere: a strain of -2 s x1 / c^2, up to 2 s / c at x1 = -c."""
+    c = sm.B0 / 2 - sm.r
+    xg = bag.G_n.function_space.tabulate_dof_coordinates()[:, :2]
+    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= c + 1e-12)
+    G1 = np.where(flat, s * (1.0 - (xg[:, 0] / c) ** 2), 0.0)
+    return np.column_stack([G1, np.zeros_like(G1)])
+
+
 def test_the_gap_follows_the_arc_of_the_boundary():
     """A bag that slides along a corner arc by s = 1 mm (G the rotation of each arc node
     about the arc's centre) stays on the boundary: its gap is a few per cent of
@@ -627,10 +638,7 @@ def test_reanchoring_keeps_the_bag():
     outputs is still the material's displacement along the flat."""
     sm, bag = _gap_scene()
     s, c = 5e-3, sm.B0 / 2 - sm.r
-    xg = bag.G_n.function_space.tabulate_dof_coordinates()[:, :2]
-    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= c + 1e-12)
-    G1 = np.where(flat, s * (1.0 - (xg[:, 0] / c) ** 2), 0.0)
-    _set_G(bag, np.column_stack([G1, np.zeros_like(G1)]))
+    _set_G(bag, _flat_slide(sm, bag, s))
     g_T = bag._points("bag_relative_tangential_displacement")
     bag.slip_n.x.array[:] = g_T - 1e-6
     before = bag.truss_state()
@@ -673,10 +681,7 @@ def test_a_commit_takes_the_plastic_strain_of_its_iterate():
     bag = scene.bag
     bag.residuals(scene.problem)          # the forms of the friction the commit reads
     s, c = 8e-3, sm.B0 / 2 - sm.r
-    xg = bag.dG.function_space.tabulate_dof_coordinates()[:, :2]
-    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= c + 1e-12)
-    G1 = np.where(flat, s * (1.0 - (xg[:, 0] / c) ** 2), 0.0)
-    bag.dG.x.array[:] = np.column_stack([G1, np.zeros_like(G1)]).ravel()
+    bag.dG.x.array[:] = _flat_slide(sm, bag, s).ravel()
     bag.dG.x.scatter_forward()
     iterate = bag.truss_state()
     assert iterate["sigma_bag_max"] > 4e7                  # the case has the signal
@@ -745,11 +750,7 @@ def test_the_yield_set():
     onset check adds exactly the facets with a point above the limit, whose stress is
     then capped, and leaves the rest as they were; a second check adds none."""
     sm, bag = _gap_scene()
-    s, c = 12e-3, sm.B0 / 2 - sm.r
-    xg = bag.G_n.function_space.tabulate_dof_coordinates()[:, :2]
-    flat = (np.abs(xg[:, 1]) < 1e-12) & (np.abs(xg[:, 0]) <= c + 1e-12)
-    G1 = np.where(flat, s * (1.0 - (xg[:, 0] / c) ** 2), 0.0)
-    _set_G(bag, np.column_stack([G1, np.zeros_like(G1)]))
+    _set_G(bag, _flat_slide(sm, bag, 12e-3))
     limit = bag.material.sigma_limit
     elastic = bag._truss_points("bag_stress")
     over = elastic.max(axis=1) > limit
