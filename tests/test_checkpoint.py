@@ -220,6 +220,29 @@ def test_a_restart_across_reanchoring_equals_uninterrupted_bitwise(reanchored_ru
     _assert_same_run(r["full"], r["part"])
 
 
+@pytest.fixture(scope="module")
+def yielded_runs(tmp_path_factory):
+    """delta = 0 (rotation free in slip) with a bag of sigma_limit 0.1 MPa, reached at
+    u2 = 0.22 mm, stopped after it (the fourth checkpoint, 0.23 mm) and run to 0.3 mm."""
+    text = (FRICTIONAL_SCENE.replace("friction_angle = 20.0",
+                                     'friction_angle = 0.0\nslip_rotation = "free"\n'
+                                     "sigma_limit = 1.0e5")
+            .replace("u2_end = 0.0015", "u2_end = 0.0003"))
+    return _run_interrupted_and_restarted(tmp_path_factory.mktemp("yielded"), text,
+                                          stop_after=4)
+
+
+def test_a_restart_of_a_yielded_bag_equals_uninterrupted_bitwise(yielded_runs):
+    """The facets whose truss law is capped (the yield set) and their plastic strain are
+    in the checkpoint."""
+    r = yielded_runs
+    assert r["rc"] == 128 + signal.SIGTERM and r["rc_restart"] == 0
+    stopped = _arrays(r["interrupted"])
+    assert stopped["facet_points.bag.bag_yield_set"].max() == 1.0
+    assert stopped["functions.bag.eps_p"].max() > 0
+    _assert_same_run(r["full"], r["part"])
+
+
 def test_frictional_checkpoint_without_the_predictor_restarts(frictional_runs, tmp_path):
     """A checkpoint written before the bag's predictor existed (no G_rate) restarts: the
     next increment starts the bag from dG = 0, so the run ends with the same increments,
