@@ -450,7 +450,9 @@ def _segments(points, areas, h, values, strip, lines, opts, rounds=2):
     """Measure the candidate lines strongest first, each without the cells of the bands
     already found; a candidate that runs close to one of them (`_share`) is that band.
     The bands found are then measured again ``rounds`` times, each without the cells of
-    all the others (crossings). Ridges first, then the failed candidates."""
+    all the others (crossings); a band that no longer has a ridge so measured becomes a
+    failed candidate, with its reason. Ridges first, then the failed candidates (at
+    least one segment per candidate that was measured)."""
     height = strip.y_t - strip.y_b
     mid = 0.5 * (strip.y_b + strip.y_t)
     found, failed = [], []
@@ -463,10 +465,11 @@ def _segments(points, areas, h, values, strip, lines, opts, rounds=2):
                                (np.array([0.5 * (xb + xt), mid]), u, wc * u[1]), found, opts)
         (found if math.isfinite(seg.thickness) else failed).append(seg)
     for _ in range(rounds):
-        found = [_measure_segment(points, areas, h, values, strip,
+        again = [_measure_segment(points, areas, h, values, strip,
                                   (np.array(s.centre), _unit(s.direction_deg), s.thickness),
                                   [o for o in found if o is not s], opts) for s in found]
-        found = [s for s in found if math.isfinite(s.thickness)] or found[:0]
+        found = [s for s in again if math.isfinite(s.thickness)]
+        failed += [s for s in again if not math.isfinite(s.thickness)]
     return tuple(found) + tuple(failed)
 
 

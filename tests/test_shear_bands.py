@@ -202,3 +202,35 @@ def test_bad_input():
         measure(np.zeros((3, 2)), np.ones(2), np.zeros(3), np.ones(3))
     with pytest.raises(ValueError, match="ascending"):
         half_excess_width([0.0, 2.0, 1.0], [0.0, 1.0, 0.0])
+
+
+def test_a_band_lost_when_measured_again_is_reported(monkeypatch):
+    """A candidate whose ridge is found on the first pass but not when the bands are
+    measured again without each other's cells: the measure says why, the lost band
+    among its segments (it had dropped it, and with no other candidate left it raised
+    an IndexError at the end of a soilbag run at sigma_limit)."""
+    import dataclasses
+
+    from soilbag_fenicsx import shear_bands
+
+    p, a, bd = UNSTRUCTURED
+    values = field(p, np.random.default_rng(7), [line(0.0, 60)], 0.010, [])
+    candidates, measure_segment = shear_bands._line_candidates, shear_bands._measure_segment
+    monkeypatch.setattr(shear_bands, "_line_candidates",
+                        lambda *args: candidates(*args)[:1])     # the band's line only
+    first = []
+
+    def lost_when_measured_again(*args):
+        seg = measure_segment(*args)
+        if not first:
+            first.append(seg)
+            return seg
+        return dataclasses.replace(seg, thickness=math.nan, resolved=False,
+                                   reason="no ridge when measured again")
+
+    monkeypatch.setattr(shear_bands, "_measure_segment", lost_when_measured_again)
+    res = measure(p, a, values, bd)
+    assert math.isfinite(first[0].thickness)              # found on the first pass
+    assert not res.resolved
+    assert res.reason == "no ridge when measured again"
+    assert len(res.segments) == 1
