@@ -122,14 +122,14 @@ W_STEP = 1e-9
 
 
 def _soilbag(delta, stick_stiffness=1e11, slip_rotation="tied", cycling_points="stick",
-             h=0.04):
+             h=0.04, sigma_limit=1e6):
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0),
                          IntegratorSettings(polar=True))
     sm = build_mesh("rounded", h=h, geometry_degree=2)
     return Soilbag(sm, law, p_init=1e4, confinement_release=None, interface="frictional",
                    friction_angle=delta, contact="penalty", stick_stiffness=stick_stiffness,
                    slip_rotation=slip_rotation, cycling_points=cycling_points,
-                   bag=BagParameters(sigma_limit=1e6))
+                   bag=BagParameters(sigma_limit=sigma_limit))
 
 
 def _compare(scene, u2, dlam=1e-5, seed=0, blend_all=False, w_step=W_STEP, g_step=1e-11):
@@ -186,6 +186,19 @@ def test_soilbag_jacobian_of_the_frictionless_limit():
     print({k: f"{v[0]:.1e}" for k, v in errors.items()}, st["stick_fraction"])
     assert {("W", "W"), ("W", "bag_dG"), ("bag_dG", "W"), ("bag_dG", "bag_dG")} <= set(errors)
     assert st["stick_fraction"] == 0.0
+    _assert_blocks(errors)
+
+
+def test_soilbag_jacobian_with_yielded_facets():
+    """The same with a bag of sigma_limit 203 kPa, within the spread of its facet stresses
+    at the increment (199 kPa mean, 206 kPa largest with sigma_limit 1 MPa, measured):
+    the facets whose elastic stress passed the limit are in the yield set (their law
+    capped, the tension sigma_limit t0 / lambda), the others elastic."""
+    scene = _soilbag(0.0, slip_rotation="free", sigma_limit=2.03e5)
+    errors, st = _compare(scene, 4e-4)
+    yielded = scene.bag.yield_set.x.array
+    print({k: f"{v[0]:.1e}" for k, v in errors.items()}, yielded.mean())
+    assert 0.0 < yielded.mean() < 1.0                 # capped and elastic facets
     _assert_blocks(errors)
 
 

@@ -881,8 +881,8 @@ class FrictionalBag(BoundaryTruss, Coupling):
         """Record the state, then commit the slip and the external pressure at the
         points, the plastic strain, G and the active set (before the mesh moves). Every
         quantity of the converged iterate is taken before G_n takes the increment dG:
-        after it, G_n + dG counts the increment twice (the plastic strain was once so
-        taken, from a bag strain too large by that of dG, where the slip changed along
+        after it, the forms' G_n + dG counts the increment twice (a plastic strain so
+        taken is that of a bag strain too large by dG's, where the slip changes along
         the bag)."""
         self._last = self._measure()     # also sets the interface fields at the points
         g_T = self.fields["bag_relative_tangential_displacement"].x.array
