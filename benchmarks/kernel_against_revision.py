@@ -1,8 +1,11 @@
 """Kernel throughput of the working tree against a git revision, side by side in one run.
 
-The material package of the revision (``git archive REV soilbag_fenicsx/material``) is
-unpacked into a temporary folder under another package name and compiled without the
-on-disk cache; both kernels then update the states of `kernel_throughput` (rk23, polar and
+The material package of the revision (``git archive REV soilbag_fenicsx/material``) and
+that of the working tree are copied into a temporary folder under package names of their
+own and both compiled in this process, without the on-disk cache: code loaded from
+Numba's cache ran 12-15 % faster than the same source compiled in the process (measured
+with the tree against its own HEAD), so a cached tree against a compiled revision would
+not be a fair comparison. Both kernels then update the states of `kernel_throughput` (rk23, polar and
 non-polar, with and without the tangent) in turn, each configuration repeated and the best
 kept, so that the load of a shared machine falls on both alike. It also checks that the
 two give the same status, and reports the largest stress difference relative to the
@@ -29,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from kernel_throughput import make_points
-from soilbag_fenicsx.material import QUARTZ_SAND, IntegratorSettings, update
+from soilbag_fenicsx.material import QUARTZ_SAND
 
 ROOT = Path(__file__).resolve().parents[1]
 #: row and column blocks of the 7 x 7 tangent compared (stress / couple stress rows;
@@ -38,17 +41,30 @@ ROW_BLOCKS = (slice(0, 5), slice(5, 7))
 COL_BLOCKS = (slice(0, 3), slice(3, 5), slice(5, 7))
 
 
+def _uncached_package(sources: Path, into: Path, name: str):
+    """The material package in ``sources`` imported as package ``name`` (no disk cache)."""
+    package = into / name
+    package.mkdir()
+    for source in sources.glob("*.py"):
+        (package / source.name).write_text(source.read_text().replace("cache=True",
+                                                                      "cache=False"))
+    if str(into) not in sys.path:
+        sys.path.insert(0, str(into))
+    return importlib.import_module(name)
+
+
 def revision_material(rev: str, into: Path):
     """The material package of ``rev`` imported as a package of its own (no disk cache)."""
     tar = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "soilbag_fenicsx/material"],
                          check=True, capture_output=True).stdout
-    tarfile.open(fileobj=io.BytesIO(tar)).extractall(into, filter="data")
-    package = into / "revision_material"
-    (into / "soilbag_fenicsx" / "material").rename(package)
-    for source in package.glob("*.py"):
-        source.write_text(source.read_text().replace("cache=True", "cache=False"))
-    sys.path.insert(0, str(into))
-    return importlib.import_module("revision_material")
+    tarfile.open(fileobj=io.BytesIO(tar)).extractall(into / "archive", filter="data")
+    return _uncached_package(into / "archive" / "soilbag_fenicsx" / "material", into,
+                             "revision_material")
+
+
+def tree_material(into: Path):
+    """The working tree's material package, imported like `revision_material`."""
+    return _uncached_package(ROOT / "soilbag_fenicsx" / "material", into, "tree_material")
 
 
 def largest_tangent_difference(a, b) -> float:
@@ -72,8 +88,10 @@ def main(argv=None):
 
     with tempfile.TemporaryDirectory() as tmp:
         old = revision_material(args.rev, Path(tmp))
+        new = tree_material(Path(tmp))
         old_params = old.HypoplasticParameters(**dataclasses.asdict(QUARTZ_SAND))
-        kernels = {"tree": (update, QUARTZ_SAND, IntegratorSettings),
+        new_params = new.HypoplasticParameters(**dataclasses.asdict(QUARTZ_SAND))
+        kernels = {"tree": (new.update, new_params, new.IntegratorSettings),
                    args.rev: (old.update, old_params, old.IntegratorSettings)}
         configs = list(itertools.product((False, True), (False, True)))
         data = {polar: make_points(args.points, polar) for polar in (False, True)}
@@ -96,7 +114,8 @@ def main(argv=None):
               f"{'time ratio':>10s} {'tangent diff':>12s} {'stress diff':>11s} {'sub-steps':>8s}")
         for polar, tangent in configs:
             S, e, D = data[polar]
-            a = update(S, e, D, 0.0, QUARTZ_SAND, IntegratorSettings(polar=polar), tangent)
+            a = new.update(S, e, D, 0.0, new_params, new.IntegratorSettings(polar=polar),
+                           tangent)
             b = old.update(S, e, D, 0.0, old_params, old.IntegratorSettings(polar=polar),
                            tangent)
             assert np.array_equal(a.status, b.status), "status"
