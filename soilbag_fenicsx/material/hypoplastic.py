@@ -20,6 +20,13 @@ import numpy as np
 from .parameters import (P_AM, P_ALPHA, P_BETA, P_D50, P_EC0, P_ED0, P_EI0, P_HI, P_HS, P_N,
                          P_PCUT, P_PRMIN, P_SINPHI)
 
+#: Compilation of the functions that loop over or run per material point: cached, and
+#: without Numba's reference counting of arrays (NRT). They allocate nothing (Numba
+#: refuses to compile an allocation without it); with it, every view they take of a work
+#: array or of a point's row costs two calls with an atomic operation each, which was more
+#: than half of the time of an update (BENCHMARKS.md, "Kernel throughput").
+point_kernel = numba.njit(cache=True, _nrt=False)
+
 #: Status codes of a point update (0 = success).
 OK = 0
 E_BELOW_ED = 1      # e < e_d at the current pressure
@@ -125,7 +132,7 @@ JAC_D = 8
 JAC_COLS = 15
 
 
-@numba.njit(cache=True)
+@point_kernel
 def objective_rate(S, e, D, p, polar, out, jac, want_jac, w):
     """Objective rates of Eq. 2.34 (stress) and 2.35 (couple stress), version C.
 
@@ -361,7 +368,7 @@ def rotate_state(S, dW, out):
     out[6] = -s * m1 + c * m2
 
 
-@numba.njit(cache=True)
+@point_kernel
 def rotate_states(S, dW, out):
     """`rotate_state` over n points: S (n, 7), dW (n,), out (n, 7)."""
     for i in range(S.shape[0]):

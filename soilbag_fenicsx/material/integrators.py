@@ -46,7 +46,7 @@ import numpy as np
 
 from .hypoplastic import (BOUND_SLACK, E_ABOVE_EI, JAC_COLS, JAC_D, JAC_E, NOT_FINITE, OK,
                           SUBSTEP_CAP, SUBSTEP_FAILURE, TENSION, W_BELOW_ED, admissibility,
-                          objective_rate, rotate_state)
+                          objective_rate, point_kernel, rotate_state)
 from .parameters import (I_ATOL, I_EPS_TIME, I_EPS_TOL, I_MAX_SUB, I_NITER, I_POLAR,
                          I_SCHEME, I_THETA, I_TOL, P_D50, P_EI0, P_HS, P_N, P_PCUT)
 
@@ -91,7 +91,7 @@ def _void_ratio(e0, ev, tau):
     return (1.0 + e0) * math.exp(tau * ev) - 1.0
 
 
-@numba.njit(cache=True)
+@point_kernel
 def _chain(J, Y, de_dD, hD, out, rows, spin_only):
     """out = J_S Y + J_e de + J_D dD for the 8 directions (dD = hD * [I | 0]).
 
@@ -171,7 +171,7 @@ def _opening(rate):
     return rate[0] + rate[1] + rate[2] >= 0.0
 
 
-@numba.njit(cache=True)
+@point_kernel
 def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     """Bogacki-Shampine 3(2) over tau in [0, 1] from y (overwritten with the end state).
 
@@ -339,7 +339,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     return OK, n
 
 
-@numba.njit(cache=True)
+@point_kernel
 def _theta(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     """Thesis theta method (Eq. 2.72-2.74) with halving; same contract as `_rk23`."""
     polar = st[I_POLAR] > 0.5
@@ -417,7 +417,7 @@ def _theta(y, e0, D, p, st, tangent, Y, ws, wj, wt):
     return OK, n
 
 
-@numba.njit(cache=True)
+@point_kernel
 def _linear_part(Sr, e, p, polar, C, ws, wj, wt):
     """Tangent at a zero increment: L of the rate at the state Sr (central differences of
     the rate are exact for its linear part)."""
@@ -471,7 +471,7 @@ def _start(S, dW, want_tangent, Sb, Y, col, rp, rm):
             Y[k, ND] = col[k]
 
 
-@numba.njit(cache=True)
+@point_kernel
 def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj, wt,
                  sched, follow):
     """Update one material point; returns (status, e_end, n_substeps, below_e_d).
@@ -563,6 +563,20 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     return OK, e_end, n, below_e_d
 
 
+@point_kernel
+def _update_range(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
+                  nsub, below_e_d, sched, follow, ws, wj, wt):
+    """The loop of `update_points` over its points, with the work arrays given."""
+    for i in range(S.shape[0]):
+        st_i, e_i, n_i, b_i = update_point(S[i], e[i], D[i], dW[i], p, st, want_tangent,
+                                           S_out[i], C_out[i], cw_out[i], ws, wj, wt,
+                                           sched[i], follow)
+        status[i] = st_i
+        e_out[i] = e_i
+        nsub[i] = n_i
+        below_e_d[i] = b_i
+
+
 @numba.njit(cache=True)
 def update_points(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
                   nsub, below_e_d, sched, follow):
@@ -573,11 +587,5 @@ def update_points(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out,
     ws = np.empty((10, NS))
     wj = np.zeros((4, NS, JAC_COLS))
     wt = np.zeros((6, 16, NDIR))
-    for i in range(S.shape[0]):
-        st_i, e_i, n_i, b_i = update_point(S[i], e[i], D[i], dW[i], p, st, want_tangent,
-                                           S_out[i], C_out[i], cw_out[i], ws, wj, wt,
-                                           sched[i], follow)
-        status[i] = st_i
-        e_out[i] = e_i
-        nsub[i] = n_i
-        below_e_d[i] = b_i
+    _update_range(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
+                  nsub, below_e_d, sched, follow, ws, wj, wt)
