@@ -77,18 +77,20 @@ def unknowns(nx: int, ny: int) -> int:
 
 # ----- instrumentation (script-side wrappers; package code untouched) ---------------------
 class TimedLaw:
-    """Delegates to ``law``; accumulates the wall time of ``update`` (the kernel call)."""
+    """Delegates to ``law``; accumulates the wall time of ``integrate`` (the kernel call)."""
 
     def __init__(self, law):
         self.law = law
-        self.micropolar = law.micropolar
         self.seconds = 0.0
         self.calls = 0
         self.log = []    # per call: (seconds, mean sub-steps, max sub-steps, ok)
 
-    def update(self, *args, **kwargs):
+    def __getattr__(self, name):
+        return getattr(self.law, name)
+
+    def integrate(self, *args, **kwargs):
         t0 = time.perf_counter()
-        res = self.law.update(*args, **kwargs)
+        res = self.law.integrate(*args, **kwargs)
         dt = time.perf_counter() - t0
         self.seconds += dt
         self.calls += 1
@@ -132,8 +134,8 @@ def profile_law_parts(problem, law, repeat: int = 5) -> dict:
     D = np.zeros((n, 7))
     D[:, PLANE_STRAIN_INDEX] = dE
     p, st = law.params.packed(), law.settings.packed()
-    bufs = dict(S_out=np.empty_like(S), e_out=np.empty(n), C=np.empty((n, 7, 7)),
-                cw=np.empty((n, 7)), status=np.empty(n, np.int64), nsub=np.empty(n, np.int64),
+    bufs = dict(S_out=np.empty_like(S), e_out=np.empty(n), C=np.empty((n, 6, 6)),
+                cw=np.empty((n, 6)), status=np.empty(n, np.int64), nsub=np.empty(n, np.int64),
                 below_e_d=np.empty(n, np.int8),
                 sched=np.zeros((n, SCHEDULE_LEN), np.float32))
     f = problem.C_q
@@ -142,7 +144,7 @@ def profile_law_parts(problem, law, repeat: int = 5) -> dict:
     def raw_kernel():
         update_points(S, e, D, dW, p, st, True, bufs["S_out"], bufs["e_out"], bufs["C"],
                       bufs["cw"], bufs["status"], bufs["nsub"], bufs["below_e_d"],
-                      bufs["sched"], False)
+                      bufs["sched"], False, PLANE_STRAIN_INDEX)
 
     def set_only():   # the fancy-indexed assignment of rule.write, without the scatter
         f.x.array.reshape(-1, bs)[rule._dofs(f)] = C36
@@ -153,17 +155,12 @@ def profile_law_parts(problem, law, repeat: int = 5) -> dict:
         D7 = np.zeros((n, 7))
         D7[:, idx] = dE
 
-    def sub_tangent():     # update_plane_strain: 7x7 -> 6x6 tangent, 7 -> 6 spin column
-        np.ascontiguousarray(bufs["C"][:, idx][:, :, idx])
-        np.ascontiguousarray(bufs["cw"][:, idx])
-
     parts = {
         "evaluate_strains": lambda: rule.evaluate(problem._kin_expr),
         "kernel_raw_update_points": raw_kernel,
         "kernel_update7_wrapper": lambda: update7(S, e, D, dW, law.params, law.settings, True),
         "kernel_plane_strain_law": lambda: law.update(S, e, dE, dW, tangent=True),
         "wrapper_pad_increment": pad_increment,
-        "wrapper_sub_tangent": sub_tangent,
         "write_S": lambda: rule.write(problem.S_q, res.S),
         "write_C": lambda: rule.write(problem.C_q, C36),
         "write_C_spin": lambda: rule.write(problem.Cw_q, res.C_spin),

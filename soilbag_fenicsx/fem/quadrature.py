@@ -76,6 +76,7 @@ class QuadratureRule:
         self.dx = ufl.Measure("dx", domain=msh, metadata={"quadrature_degree": degree,
                                                             "quadrature_rule": "default"})
         self._spaces = {}
+        self._layouts = {}
 
     def space(self, shape=()):
         """Quadrature function space of the given value shape (cached)."""
@@ -99,7 +100,17 @@ class QuadratureRule:
         return vals.reshape(self.size, -1)
 
     def _dofs(self, f):
-        return f.function_space.dofmap.list[self.cells].ravel()
+        """The dofs (blocks) of the owned points of f, in point order; a slice if they are
+        the first ``size`` blocks in that order (dolfinx numbers a quadrature space's
+        owned dofs so), which makes `write` and `read` plain copies."""
+        V = f.function_space
+        key = id(V)
+        if key not in self._layouts:
+            dofs = V.dofmap.list[self.cells].ravel()
+            if np.array_equal(dofs, np.arange(dofs.size)):
+                dofs = slice(0, dofs.size)
+            self._layouts[key] = (V, dofs)      # V kept alive, so its id stays its own
+        return self._layouts[key][1]
 
     def write(self, f, values) -> None:
         """Set a quadrature Function from (size, value_size) owned-point values."""

@@ -419,8 +419,8 @@ def _theta(y, e0, D, p, st, tangent, Y, ws, wj, wt):
 
 @point_kernel
 def _linear_part(Sr, e, p, polar, C, ws, wj, wt):
-    """Tangent at a zero increment: L of the rate at the state Sr (central differences of
-    the rate are exact for its linear part)."""
+    """Tangent at a zero increment: L of the rate at the state Sr into the columns 0-6 of
+    C (7, >= 7) (central differences of the rate are exact for its linear part)."""
     rp, rm, Dp = ws[1], ws[2], ws[3]
     d50 = p[P_D50]
     for j in range(ND):
@@ -473,11 +473,12 @@ def _start(S, dW, want_tangent, Sb, Y, col, rp, rm):
 
 @point_kernel
 def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj, wt,
-                 sched, follow):
+                 sched, follow, index):
     """Update one material point; returns (status, e_end, n_substeps, below_e_d).
 
     S (7,), D (7,), dW: see module docstring. On success S_out holds the end state and, if
-    ``want_tangent``, C_out (7, 7) = dS_end/dD and cw_out (7,) = dS_end/d(dW).
+    ``want_tangent``, C_out (k, k) = dS_end/dD and cw_out (k,) = dS_end/d(dW) of the k
+    components ``index`` of S and D (int64: all seven, or those of plane strain).
     The spin is applied symmetrically, half before and half after the integration of the
     rates (second order in the spin increment, exactly objective).
     ``below_e_d`` is 0, or the largest flag (`hypoplastic.BELOW_ED_NEAR_APEX`,
@@ -520,12 +521,11 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     if zero:
         if want_tangent:
             if loose:
-                C_out[:, :] = 0.0
+                for k in range(NS):
+                    for m in range(ND):
+                        Y[k, m] = 0.0
             else:
-                _linear_part(Sb, e, p, st[I_POLAR] > 0.5, C_out, ws, wj, wt)
-            for k in range(NS):
-                for m in range(ND):
-                    Y[k, m] = C_out[k, m]
+                _linear_part(Sb, e, p, st[I_POLAR] > 0.5, Y, ws, wj, wt)
     else:
         if rk23:
             status = SCHEDULE_MISS
@@ -548,29 +548,31 @@ def update_point(S, e, D, dW, p, st, want_tangent, S_out, C_out, cw_out, ws, wj,
     if not want_tangent:
         return OK, e_end, n, below_e_d
     # second half spin: a linear map of every tangent column, plus its own dW term
-    for m in range(NDIR):
+    ni = index.shape[0]
+    for b in range(ni + 1):
+        m = index[b] if b < ni else ND
         for k in range(NS):
             rp[k] = Y[k, m]
         rotate_state(rp, 0.5 * dW, rm)
-        for k in range(NS):
-            if m < ND:
-                C_out[k, m] = rm[k]
+        for a in range(ni):
+            if b < ni:
+                C_out[a, b] = rm[index[a]]
             else:
-                cw_out[k] = rm[k]
+                cw_out[a] = rm[index[a]]
     _half_spin_derivative(Sb, dW, col, rp, rm)
-    for k in range(NS):
-        cw_out[k] += col[k]
+    for a in range(ni):
+        cw_out[a] += col[index[a]]
     return OK, e_end, n, below_e_d
 
 
 @point_kernel
 def _update_range(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
-                  nsub, below_e_d, sched, follow, ws, wj, wt):
+                  nsub, below_e_d, sched, follow, index, ws, wj, wt):
     """The loop of `update_points` over its points, with the work arrays given."""
     for i in range(S.shape[0]):
         st_i, e_i, n_i, b_i = update_point(S[i], e[i], D[i], dW[i], p, st, want_tangent,
                                            S_out[i], C_out[i], cw_out[i], ws, wj, wt,
-                                           sched[i], follow)
+                                           sched[i], follow, index)
         status[i] = st_i
         e_out[i] = e_i
         nsub[i] = n_i
@@ -579,13 +581,14 @@ def _update_range(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out,
 
 @numba.njit(cache=True)
 def update_points(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
-                  nsub, below_e_d, sched, follow):
+                  nsub, below_e_d, sched, follow, index):
     """Vectorized `update_point` over n points (arrays with leading dimension n);
     ``below_e_d`` (n,) int8 receives the flag of the same name of `update_point`;
     ``sched`` (n, SCHEDULE_LEN) float32 the sub-step schedules (followed where given if
-    ``follow``, written where integrated adaptively)."""
+    ``follow``, written where integrated adaptively); C_out (n, k, k) and cw_out (n, k)
+    the tangent of the k components ``index`` (see `update_point`)."""
     ws = np.empty((10, NS))
     wj = np.zeros((4, NS, JAC_COLS))
     wt = np.zeros((6, 16, NDIR))
     _update_range(S, e, D, dW, p, st, want_tangent, S_out, e_out, C_out, cw_out, status,
-                  nsub, below_e_d, sched, follow, ws, wj, wt)
+                  nsub, below_e_d, sched, follow, index, ws, wj, wt)

@@ -24,7 +24,9 @@ from .parameters import QUARTZ_SAND, HypoplasticParameters, IntegratorSettings
 from .state import STRESS, VOID_RATIO
 
 #: Rows/columns of the 7-component layout that enter the plane-strain weak form.
-PLANE_STRAIN_INDEX = np.array([0, 1, 3, 4, 5, 6])
+PLANE_STRAIN_INDEX = np.array([0, 1, 3, 4, 5, 6], dtype=np.int64)
+#: All seven.
+FULL_INDEX = np.arange(7, dtype=np.int64)
 
 
 @dataclass
@@ -97,19 +99,25 @@ def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
     tolerance (to `integrators.SCHEDULE_SLACK` tol), so that the update is smooth in D
     there; the other points, and None, adapt their sub-steps.
     """
+    return _update(S, _as_points(D, 7, "D"), e, dW, params, settings, tangent, schedule,
+                   FULL_INDEX)
+
+
+def _update(S, D, e, dW, params, settings, tangent, schedule, index):
+    """`update` with the tangent of the components ``index`` of S and D only."""
     if params.p_cut > 0.0 and settings.scheme != "rk23":
         raise ValueError(f"p_cut (tension cut-off) needs scheme 'rk23', got {settings.scheme!r}")
     S = _as_points(S, 7, "S")
     n = S.shape[0]
-    D = _as_points(D, 7, "D")
     if D.shape[0] != n:
         raise ValueError(f"D has {D.shape[0]} points but S has {n}")
     e = np.ascontiguousarray(np.broadcast_to(np.asarray(e, dtype=float), (n,)))
     dW = np.ascontiguousarray(np.broadcast_to(np.asarray(dW, dtype=float), (n,)))
+    k = index.size
     S_out = np.empty_like(S)
     e_out = np.empty(n)
-    C = np.empty((n, 7, 7)) if tangent else np.empty((n, 0, 0))
-    cw = np.empty((n, 7)) if tangent else np.empty((n, 0))
+    C = np.empty((n, k, k)) if tangent else np.empty((n, 0, 0))
+    cw = np.empty((n, k)) if tangent else np.empty((n, 0))
     status = np.empty(n, dtype=np.int64)
     nsub = np.empty(n, dtype=np.int64)
     below_e_d = np.empty(n, dtype=np.int8)
@@ -121,7 +129,8 @@ def update(S, e, D, dW=0.0, params: HypoplasticParameters = QUARTZ_SAND,
                              f"got {np.shape(schedule)}")
         sched = np.array(schedule, dtype=np.float32)
     update_points(S, e, D, dW, params.packed(), settings.packed(), tangent,
-                  S_out, e_out, C, cw, status, nsub, below_e_d, sched, schedule is not None)
+                  S_out, e_out, C, cw, status, nsub, below_e_d, sched, schedule is not None,
+                  index)
     return PointUpdate(S_out, e_out, C if tangent else None, cw if tangent else None,
                        status, nsub, below_e_d, sched)
 
@@ -137,9 +146,4 @@ def update_plane_strain(S, e, dE, dW=0.0, params: HypoplasticParameters = QUARTZ
     dE = _as_points(dE, 6, "dE")
     D = np.zeros((dE.shape[0], 7))
     D[:, PLANE_STRAIN_INDEX] = dE
-    res = update(S, e, D, dW, params, settings, tangent, schedule)
-    if tangent:
-        idx = PLANE_STRAIN_INDEX
-        res.C = np.ascontiguousarray(res.C[:, idx[:, None], idx[None, :]])   # one gather
-        res.C_spin = np.ascontiguousarray(res.C_spin[:, idx])
-    return res
+    return _update(S, D, e, dW, params, settings, tangent, schedule, PLANE_STRAIN_INDEX)
