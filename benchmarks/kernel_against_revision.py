@@ -9,8 +9,9 @@ not be a fair comparison. Both kernels then update the states of `kernel_through
 non-polar, with and without the tangent) in turn, each configuration repeated and the best
 kept, so that the load of a shared machine falls on both alike. It also checks that the
 two give the same status, and reports the largest stress difference relative to the
-point's stress (zero for bitwise the same), the points whose sub-step count differs, and
-the largest difference of their tangents relative to each block's size.
+point's stress (zero for bitwise the same), the points whose sub-step count differs
+("moved"), the largest difference of their tangents relative to each block's size, and the
+tree's mean sub-steps per point (``--norm``: the size of the increments).
 
 Run: ``NUMBA_NUM_THREADS=1 python benchmarks/kernel_against_revision.py --rev HEAD``.
 """
@@ -84,6 +85,8 @@ def main(argv=None):
     ap.add_argument("--rev", default="HEAD", help="git revision to compare with")
     ap.add_argument("--points", type=int, default=200_000)
     ap.add_argument("--repeat", type=int, default=6)
+    ap.add_argument("--norm", type=float, default=1e-4,
+                    help="norm of the increments (`kernel_throughput.make_points`)")
     args = ap.parse_args(argv)
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -94,7 +97,8 @@ def main(argv=None):
         kernels = {"tree": (new.update, new_params, new.IntegratorSettings),
                    args.rev: (old.update, old_params, old.IntegratorSettings)}
         configs = list(itertools.product((False, True), (False, True)))
-        data = {polar: make_points(args.points, polar) for polar in (False, True)}
+        data = {polar: make_points(args.points, polar, norm=args.norm)
+                for polar in (False, True)}
         best = {}
         for name, (fn, params, settings) in kernels.items():     # compile and warm
             for polar, tangent in configs:
@@ -111,7 +115,8 @@ def main(argv=None):
                 best[name, polar, tangent] = min(best.get((name, polar, tangent), np.inf),
                                                  elapsed)
         print(f"{'polar':5s} {'tangent':7s} {'tree /s':>9s} {args.rev + ' /s':>12s} "
-              f"{'time ratio':>10s} {'tangent diff':>12s} {'stress diff':>11s} {'sub-steps':>8s}")
+              f"{'time ratio':>10s} {'tangent diff':>12s} {'stress diff':>11s} {'moved':>5s} "
+              f"{'sub-steps':>9s}")
         for polar, tangent in configs:
             S, e, D = data[polar]
             a = new.update(S, e, D, 0.0, new_params, new.IntegratorSettings(polar=polar),
@@ -122,11 +127,12 @@ def main(argv=None):
             stress = float((np.linalg.norm(a.S - b.S, axis=1)
                             / np.linalg.norm(b.S, axis=1)).max())
             moved = int(np.count_nonzero(a.substeps != b.substeps))
+            steps = float(a.substeps.mean())
             diff = f"{largest_tangent_difference(a, b):12.1e}" if tangent else f"{'':12s}"
             new_t, old_t = best["tree", polar, tangent], best[args.rev, polar, tangent]
             print(f"{str(polar):5s} {str(tangent):7s} {args.points / new_t:9.3g} "
                   f"{args.points / old_t:12.3g} {new_t / old_t:10.2f} {diff} "
-                  f"{stress:11.1e} {moved:8d}")
+                  f"{stress:11.1e} {moved:5d} {steps:9.2f}")
 
 
 if __name__ == "__main__":

@@ -20,7 +20,9 @@ import numpy as np
 from soilbag_fenicsx.material import QUARTZ_SAND, IntegratorSettings, update
 
 
-def make_points(n: int, polar: bool, seed: int = 0):
+def make_points(n: int, polar: bool, seed: int = 0, norm: float = 1e-4):
+    """n states and increments of the benchmark: increments of norm ``norm`` (1e-4 takes
+    about one sub-step; 1e-3 several, as the soilbag's increments do)."""
     rng = np.random.default_rng(seed)
     S = np.tile([-100e3, -100e3, -100e3, 0, 0, 0, 0.0], (n, 1))
     D = rng.normal(size=(n, 7))
@@ -29,7 +31,7 @@ def make_points(n: int, polar: bool, seed: int = 0):
         D[:, 5:] = 0.0
         D[:, 4] = D[:, 3]
     scale = np.r_[1, 1, 1, 1, 1, QUARTZ_SAND.d50, QUARTZ_SAND.d50]
-    D *= 1e-4 / np.linalg.norm(D * scale, axis=1)[:, None]
+    D *= norm / np.linalg.norm(D * scale, axis=1)[:, None]
     D[:, 5:] /= QUARTZ_SAND.d50 if polar else 1.0
     return S, np.full(n, 0.60), D
 

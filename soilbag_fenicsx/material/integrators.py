@@ -179,10 +179,12 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     (status, accepted sub-steps). With the tension cut-off p_cut > 0 a point reaching
     the apex is handled as described in the module docstring.
 
-    The rate Jacobian at the start of a sub-step is evaluated when that sub-step is
-    attempted: the last stage of an accepted sub-step is the first stage of the next
-    (FSAL) but needs no Jacobian where the increment ends there. It is evaluated with the
-    arguments of that stage, so its rate is the same bits.
+    The last stage of an accepted sub-step is the first stage of the next (FSAL). With the
+    tangent, that stage is evaluated with its rate Jacobian whenever a sub-step would
+    follow it, so the next sub-step does not evaluate the rate there again; where the
+    increment ends there it needs none (and a rejected sub-step wastes it). A Jacobian
+    still missing at the start of a sub-step (after a return from the apex) is evaluated
+    with the arguments of that stage, so its rate is the same bits.
 
     ``sched`` (SCHEDULE_LEN,) is the sub-step schedule (see SCHEDULE_LEN). Adaptive
     (``follow`` False): the accepted sizes are written there (m = 0 if there were more
@@ -261,6 +263,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
             objective_rate(y, e1, D, p, polar, k1, J1, True, rw)
             stale = False
         h = min(h, 1.0 - tau)
+        more = tangent and tau + h < 1.0 - 1.0e-14    # a sub-step follows this one
         q = math.exp(0.25 * h * ev)        # stage fractions 1/2, 3/4, 1 = 2, 3, 4 quarters
         q2 = q * q
         q3 = q2 * q
@@ -278,7 +281,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
             for k in range(NS):
                 ytmp[k] = y[k] + h * (_RK_B1 * k1[k] + _RK_B2 * k2[k] + _RK_B3 * k3[k])
             e1 = g * gt * q4 - 1.0
-            status = objective_rate(ytmp, e1, D, p, polar, k4, J4, False, rw)
+            status = objective_rate(ytmp, e1, D, p, polar, k4, J4, more, rw)
         if status == OK:
             for k in range(NS):
                 kerr[k] = h * (_RK_E1 * k1[k] + _RK_E2 * k2[k] + _RK_E3 * k3[k]
@@ -304,7 +307,10 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
                         Y[k, m] += h * (_RK_B1 * dk1[k, m] + _RK_B2 * dk2[k, m]
                                         + _RK_B3 * dk3[k, m])
                 fresh = False
-                stale = True
+                if more:
+                    J1, J4 = J4, J1     # the Jacobian at the next sub-step's first stage
+                else:
+                    stale = True
             for k in range(NS):
                 y[k] = ytmp[k]
                 k1[k] = k4[k]
