@@ -182,9 +182,7 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
     The last stage of an accepted sub-step is the first stage of the next (FSAL). With the
     tangent, that stage is evaluated with its rate Jacobian whenever a sub-step would
     follow it, so the next sub-step does not evaluate the rate there again; where the
-    increment ends there it needs none (and a rejected sub-step wastes it). A Jacobian
-    still missing at the start of a sub-step (after a return from the apex) is evaluated
-    with the arguments of that stage, so its rate is the same bits.
+    increment ends there it needs none (and a rejected sub-step wastes it).
 
     ``sched`` (SCHEDULE_LEN,) is the sub-step schedule (see SCHEDULE_LEN). Adaptive
     (``follow`` False): the accepted sizes are written there (m = 0 if there were more
@@ -259,6 +257,12 @@ def _rk23(y, e0, D, p, st, tangent, Y, ws, wj, wt, sched, follow):
             fresh = True
             stale = False
             h = max(h, 1.0 / 64.0)
+        # Unreachable since the last stage of a sub-step is evaluated with its Jacobian
+        # whenever another sub-step follows (``stale`` is set only on the last sub-step of
+        # the increment). Kept on purpose: without this branch the same source compiled
+        # to a stress-only update 1.13-1.29x slower (same bits; the tangent path within
+        # noise) in six side-by-side runs of benchmarks/kernel_against_revision.py; the
+        # cause, probably code layout, is not understood.
         if stale:
             objective_rate(y, e1, D, p, polar, k1, J1, True, rw)
             stale = False
