@@ -19,7 +19,8 @@ after the other, and reads the run's history.csv and log.csv. Per run it reports
     increments, attempts, failed, Newton iterations (all attempts), u2 at sigma_limit,
     for each combination of ``--max-it`` (the Newton iterations before a cut-back),
     ``--residual-tol`` (Newton's absolute tolerance relative to F_v; 0 = the floor
-    1e-9 E t, the tolerance before it was relative) and ``--du-max`` (largest step, m).
+    1e-9 E t, the tolerance before it was relative), ``--du-max`` (largest step, m) and
+    ``--du-first`` (first step, m).
 
 The machine's other load is sampled over each run (busy cores besides ours, from
 /proc/stat) so the noise is on record. Timings are for comparing the runs side by side.
@@ -45,12 +46,14 @@ sys.path.insert(0, str(Path(__file__).parent))
 from fem_block import cpu_busy_seconds, git_state  # noqa: E402
 
 import soilbag_fenicsx  # noqa: E402,F401  (MPI before dolfinx)
+from soilbag_fenicsx.scene_file import SCHEMA  # noqa: E402
 from soilbag_fenicsx.scenes.soilbag import DEFAULT_DU_MAX  # noqa: E402
 from soilbag_fenicsx.soilbag_report import KEY_RESULTS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "demos" / "ch4_soilbag_frictionless.py"
 SIGMA_LIMIT = 70.0e6
+DEFAULT_DU_FIRST = SCHEMA["loading"]["du_first"][0]
 #: the parts of the run's clock written between increments
 OUTPUT_PARTS = ("fields and history", "bag record", "checkpoints", "band measures")
 
@@ -87,15 +90,16 @@ def summarize(run_dir: Path, wall: float, ranks: int, other_load: float) -> dict
 
 
 def run_one(ranks: int, h: float, u2: float, solver: dict, out: Path) -> dict:
-    """One demo run; ``solver``: snes_max_it, residual_tol, du_max."""
+    """One demo run; ``solver``: snes_max_it, residual_tol, du_max, du_first."""
     mpirun = Path(sys.executable).parent / "mpirun"
     env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     run_dir = out / (f"h{h * 1000:g}mm_np{ranks}_maxit{solver['snes_max_it']}"
-                     f"_rtol{solver['residual_tol']:g}_dumax{solver['du_max'] * 1000:g}mm")
+                     f"_rtol{solver['residual_tol']:g}_dumax{solver['du_max'] * 1000:g}mm"
+                     f"_dufirst{solver['du_first'] * 1000:g}mm")
     cmd = [str(mpirun), "-n", str(ranks), sys.executable, str(DEMO), "--h", str(h),
            "--u2", str(u2), "--snes-max-it", str(solver["snes_max_it"]),
            "--residual-tol", str(solver["residual_tol"]), "--du-max", str(solver["du_max"]),
-           "--out", str(run_dir)]
+           "--du", str(solver["du_first"]), "--out", str(run_dir)]
     busy0, t0 = cpu_busy_seconds(), time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
@@ -116,11 +120,13 @@ def main(argv=None):
                     help="residual tolerances relative to F_v (0: the fixed floor)")
     ap.add_argument("--du-max", type=float, nargs="+", default=[DEFAULT_DU_MAX],
                     help="largest steps (m); every combination with --ranks is run")
+    ap.add_argument("--du-first", type=float, nargs="+", default=[DEFAULT_DU_FIRST],
+                    help="first steps (m)")
     ap.add_argument("--out", type=Path, default=ROOT / "results/benchmarks/soilbag_full")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    solvers = [dict(snes_max_it=m, residual_tol=t, du_max=d) for m, t, d in
-               itertools.product(args.max_it, args.residual_tol, args.du_max)]
+    solvers = [dict(snes_max_it=m, residual_tol=t, du_max=d, du_first=f) for m, t, d, f in
+               itertools.product(args.max_it, args.residual_tol, args.du_max, args.du_first)]
     rows = [run_one(r, args.h, args.u2, sv, args.out) for sv in solvers for r in args.ranks]
     with open(args.out / "summary.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=[*rows[0], "commit"])
