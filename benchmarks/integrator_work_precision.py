@@ -6,9 +6,9 @@
 Asks whether another explicit Runge-Kutta pair would make the kernel cheaper. It runs the
 default frictionless soilbag (scene defaults, `soilbag_cases.run_scene`) at ``--h`` to
 ``--u2`` (m) and records the law's inputs (stress S, void ratio e, plane-strain increment)
-of ``--calls`` evaluations spread over the run (those with the tangent that followed a kept
-sub-step schedule: the bulk of a run's kernel time). Of ``--points`` points drawn from them
-(mean pressure above 1 kPa, so no point meets the tension cut-off) it integrates the rate
+of ``--calls`` evaluations spread over the run (those with the tangent that were given the
+increment's kept sub-step schedule: the bulk of a run's kernel time). Of ``--points`` points drawn from them
+(mean pressure above 1 kPa, away from the tension cut-off) it integrates the rate
 equations (Eq. 2.34-2.35, spin left out: it does not enter the integration of the rates)
 
 * with the kernel's rk23 (`point_update.update`, stress only) at each ``--tol``: its
@@ -72,7 +72,8 @@ class Recorded:
 
 
 def record(h: float, u2: float, calls: int) -> Recorded:
-    """Run the soilbag and keep ``calls`` of its followed-schedule evaluations."""
+    """Run the soilbag and keep ``calls`` of its evaluations with the tangent that were
+    given the increment's kept schedule."""
     seen = []
     law_of = {}
 
