@@ -3,14 +3,14 @@
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/integrator_work_precision.py \
         --h 0.002 --u2 0.008 --points 400
 
-Asks whether another point integrator (explicit or implicit) would make the kernel cheaper. It runs the
-default frictionless soilbag (scene defaults, `soilbag_cases.run_scene`) at ``--h`` to
-``--u2`` (m) and records the law's inputs (stress S, void ratio e, plane-strain increment)
-of ``--calls`` evaluations spread over the run (those with the tangent that were given the
-increment's kept sub-step schedule: the bulk of a run's kernel time). Of ``--points``
-points drawn from them (mean pressure above 1 kPa, away from the tension cut-off) it
-integrates the rate
-equations (Eq. 2.34-2.35, spin left out: it does not enter the integration of the rates)
+Asks whether another point integrator (explicit or implicit) would make the kernel
+cheaper. It runs the default frictionless soilbag (scene defaults,
+`soilbag_cases.run_scene`) at ``--h`` to ``--u2`` (m) and records the law's inputs
+(stress S, void ratio e, plane-strain increment) of ``--calls`` evaluations spread over
+the run (those with the tangent that were given the increment's kept sub-step schedule:
+the bulk of a run's kernel time). Of ``--points`` points drawn from them (mean pressure
+above 1 kPa, away from the tension cut-off) it integrates the rate equations (Eq.
+2.34-2.35, spin left out: it does not enter the integration of the rates)
 
 * with the kernel's rk23 (`point_update.update`, stress only) at each ``--tol``: its
   accepted sub-steps n and 1 + 3 n rate evaluations (FSAL; rejected sub-steps not
