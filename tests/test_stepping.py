@@ -140,3 +140,30 @@ def test_the_first_increment_at_sigma_limit_is_located(limit_step):
         assert max(problem.steps) == pytest.approx(0.225)   # the steps before it grew
     else:
         assert first - before == pytest.approx(0.225)
+
+
+class GuessProblem(PassesProblem):
+    """Records the guess and the ``extrapolated`` flag of every increment; its increment
+    is the step itself (a linear response)."""
+
+    def __init__(self):
+        super().__init__([2])
+        self.guesses = []
+
+    def solve_increment(self, lam0, dlam, guess=None, extrapolated=False):
+        self.guesses.append((lam0, None if guess is None else float(guess[0]), extrapolated))
+        self.dw.x.array[:] = dlam
+        return super().solve_increment(lam0, dlam, guess, extrapolated)
+
+
+def test_an_increment_at_a_kink_starts_from_the_predictor():
+    """The last increment is extrapolated, except at a kink of the loading: there (and
+    only there) the increment starts from ``predictor``, and is not told it was
+    extrapolated."""
+    problem = GuessProblem()
+    run_steps(problem, 0.04, StepControl(0.01, 1e-6, 0.01), kinks=(0.02,),
+              predictor=lambda lam0, dlam: np.array([-1.0]))
+    lam0 = [g[0] for g in problem.guesses]
+    assert lam0 == pytest.approx([0.0, 0.01, 0.02, 0.03])
+    assert [g[1] for g in problem.guesses] == pytest.approx([-1.0, 0.01, -1.0, 0.01])
+    assert [g[2] for g in problem.guesses] == [False, True, False, True]

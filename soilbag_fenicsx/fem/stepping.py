@@ -121,7 +121,7 @@ class StepperState:
 
 def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepLog | None = None,
               lam_start=0.0, before_commit=None, predictor=None,
-              state: StepperState | None = None, event=None):
+              state: StepperState | None = None, event=None, kinks=()):
     """Advance ``problem`` (a CosseratProblem or anything with solve_increment / commit)
     from lam_start to lam_end. ``before_commit(lam, record)`` runs on the converged
     increment while the mesh is still x_n (e.g. reactions from the residual),
@@ -130,6 +130,9 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
     no previous increment to extrapolate (the start, and after a cut-back); otherwise the
     guess is the last increment scaled to the step, and ``solve_increment`` is told so
     (``extrapolated``: couplings may then extrapolate their own unknowns alike).
+    ``kinks``: load parameters at which the loading changes its rate (e.g. the end of a
+    ramped load); an increment that starts at one starts from ``predictor`` too, since
+    the last increment followed the rate before it.
     ``state``: a `StepperState` to continue from (a restart; lam_start is then ignored);
     it is updated in place before each ``on_commit``, so a checkpoint written there can
     continue the run exactly. ``event``: an object whose ``retry_step(lam0, dlam)`` is
@@ -143,11 +146,13 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
     prev = None if state.prev_dlam is None else (problem.dw.x.array.copy(), state.prev_dlam)
     while lam < lam_end - 1e-12 * max(1.0, abs(lam_end)):
         dlam = min(dlam, lam_end - lam)
-        if prev is not None:
+        extrapolate = prev is not None and not any(
+            abs(lam - k) <= 1e-12 * max(1.0, abs(k)) for k in kinks)
+        if extrapolate:
             guess = prev[0] * (dlam / prev[1])
         else:
             guess = predictor(lam, dlam) if predictor is not None else None
-        rec = problem.solve_increment(lam, dlam, guess, extrapolated=prev is not None)
+        rec = problem.solve_increment(lam, dlam, guess, extrapolated=extrapolate)
         log.add(lam, dlam, rec)
         if not rec.converged:
             dlam *= control.cut

@@ -314,6 +314,15 @@ class Soilbag:
             return self._p_confine
         return self._p_confine * max(0.0, 1.0 - self.platens.u2_prescribed(lam) / rel)
 
+    def _release_end(self, seg) -> tuple:
+        """The load parameter of the stage ``seg`` at which the confinement's ramp ends
+        (u2 = ``confinement_release``), if the stage compresses across it; else ()."""
+        rel = self.confinement_release
+        if rel is None or seg.force_held or not seg.rate_u2 > 0.0:
+            return ()
+        lam = seg.lam_start + (rel - seg.u2_start) / seg.rate_u2
+        return (lam,) if seg.lam_start < lam < seg.lam_end else ()
+
     def _absolute_tolerance(self):
         """SNES atol of the next increment (N/m), see the module docstring."""
         F_v = abs(self.history[-1].F_v) if self.history else 0.0
@@ -496,7 +505,7 @@ class Soilbag:
                     run_steps(self.problem, seg.lam_end, stage_control,
                               on_commit=on_commit, log=log, before_commit=self._before_commit,
                               predictor=self.platens.predictor, state=stepper,
-                              event=_Events(target, locator))
+                              event=_Events(target, locator), kinks=self._release_end(seg))
                     if stepper.stage == seg.index:
                         raise RuntimeError(
                             f"stage {seg.index + 1}: F_v = {seg.stage.F_v:g} N/m not reached "
