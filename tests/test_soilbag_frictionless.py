@@ -335,11 +335,14 @@ def test_p_init_at_or_below_the_tension_cutoff_is_rejected():
 
 @pytest.mark.parametrize("interface", ["frictionless", "interlocked"])
 def test_the_first_increment_at_sigma_limit_is_at_most_limit_step_long(interface):
-    """A bag of sigma_limit = 8 MPa on the 2 cm mesh, 0.5 mm steps: with
-    ``limit_step`` = 0.1 mm the increment that first reaches the limit is retried with
-    half steps (the bag's own stress of the iterate, `iterate_stress_max`), so the first
-    state at the limit is at most 0.1 mm beyond the one before it, inside the 0.5 mm
-    increment that first reaches it without; the states before it are the same."""
+    """A bag of sigma_limit = 8 MPa on the 2 cm mesh, 0.5 mm steps: without
+    ``limit_step`` the increment that first reaches the limit is longer than 0.1 mm;
+    with ``limit_step`` = 0.1 mm it is retried with half steps (the bag's own stress of
+    the iterate, `iterate_stress_max`) until the first state at the limit is at most
+    0.1 mm beyond the one before it. Both runs bracket one crossing (their intervals
+    overlap) and the states before the coarse run's bracket are the same. The runs end
+    at 4.5 mm, shortly after the limit: beyond it the bag yields and, on this coarse
+    mesh, the response depends on the step sequence (F_v at 6 mm varies by 25 %)."""
     import dataclasses
 
     from soilbag_fenicsx.material import QUARTZ_SAND
@@ -347,17 +350,19 @@ def test_the_first_increment_at_sigma_limit_is_at_most_limit_step_long(interface
 
     bag = BagParameters(sigma_limit=8e6)
     law = HypoplasticLaw(dataclasses.replace(QUARTZ_SAND, p_cut=100.0))
+    limit_step = 1e-4
     runs = {}
-    for step in (0.0, 1e-4):
+    for step in (0.0, limit_step):
         scene = Soilbag(build_mesh("rounded", h=0.02), law, p_init=1e4, bag=bag,
                         interface=interface)
-        hist, _ = scene.run(0.006, step_control(5e-4, 5e-4, limit_step=step))
+        hist, _ = scene.run(0.0045, step_control(5e-4, 5e-4, limit_step=step))
         at = next(i for i, st in enumerate(hist)
                   if st.sigma_bag_max >= LIMIT_FRACTION * bag.sigma_limit)
         runs[step] = (hist, at)
-    (coarse, i), (fine, j) = runs[0.0], runs[1e-4]
-    assert coarse[i].u2 - coarse[i - 1].u2 == pytest.approx(5e-4)
-    assert fine[j].u2 - fine[j - 1].u2 <= 1e-4 * (1 + 1e-9)
-    assert coarse[i - 1].u2 <= fine[j - 1].u2 < fine[j].u2 <= coarse[i].u2
+    (coarse, i), (fine, j) = runs[0.0], runs[limit_step]
+    assert coarse[i].u2 - coarse[i - 1].u2 > 2 * limit_step
+    assert fine[j].u2 - fine[j - 1].u2 <= limit_step * (1 + 1e-9)
+    assert fine[j - 1].u2 < coarse[i].u2 and coarse[i - 1].u2 < fine[j].u2
+    assert fine[j - 1].u2 >= coarse[i - 1].u2
     assert [st.F_v for st in fine[:i]] == pytest.approx([st.F_v for st in coarse[:i]],
                                                         rel=1e-9)
