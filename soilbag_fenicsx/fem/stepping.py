@@ -132,7 +132,10 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
     (``extrapolated``: couplings may then extrapolate their own unknowns alike).
     ``kinks``: load parameters at which the loading changes its rate (e.g. the end of a
     ramped load); an increment that starts at one starts from ``predictor`` too, since
-    the last increment followed the rate before it.
+    the last increment followed the rate before it. Steps are not shortened to end at a
+    kink: on a coarse mesh an increment ending at the confinement's release made the run
+    collapse where one across it went on (docs/soilbag.md, "The increment after the
+    release").
     ``state``: a `StepperState` to continue from (a restart; lam_start is then ignored);
     it is updated in place before each ``on_commit``, so a checkpoint written there can
     continue the run exactly. ``event``: an object whose ``retry_step(lam0, dlam)`` is
