@@ -127,7 +127,9 @@ problem.absolute_tolerance = lambda: max(1e-6 * abs(F_v[-1]), 1e-9 * bag_law.E *
 # One increment at u2 = 0 checks the initial equilibrium. The load program is one
 # compression stage to u2 = 2 mm (`fem/load_program.py`; a shear on top is a second
 # stage). `run_steps` advances the load parameter lambda = u2 with cut-back on failure.
-# The first Newton guess of an increment is the homogeneous compression
+# The first Newton guess of an increment is the last increment scaled to the step; at
+# the start, after a cut-back and where the pressure's ramp ends (a kink of the loading:
+# the last increment followed the ramp) it is the homogeneous compression
 # du2 = -d lambda x2 / H.
 
 # %%
@@ -153,7 +155,7 @@ def on_commit(lam, rec):
 
 
 run_steps(problem, 0.002, step_control(), on_commit=on_commit, log=StepLog(),
-          before_commit=before_commit, predictor=platens.predictor)
+          before_commit=before_commit, predictor=platens.predictor, kinks=(release,))
 
 # %% [markdown]
 # ## 7. Results

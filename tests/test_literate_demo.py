@@ -20,4 +20,4 @@ def test_literate_demo_is_the_soilbag_scene():
     hist, _ = Soilbag(sm, law, p_init=1.0e4).run(0.002, step_control())
     got = [(u2, F_v, T) for u2, F_v, _, T in demo["rows"]]
     assert got == [(st.u2, st.F_v, st.T) for st in hist[1:]]
-    assert len(got) >= 5 and got[-1][0] == 0.002
+    assert len(got) >= 4 and got[-1][0] == 0.002     # 0.5 mm steps, none cut back
