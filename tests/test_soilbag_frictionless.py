@@ -342,7 +342,8 @@ def test_the_first_increment_at_sigma_limit_is_at_most_limit_step_long(interface
     0.1 mm beyond the one before it. Both runs bracket one crossing (their intervals
     overlap) and the states before the coarse run's bracket are the same. The runs end
     at 4.5 mm, shortly after the limit: beyond it the bag yields and, on this coarse
-    mesh, the response depends on the step sequence (F_v at 6 mm varies by 25 %)."""
+    mesh, the response depends on the step sequence (docs/soilbag.md, "The increment
+    after the release")."""
     import dataclasses
 
     from soilbag_fenicsx.material import QUARTZ_SAND
