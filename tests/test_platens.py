@@ -131,3 +131,16 @@ def test_rough_platens_do_not_slip():
     F_h = [st.F_h for st in sheared]
     assert all(b > a for a, b in zip(F_h, F_h[1:]))     # stiffening, no slip
     assert sheared[-1].F_h_bottom == pytest.approx(-sheared[-1].F_h, rel=1e-4)
+
+
+def test_a_segment_says_where_it_crosses_a_platen_position():
+    """`Segment.crosses_u2`: the lam at which a compressing segment passes u2, strictly
+    inside it; None where it does not get there, or while the force is held."""
+    program = LoadProgram.compression(0.02)
+    seg = program.segment(0, 0.0, 0.0, 0.0)
+    lam = seg.crosses_u2(1e-3)
+    assert lam is not None and seg.u2_at(lam) == pytest.approx(1e-3)
+    assert seg.crosses_u2(0.03) is None and seg.crosses_u2(0.0) is None
+    held = LoadProgram([Stage(F_v=1e4), Stage(F_v=1e4, u1=1e-3)], 0.02).segment(1, 0.0,
+                                                                                 0.0, 0.005)
+    assert held.force_held and held.crosses_u2(0.006) is None

@@ -89,6 +89,14 @@ class Segment:
         (the actual position is the unknown)."""
         return self.u2_start + (lam - self.lam_start) * self.rate_u2
 
+    def crosses_u2(self, u2: float) -> float | None:
+        """The lam strictly inside the segment at which the prescribed platen passes u2
+        (m) while compressing, or None (no vertical motion, force held, or u2 outside)."""
+        if self.force_held or not self.rate_u2 > 0.0:
+            return None
+        lam = self.lam_start + (u2 - self.u2_start) / self.rate_u2
+        return lam if self.lam_start < lam < self.lam_end else None
+
 
 class LoadProgram:
     """The stages of a run. ``u2_max`` (m): the deepest a compress-to-force stage may

@@ -119,6 +119,11 @@ class StepperState:
     steady: int = 0
 
 
+def _same_lambda(a, b):
+    """Two load parameters that round-off alone separates."""
+    return abs(a - b) <= 1e-12 * max(1.0, abs(b))
+
+
 def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepLog | None = None,
               lam_start=0.0, before_commit=None, predictor=None,
               state: StepperState | None = None, event=None, kinks=()):
@@ -147,10 +152,9 @@ def run_steps(problem, lam_end, control: StepControl, on_commit=None, log: StepL
         state = StepperState(lam_start, control.d_lambda)
     lam, dlam = state.lam, state.d_lambda
     prev = None if state.prev_dlam is None else (problem.dw.x.array.copy(), state.prev_dlam)
-    while lam < lam_end - 1e-12 * max(1.0, abs(lam_end)):
+    while lam < lam_end and not _same_lambda(lam, lam_end):
         dlam = min(dlam, lam_end - lam)
-        extrapolate = prev is not None and not any(
-            abs(lam - k) <= 1e-12 * max(1.0, abs(k)) for k in kinks)
+        extrapolate = prev is not None and not any(_same_lambda(lam, k) for k in kinks)
         if extrapolate:
             guess = prev[0] * (dlam / prev[1])
         else:

@@ -317,11 +317,10 @@ class Soilbag:
     def _release_end(self, seg) -> tuple:
         """The load parameter of the stage ``seg`` at which the confinement's ramp ends
         (u2 = ``confinement_release``), if the stage compresses across it; else ()."""
-        rel = self.confinement_release
-        if rel is None or seg.force_held or not seg.rate_u2 > 0.0:
+        if self.confinement_release is None:
             return ()
-        lam = seg.lam_start + (rel - seg.u2_start) / seg.rate_u2
-        return (lam,) if seg.lam_start < lam < seg.lam_end else ()
+        lam = seg.crosses_u2(self.confinement_release)
+        return () if lam is None else (lam,)
 
     def _absolute_tolerance(self):
         """SNES atol of the next increment (N/m), see the module docstring."""
