@@ -76,8 +76,9 @@ from ..material.truss import BagParameters
 from ..wall_clock import WallClock
 
 DEFAULT_CONFINEMENT_RELEASE = 1.0e-3   # m of platen travel (see the module docstring)
-DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): p_v within 1.4 % of 0.25 mm steps
-                          # over the run, 1 mm steps cost 6 % (docs/accuracy.md)
+DEFAULT_DU_MAX = 5.0e-4   # largest increment of u2 (m): at h = 0.25 cm, steps of 0.25 or
+                          # 1 mm move p_v and F_v by at most 1.4 %, 1 mm steps fail more
+                          # attempts (docs/accuracy.md)
 
 
 def step_control(du_first=5.0e-4, du_max=DEFAULT_DU_MAX, steady_increments=0,
