@@ -17,9 +17,11 @@ their own `StepControl`.
 
 Reference: steps of at most 0.5 mm on the same mesh (first step 0.5 mm, grow 1.5: the
 scene default of the full study); its own error is estimated by the difference to
-steps of at most 1 mm, printed and written to reference.csv. Smaller steps do not give a
-reference on this mesh: runs with steps of at most 0.125 and 0.25 mm stopped at u2 = 1.3
-and 1.7 cm (a point at the tension cut-off apex denser than e_d, `docs/stability.md`). A
+steps of at most 1 mm, printed and written to reference.csv. Smaller steps are no better
+reference: on this mesh the path, not the step, sets the forces (docs/accuracy.md), and
+on the defaults before the flats became contact candidates runs with steps of at most
+0.125 and 0.25 mm stopped at u2 = 1.3 and 1.7 cm (a point at the tension cut-off apex
+denser than e_d, `docs/stability.md`). A
 run that fails keeps its row (outcome, message, u2 reached, errors over the states it
 reached) but is left out of the plot.
 
@@ -29,10 +31,6 @@ most 0.5 mm apart: an interpolation error of about 1e-3 on p_v); sigma_bag the s
 before yield; u2 at sigma_limit, where the bag perimeter reaches its yield length
 (`soilbag_cases.Result.u2_at_sigma_limit`).
 Cost: CPU seconds of the run (plotted) and wall seconds, on a shared machine.
-
-The tables in docs/accuracy.md were measured before the runs were built through the
-scene (with the settings that docs/accuracy.md names for each); the scene defaults are
-those of the construction they replaced, so a rerun measures the same runs.
 
     NUMBA_NUM_THREADS=1 python benchmarks/accuracy/step_control.py [--quick] [--h H] [--out DIR]
 """
