@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import gc
 import math
 import os
 import sys
@@ -54,6 +53,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):   # one thread per proc
 sys.path.insert(0, str(Path(__file__).parent))
 import soilbag_fenicsx  # noqa: E402,F401  (MPI before dolfinx)
 from fem_block import cpu_busy_seconds, git_state  # noqa: E402
+from soilbag_fenicsx.fem.parallel import free_finished_runs  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 from petsc4py import PETSc  # noqa: E402
 from soilbag_cases import Result, scene_at, warm_up, yield_length  # noqa: E402
@@ -180,11 +180,9 @@ SPLIT = CpuSplit()
 
 
 def _collect() -> None:
-    """Free the unreferenced objects of a finished run on every rank at the same point:
-    their PETSc objects are destroyed collectively, and a garbage collection at a
-    different moment on each rank (inside the next run's collectives) deadlocked 2-rank
-    runs."""
-    gc.collect()
+    """Free the finished run on every rank at the same point
+    (`fem.parallel.free_finished_runs`), then start the next one on all ranks together."""
+    free_finished_runs()
     MPI.COMM_WORLD.barrier()
 
 

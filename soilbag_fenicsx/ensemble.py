@@ -19,11 +19,12 @@ freed collectively after each case.
 
 from __future__ import annotations
 
-import gc
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from mpi4py import MPI
+
+from .fem.parallel import free_finished_runs
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,7 @@ def run_ensemble(cases: Sequence, run_case: Callable[[Any, MPI.Comm], Any],
     that rank as soon as case i is done (progress, a file per case: nothing is lost if a
     later case crashes the job). Returns the list of values in case order on rank 0 of
     ``comm``, None on the other ranks."""
-    gc.collect()          # objects of earlier runs: freed on every rank at once (below)
+    free_finished_runs()      # runs before the ensemble: freed on every rank at once
     groups = split(comm, group_size)
     try:
         mine = {}
@@ -86,10 +87,7 @@ def run_ensemble(cases: Sequence, run_case: Callable[[Any, MPI.Comm], Any],
                 if on_result is not None:
                     on_result(i, value)
             del value
-            # the case's PETSc objects are destroyed collectively: freed here on every
-            # rank of the group at once, not whenever each rank's collector runs (a
-            # deadlock of the next case on more than one rank otherwise)
-            gc.collect()
+            free_finished_runs()  # the case's run, on every rank of the group at once
         gathered = comm.gather(mine if groups.comm.rank == 0 else {}, root=0)
     finally:
         groups.comm.Free()

@@ -1,6 +1,9 @@
-"""Reductions of per-rank numpy data to global values (same result on every rank)."""
+"""Collective helpers: reductions of per-rank numpy data to global values (same result on
+every rank), and the freeing of finished runs at one point on every rank."""
 
 from __future__ import annotations
+
+import gc
 
 import numpy as np
 from mpi4py import MPI
@@ -32,3 +35,18 @@ def global_mean_rows(comm, rows):
     total = global_sum(comm, rows.sum(axis=0))
     count = comm.allreduce(rows.shape[0])
     return total / count
+
+
+def free_finished_runs() -> None:
+    """Free, now, the objects of runs that are no longer referenced; call it at the same
+    point on every rank of their communicators (collective by contract).
+
+    A finished problem is freed by Python's cyclic garbage collector (its dolfinx and
+    petsc4py objects form reference cycles), and the PETSc objects it holds are destroyed
+    collectively: MUMPS's termination, for one, is a collective on the problem's
+    communicator. Left to the collector, each rank frees them whenever its own
+    collection happens to run. One rank then waits in such a destroy while the others are
+    in the collectives of the next run, and all wait for ever (seen: two soilbags run one
+    after the other in one process on 2 ranks; the second hung at u2 = 0.25 cm, rank 0 in
+    `SNESDestroy` of the first run's solver, rank 1 in a matrix assembly)."""
+    gc.collect()

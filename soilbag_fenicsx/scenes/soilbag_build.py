@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..fem.load_program import LoadProgram
+from ..fem.parallel import free_finished_runs
 from ..fem.stepping import StepControl
 from ..material import HypoplasticLaw, IntegratorSettings
 from ..material.truss import BagParameters
@@ -60,7 +61,13 @@ def build_soilbag(scene: dict, comm=None, mesh: SoilbagMesh | None = None,
     given ``mesh``), hypoplastic law of the material card, initial void ratio (uniform,
     or random per cell for ``material.e0_std`` > 0, thesis section 4.2.4), elements and
     quadrature of ``discretization``, bag, interface, platens, load program and load
-    stepping. ``petsc_options`` are passed to the Newton solver."""
+    stepping. ``petsc_options`` are passed to the Newton solver.
+
+    Collective on ``comm`` (the mesh's communicator): it first frees the runs of this
+    process that are no longer referenced, on every rank at once
+    (`fem.parallel.free_finished_runs`), so that several scenes can be run one after the
+    other in one process on several ranks."""
+    free_finished_runs()
     m, b, ld = scene["material"], scene["bag"], scene["loading"]
     params = material_parameters(scene)
     bag, control = bag_and_control(scene)
