@@ -71,9 +71,7 @@ def parse(argv):
     ap.add_argument("--out", type=Path, default=Path("results/ch4_random_void_ratio"))
     ap.add_argument("--h", type=float, default=0.01, help="element size (m); thesis 0.002")
     ap.add_argument("--u2", type=float, default=0.006,
-                    help="final platen displacement (m); the thesis figures go to 0.019, "
-                         "the runs currently stop at about 0.005 (frictionless) and 0.01 "
-                         "(interlocked)")
+                    help="final platen displacement (m); the thesis figures go to 0.019")
     ap.add_argument("--snapshots", type=float, nargs="*", default=[0.002, 0.005, 0.019],
                     help="u2 (m) of the contour plots (thesis 0.2, 0.5, 1.9 cm)")
     ap.add_argument("--every", type=float, default=5e-4,
@@ -147,7 +145,8 @@ def run_case(args, interface, seed=None, echo=None, comm=None):
     ``comm`` (default: all ranks), built through the scene spec as `soilbag run` builds
     it; returns the history, the A50 rows, the gathered snapshots (rank 0) and how the run
     ended."""
-    built = build_soilbag(resolve_scene(scene_sections(args, interface, seed)), comm=comm)
+    resolved = resolve_scene(scene_sections(args, interface, seed))
+    built = build_soilbag(resolved, comm=comm)
     scene = built.scene
     P = scene.problem
     snaps = {"initial": problem_grid(P, {"e": P.e_n})}
@@ -173,7 +172,8 @@ def run_case(args, interface, seed=None, echo=None, comm=None):
     if scene.history[-1].u2 > 0:
         snaps["last"] = _snapshot(scene)
     return dict(history=scene.history, rows=rows, snaps=snaps, stop=stop,
-                seconds=time.perf_counter() - t0, sigma_limit=scene.bag.material.sigma_limit)
+                seconds=time.perf_counter() - t0, sigma_limit=scene.bag.material.sigma_limit,
+                release=resolved["loading"]["confinement_release"])
 
 
 def _snapshot(scene):
@@ -184,9 +184,15 @@ def _snapshot(scene):
     return {"u2": u2, "grid": problem_grid(P, {"e": P.e_n, "ddev_rate": dev / d_lambda})}
 
 
-def onset(rows, threshold):
-    """First u2 (m) at which A50 falls below threshold, linear between the sampled u2
-    (the first sample if it is already below), or None."""
+def onset(rows, threshold, after=0.0):
+    """First u2 (m) beyond ``after`` at which A50 falls below threshold, linear between
+    the sampled u2 (the first sample beyond ``after`` if it is already below), or None.
+
+    ``after`` is the end of the start pressure's release (the scene's
+    ``loading.confinement_release``): within it A50 dips and recovers without a band
+    (h = 1 cm: 0.23 at u2 = 1 mm, the end of the release, then 0.37 at 1.5 mm), so a
+    threshold crossing there is no onset of localization."""
+    rows = [r for r in rows if r["u2"] > after]
     for k, r in enumerate(rows):
         if r["A50"] < threshold:
             if k == 0:
@@ -311,7 +317,7 @@ def realization_summary(args, res) -> dict:
                 p_v_fixed=at_u2(hist, "p_v", args.u2_fixed),
                 F_v_fixed=at_u2(hist, "F_v", args.u2_fixed),
                 A50_fixed=at_u2(res["rows"], "A50", args.u2_fixed),
-                onset=onset(res["rows"], args.a50_onset) or math.nan,
+                onset=onset(res["rows"], args.a50_onset, res["release"]) or math.nan,
                 seconds=res["seconds"])
 
 
@@ -423,9 +429,10 @@ def main(argv=None):
              f"({args.rel_std:.1%} of e_m), a = {dist.a}, b = {dist.b}, seed {args.seed}; "
              f"cells: {drawn.size}, drawn e0 from {drawn.min():.4f} to {drawn.max():.4f} "
              f"(thesis 0.5812 - 0.6205)",
-             f"onset of localization: first u2 with A50 < {args.a50_onset}"]
+             f"onset of localization: first u2 after the start pressure's release with A50 < "
+             f"{args.a50_onset}"]
     for (interface, case), res in results.items():
-        on = onset(res["rows"], args.a50_onset)
+        on = onset(res["rows"], args.a50_onset, res["release"])
         u2_lim = history_limit_u2(res["history"], res["sigma_limit"])
         a2, a5 = (at_u2(res["rows"], "A50", u) for u in (0.002, 0.005))
         lines.append(

@@ -38,3 +38,13 @@ def test_demo_writes_figures_tables_and_one_realization(tmp_path):
     # (within 5 % with the confinement kept; 5.7 % apart since it is released over the
     # first 1 mm, at whose end this is compared: bound 10 %)
     assert p1 != p2 and math.isclose(p1, p2, rel_tol=0.10)
+
+
+def test_the_onset_of_localization_is_not_the_dip_of_the_release():
+    """A50 dips below the threshold at the end of the start pressure's release and
+    recovers (h = 1 cm: 0.233 at u2 = 1 mm); the onset is the later crossing."""
+    rows = [dict(u2=u * 1e-3, A50=a) for u, a in
+            ((0.5, 0.45), (1.0, 0.233), (1.5, 0.367), (2.0, 0.374), (4.0, 0.32), (4.5, 0.22))]
+    assert demo.onset(rows, 0.25) == 5e-4 + (0.45 - 0.25) / (0.45 - 0.233) * 5e-4
+    assert math.isclose(demo.onset(rows, 0.25, after=1e-3), 4e-3 + 0.07 / 0.10 * 5e-4)
+    assert demo.onset(rows, 0.2, after=1e-3) is None
