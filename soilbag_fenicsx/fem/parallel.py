@@ -48,5 +48,8 @@ def free_finished_runs() -> None:
     collection happens to run. One rank then waits in such a destroy while the others are
     in the collectives of the next run, and all wait for ever (seen: two soilbags run one
     after the other in one process on 2 ranks; the second hung at u2 = 0.25 cm, rank 0 in
-    `SNESDestroy` of the first run's solver, rank 1 in a matrix assembly)."""
+    `SNESDestroy` of the first run's solver, rank 1 in a matrix assembly).
+    `scenes.soilbag_build.build_soilbag` and `ensemble.run_ensemble` call it; a script
+    that builds several problems itself on more than one rank calls it between them,
+    before anything collective of the next one (its mesh)."""
     gc.collect()
