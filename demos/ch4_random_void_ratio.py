@@ -145,8 +145,7 @@ def run_case(args, interface, seed=None, echo=None, comm=None):
     ``comm`` (default: all ranks), built through the scene spec as `soilbag run` builds
     it; returns the history, the A50 rows, the gathered snapshots (rank 0) and how the run
     ended."""
-    resolved = resolve_scene(scene_sections(args, interface, seed))
-    built = build_soilbag(resolved, comm=comm)
+    built = build_soilbag(resolve_scene(scene_sections(args, interface, seed)), comm=comm)
     scene = built.scene
     P = scene.problem
     snaps = {"initial": problem_grid(P, {"e": P.e_n})}
@@ -173,7 +172,7 @@ def run_case(args, interface, seed=None, echo=None, comm=None):
         snaps["last"] = _snapshot(scene)
     return dict(history=scene.history, rows=rows, snaps=snaps, stop=stop,
                 seconds=time.perf_counter() - t0, sigma_limit=scene.bag.material.sigma_limit,
-                release=resolved["loading"]["confinement_release"])
+                release=scene.confinement_release or 0.0)
 
 
 def _snapshot(scene):
@@ -188,10 +187,10 @@ def onset(rows, threshold, after=0.0):
     """First u2 (m) beyond ``after`` at which A50 falls below threshold, linear between
     the sampled u2 (the first sample beyond ``after`` if it is already below), or None.
 
-    ``after`` is the end of the start pressure's release (the scene's
-    ``loading.confinement_release``): within it A50 dips and recovers without a band
-    (h = 1 cm: 0.23 at u2 = 1 mm, the end of the release, then 0.37 at 1.5 mm), so a
-    threshold crossing there is no onset of localization."""
+    ``after`` is the end of the start pressure's release (`Soilbag.confinement_release`
+    of the run, 0 when the confinement is kept): within it A50 dips and recovers without
+    a band (h = 1 cm: 0.23 at u2 = 1 mm, the end of the release, then 0.37 at 1.5 mm), so
+    a threshold crossing there is no onset of localization."""
     rows = [r for r in rows if r["u2"] > after]
     for k, r in enumerate(rows):
         if r["A50"] < threshold:
