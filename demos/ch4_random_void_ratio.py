@@ -54,6 +54,7 @@ from dolfinx import fem
 
 from soilbag_fenicsx.ensemble import CaseFailure, run_ensemble
 from soilbag_fenicsx.fem.output import cell_averages, strain_rate_measures
+from soilbag_fenicsx.fem.parallel import free_finished_runs
 from soilbag_fenicsx.fem.stepping import StepSizeError
 from soilbag_fenicsx.material import QUARTZ_SAND
 from soilbag_fenicsx.material.random_void_ratio import BetaVoidRatio
@@ -401,6 +402,7 @@ def main(argv=None):
             if rank0:   # written at once: a later run that is killed leaves this one
                 write_history(out / f"history_{interface}_{case}.csv", res["history"])
     extra = run_realizations(args, MPI.COMM_WORLD) if args.realizations > 0 else None
+    free_finished_runs()   # the runs above, on every rank before rank 0 alone draws
     if not rank0:
         return results
     first = results[args.interfaces[0], "random"]

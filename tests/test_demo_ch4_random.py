@@ -2,12 +2,17 @@
 
 import csv
 import math
-
-import numpy as np
+import os
+import subprocess
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "demos"))
+import numpy as np
+
+from mpi_run import MPIRUN, needs_mpirun
+
+DEMO = Path(__file__).parents[1] / "demos" / "ch4_random_void_ratio.py"
+sys.path.insert(0, str(DEMO.parent))
 import ch4_random_void_ratio as demo  # noqa: E402
 
 
@@ -48,3 +53,20 @@ def test_the_onset_of_localization_is_not_the_dip_of_the_release():
     assert demo.onset(rows, 0.25) == 5e-4 + (0.45 - 0.25) / (0.45 - 0.233) * 5e-4
     assert math.isclose(demo.onset(rows, 0.25, after=1e-3), 4e-3 + 0.07 / 0.10 * 5e-4)
     assert demo.onset(rows, 0.2, after=1e-3) is None
+
+
+@needs_mpirun
+def test_the_demo_ends_on_two_ranks_without_realizations(tmp_path):
+    """Regression: with ``--realizations 0`` rank 1 went to exit while rank 0 drew the
+    figures, and rank 0's collector freed the last run's solver there, a collective the
+    exiting rank never joined: the demo hung (without the collective free before the
+    ranks part ways it times out here). Its summary is written and both runs are in it."""
+    out = subprocess.run(
+        [str(MPIRUN), "-n", "2", sys.executable, str(DEMO), "--h", "0.04", "--u2", "0.002",
+         "--every", "5e-4", "--snapshots", "5e-4", "--interfaces", "frictionless",
+         "--realizations", "0", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=120,
+        env=dict(os.environ, NUMBA_NUM_THREADS="1"))
+    assert out.returncode == 0, out.stderr[-2000:]
+    summary = (tmp_path / "summary.txt").read_text()
+    assert "frictionless homogeneous" in summary and "frictionless random" in summary

@@ -51,5 +51,7 @@ def free_finished_runs() -> None:
     `SNESDestroy` of the first run's solver, rank 1 in a matrix assembly).
     `scenes.soilbag_build.build_soilbag` and `ensemble.run_ensemble` call it; a script
     that builds several problems itself on more than one rank calls it between them,
-    before anything collective of the next one (its mesh)."""
+    before anything collective of the next one (its mesh), and after its last one before
+    the ranks part ways (rank 0 alone drawing figures while the others exit: the same
+    wait, the others in petsc4py's collective clean-up at exit)."""
     gc.collect()
