@@ -27,6 +27,9 @@ results folders of `soilbag run` (one scene per folder, e.g. the thesis-resoluti
 with the friction angle changed; the case is named by the folder's resolved
 ``scene.toml``), the values along the bag from their ``interface_along_bag.csv``. Only
 ``table.md`` and ``frictional_study.png`` are written then.
+
+Under ``mpirun -n N`` every case runs on the N ranks; the points along the bag are
+gathered on rank 0, which alone writes the files.
 """
 
 from __future__ import annotations
@@ -41,8 +44,10 @@ from pathlib import Path
 import numpy as np
 
 import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
+from mpi4py import MPI
 from petsc4py import PETSc
 
+from soilbag_fenicsx.fem.parallel import free_finished_runs
 from soilbag_fenicsx.fem.stepping import StepSizeError
 from soilbag_fenicsx.scene_file import load_scene, resolve_scene
 from soilbag_fenicsx.scenes.soilbag import DEFAULT_CONFINEMENT_RELEASE, LIMIT_FRACTION
@@ -136,10 +141,11 @@ def run_case(case, args, echo=print):
     except PETSc.Error as err:       # a failed factorization
         stopped = f"PETSc error {err.ierr} after u2 = {scene.history[-1].u2:.6g}"
     hist = scene.history
-    write_csv(out / "interface.csv", INTERFACE_COLUMNS, state.get("interface", []))
-    if truss:
-        write_csv(out / "bag_stress.csv", ("x1", "x2", "sigma_bag"),
-                  state.get("bag_stress", []))
+    if scene.comm.rank == 0:
+        write_csv(out / "interface.csv", INTERFACE_COLUMNS, state.get("interface", []))
+        if truss:
+            write_csv(out / "bag_stress.csv", ("x1", "x2", "sigma_bag"),
+                      state.get("bag_stress", []))
     lim = limit_values({col: np.array([getattr(st, col) for st in hist]) for col in (
         "u2", "F_v", "p_v", "sigma_bag", "sigma_bag_max")})
     at_cmp = first_at(hist, lambda st: st.u2 >= args.u2_compare * (1 - 1e-9))
@@ -152,16 +158,25 @@ INTERFACE_COLUMNS = ("x1", "x2", "g_T", "tau", "p_n", "stick", "sigma_bag")
 
 
 def interface_rows(scene):
-    """Points of the interface (frictional bag) or [] (the references)."""
+    """Points of the interface (frictional bag) or [] (the references), all ranks' on
+    rank 0, [] elsewhere (collective)."""
     bag = scene.bag
     if not hasattr(bag, "interface_distribution"):
         return []
-    return bag.interface_distribution().tolist()
+    return _on_rank0(scene.comm, bag.interface_distribution())
 
 
 def bag_stress_rows(scene):
-    """(x1, x2, sigma_bag) per boundary cell of a truss bag, on the current mesh."""
-    return np.column_stack(scene.bag.distribution()).tolist()
+    """(x1, x2, sigma_bag) per boundary cell of a truss bag, on the current mesh; all
+    ranks' on rank 0, [] elsewhere (collective)."""
+    return _on_rank0(scene.comm, np.column_stack(scene.bag.distribution()))
+
+
+def _on_rank0(comm, rows):
+    """The rows (a 2D array of each rank's owned points) of every rank as one list on
+    rank 0; [] on the others."""
+    parts = comm.gather(rows, root=0)
+    return np.concatenate(parts).tolist() if comm.rank == 0 else []
 
 
 def write_csv(path, columns, rows):
@@ -304,13 +319,21 @@ def main(argv=None):
     if args.runs:
         gather(args)
         return
-    args.out.mkdir(parents=True, exist_ok=True)
+    rank0 = MPI.COMM_WORLD.rank == 0
+    echo = (lambda m: print(m, flush=True)) if rank0 else None
+    if rank0:
+        args.out.mkdir(parents=True, exist_ok=True)
     cases = list(args.references) + [f"delta_{d:g}" for d in args.deltas]
     for case in cases:
-        print(f"== {case}", flush=True)
-        row = run_case(case, args, echo=lambda m: print(m, flush=True))
-        (args.out / case / "summary.json").write_text(json.dumps(row))
-        print(row, flush=True)
+        if rank0:
+            print(f"== {case}", flush=True)
+        row = run_case(case, args, echo=echo)
+        if rank0:
+            (args.out / case / "summary.json").write_text(json.dumps(row))
+            print(row, flush=True)
+    free_finished_runs()   # the runs above, on every rank before rank 0 alone writes
+    if not rank0:
+        return
     folders = {p.parent.name: p.parent for p in sorted(args.out.glob("*/summary.json"))}
     rows = [summary_of(args, c) for c in folders]
     write_csv(args.out / "summary.csv", SUMMARY, [[r[k] for k in SUMMARY] for r in rows])

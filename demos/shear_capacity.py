@@ -30,6 +30,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from soilbag_fenicsx.cli import RunStopped, run_scene
+from soilbag_fenicsx.fem.parallel import free_finished_runs
 from soilbag_fenicsx.scene_file import load_scene, resolve_scene
 from soilbag_fenicsx.shear_report import capacity
 
@@ -140,6 +141,7 @@ def main(argv=None):
             row = run_case(folder, case_scene(F_v, friction, angle, args.h, args.u1))
             rows.append(dict(case=name, platens=kind, angle=angle, **row))
             cases[name] = folder
+    free_finished_runs()   # the runs above, on every rank before rank 0 alone draws
     if MPI.COMM_WORLD.rank == 0:
         with (args.out / "capacity.csv").open("w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -53,5 +53,8 @@ def free_finished_runs() -> None:
     that builds several problems itself on more than one rank calls it between them,
     before anything collective of the next one (its mesh), and after its last one before
     the ranks part ways (rank 0 alone drawing figures while the others exit: the same
-    wait, the others in petsc4py's collective clean-up at exit)."""
+    wait, the others in petsc4py's collective clean-up at exit).
+    ``tests/mpi/collector_on_rank0.py`` runs a script with the collector off on all
+    ranks but 0 and a full collection on rank 0 before each figure: a script that
+    misses a call hangs there every time."""
     gc.collect()

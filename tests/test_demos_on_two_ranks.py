@@ -1,0 +1,68 @@
+"""Demos that run several scenes in one process, on 2 ranks, with Python's collector made
+unlucky on purpose (`mpi/collector_on_rank0.py`: off on rank 1, a full collection on rank
+0 before every figure is saved). A demo that leaves its last run to the collector and
+then lets rank 0 draw alone hangs there every time (the other rank waits in petsc4py's
+collective clean-up at exit while rank 0 destroys the run's solver); one that writes
+each rank's points into the same file writes half of them or a torn file."""
+
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from mpi_run import needs_mpirun, run_on_ranks
+
+HERE = Path(__file__).parent
+DEMOS = HERE.parent / "demos"
+UNLUCKY = HERE / "mpi" / "collector_on_rank0.py"
+
+sys.path.insert(0, str(DEMOS))
+import ch4_soilbag_frictional as frictional_demo  # noqa: E402
+
+
+def _points(path):
+    """The rows of a demo CSV as an array, sorted by their coordinates (x1, x2 to 1 µm)."""
+    with path.open() as f:
+        rows = np.array([[float(v) for v in r] for r in list(csv.reader(f))[1:]])
+    order = np.lexsort((np.round(rows[:, 1], 6), np.round(rows[:, 0], 6)))
+    return rows[order]
+
+
+@needs_mpirun
+def test_frictional_demo_on_two_ranks_writes_every_point_once(tmp_path):
+    """Without the gather on rank 0 the 2-rank files held one rank's points (or a torn
+    file: seen, `np.loadtxt` failing on a row of one column); without the runs freed on
+    every rank before rank 0 writes, the demo hung here."""
+    args = ["--h", "0.04", "--u2", "0.0005", "--u2-compare", "0.00025", "--deltas", "20",
+            "--references", "interlocked"]
+    out = run_on_ranks([UNLUCKY, DEMOS / "ch4_soilbag_frictional.py", *args,
+                        "--out", tmp_path / "np2"], timeout=180)
+    assert out["ranks"] == 2
+    frictional_demo.main([*args, "--out", str(tmp_path / "np1")])
+    for case, name in (("delta_20", "interface.csv"), ("delta_20", "bag_stress.csv"),
+                       ("interlocked", "bag_stress.csv")):
+        one, two = (_points(tmp_path / run / case / name) for run in ("np1", "np2"))
+        assert len(one) > 0 and two.shape == one.shape, (case, name)
+        np.testing.assert_allclose(two[:, :2], one[:, :2], atol=1e-9)
+    for case in ("delta_20", "interlocked"):
+        F_v = [np.loadtxt(tmp_path / run / case / "history.csv", delimiter=",", skiprows=1,
+                          usecols=1, ndmin=1) for run in ("np1", "np2")]
+        np.testing.assert_allclose(F_v[1], F_v[0], rtol=1e-6)
+    assert (tmp_path / "np2" / "frictional_study.png").stat().st_size > 0
+
+
+@needs_mpirun
+def test_shear_capacity_demo_ends_on_two_ranks(tmp_path):
+    """Without the runs freed on every rank before rank 0 alone draws, this hung until
+    its timeout (checked)."""
+    out = run_on_ranks([UNLUCKY, DEMOS / "shear_capacity.py", "--h", "0.04", "--fv", "50000",
+                        "--u1", "0.001", "--angles", "30", "--no-rough",
+                        "--out", tmp_path], timeout=180)
+    assert out["ranks"] == 2
+    rows = list(csv.DictReader((tmp_path / "capacity.csv").open()))
+    assert [r["case"] for r in rows] == ["coulomb30_Fv50k"]
+    assert float(rows[0]["F_h"]) > 0
+    for name in ("capacity_envelope.png", "Fh_u1.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
