@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +16,9 @@ import pytest
 import soilbag_fenicsx
 from soilbag_fenicsx import cli, run_folder
 from soilbag_fenicsx.material import PRESETS, QUARTZ_SAND
-from soilbag_fenicsx.scene_file import (SceneError, band_resolved, defaults, dumps_scene, kind_of,
-                                        load_scene, loads_scene, material_parameters,
-                                        resolve_scene, warnings)
+from soilbag_fenicsx.scene_file import (CARD, SCHEMA, SceneError, band_resolved, defaults,
+                                        dumps_scene, kind_of, load_scene, loads_scene,
+                                        material_parameters, resolve_scene, warnings)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = sorted((ROOT / "scenes").glob("*.toml"))
@@ -33,6 +34,16 @@ def test_shipped_scenes_exist_and_validate():
     assert load_scene(ROOT / "scenes" / "interlocked.toml")["bag"]["interface"] == "interlocked"
     smoke = load_scene(SMOKE)
     assert smoke["geometry"]["h"] == 0.02 and smoke["loading"]["u2_end"] == 0.001
+
+
+def test_the_written_out_scene_has_every_key():
+    """scenes/frictionless.toml writes every key of the soilbag schema but the constants
+    of the material card, which come from material.preset (d50 written out too)."""
+    raw = tomllib.loads((ROOT / "scenes" / "frictionless.toml").read_text())
+    card = set(CARD) - {"d50"}
+    for section, keys in SCHEMA.items():
+        want = set(keys) - (card if section == "material" else set())
+        assert set(raw[section]) == want, section
 
 
 def test_empty_scene_is_the_default_thesis_soilbag():
