@@ -145,6 +145,8 @@ def test_bad_scene_names_the_key(tmp_path, capsys, text, message):
 def test_missing_files_exit_2(tmp_path, capsys):
     assert cli.main(["run", str(tmp_path / "nope.toml")]) == 2
     assert "scene file not found" in capsys.readouterr().err
+    assert cli.main(["run", str(tmp_path)]) == 2          # a folder given for the scene
+    assert "is a folder, not a scene file" in capsys.readouterr().err
     assert cli.main(["report", str(tmp_path)]) == 2
     assert "has no history.csv" in capsys.readouterr().err
 
