@@ -399,7 +399,7 @@ def _measure_segment(points, areas, h, values, strip, line, others, opts):
         reason = (f"no band: {t * 1e3:.1f} mm thick over {length * 1e3:.0f} mm, less than "
                   f"{opts['min_aspect']:g} times longer than thick")
     elif t < opts["min_elements"] * hb:
-        reason = (f"band {t * 1e3:.2f} mm thick is {t / hb:.1f} element sizes ({hb * 1e3:.2f}"
+        reason = (f"band {t * 1e3:.2f} mm thick is {t / hb:.2f} element sizes ({hb * 1e3:.2f}"
                   f" mm), fewer than {opts['min_elements']:g}")
     else:
         reason = ""
