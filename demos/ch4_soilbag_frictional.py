@@ -29,7 +29,7 @@ with the friction angle changed; the case is named by the folder's resolved
 ``table.md`` and ``frictional_study.png`` are written then.
 
 Under ``mpirun -n N`` every case runs on the N ranks; the points along the bag are
-gathered on rank 0, which alone writes the files.
+gathered on rank 0, which alone writes the files (with ``--runs``, rank 0 alone works).
 """
 
 from __future__ import annotations
@@ -317,7 +317,8 @@ def gather(args):
 def main(argv=None):
     args = parse(argv)
     if args.runs:
-        gather(args)
+        if MPI.COMM_WORLD.rank == 0:    # files only: one rank
+            gather(args)
         return
     rank0 = MPI.COMM_WORLD.rank == 0
     echo = (lambda m: print(m, flush=True)) if rank0 else None

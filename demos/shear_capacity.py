@@ -51,13 +51,32 @@ def case_scene(F_v: float, friction: str, angle: float, h: float, u1: float) -> 
 
 def run_case(out: Path, scene: dict) -> dict:
     """Run one case into ``out`` (or read it if it finished before) and return its
-    capacity row."""
+    capacity row (collective: rank 0 decides whether to run and reads the results folder,
+    which it alone writes; every rank gets its row or its error)."""
+    comm = MPI.COMM_WORLD
     done = out / "summary.txt"
-    if not done.is_file():
+    if not comm.bcast(done.is_file() if comm.rank == 0 else None, root=0):
         try:
             run_scene(scene, out)
         except RunStopped as err:       # the history so far is kept and used
-            print(f"{out.name}: {err}", flush=True)
+            if comm.rank == 0:
+                print(f"{out.name}: {err}", flush=True)
+    row = error = None
+    if comm.rank == 0:
+        try:
+            row = capacity_row(out, scene)
+        except RuntimeError as err:
+            error = str(err)
+    row, error = comm.bcast((row, error), root=0)
+    if error is not None:
+        raise RuntimeError(error)
+    return row
+
+
+def capacity_row(out: Path, scene: dict) -> dict:
+    """The capacity row of the finished or stopped run in ``out`` (its history.csv and
+    summary.txt); RuntimeError if it stopped before its shear stage."""
+    done = out / "summary.txt"
     with (out / "history.csv").open(newline="") as f:
         hist = list(csv.DictReader(f))
     cap = capacity(hist, scene["bag"]["sigma_limit"])

@@ -464,11 +464,13 @@ def run_scene(scene: dict, out: Path, source=None, restart=False):
     Returns the `Soilbag` (its ``history``, and ``finished``: whether the whole load
     program was done)."""
     from soilbag_fenicsx import checkpoint
+    from soilbag_fenicsx.fem.parallel import free_finished_runs
     from soilbag_fenicsx.run_folder import write_units
     from soilbag_fenicsx.scenes.soilbag_build import (bag_and_control, build_mesh_of,
                                                       build_soilbag)
     from soilbag_fenicsx.soilbag_report import run_and_report
 
+    free_finished_runs()   # an earlier run of this process, before the collectives below
     comm = _comm()
     rank0 = comm.rank == 0
     g, ld = scene["geometry"], scene["loading"]

@@ -519,8 +519,9 @@ def load_scene(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
         return resolve_scene({})
     path = Path(path)
     if path.is_dir():
-        raise SceneError(f"{path} is a folder, not a scene file (a results folder's scene is "
-                         f"{path / 'scene.toml'})")
+        inside = path / "scene.toml"
+        hint = f" (its resolved scene: {inside})" if inside.is_file() else ""
+        raise SceneError(f"{path} is a folder, not a scene file{hint}")
     if not path.is_file():
         raise SceneError(f"scene file not found: {path}")
     try:

@@ -44,6 +44,8 @@ def test_the_written_out_scene_has_every_key():
     for section, keys in SCHEMA.items():
         want = set(keys) - (card if section == "material" else set())
         assert set(raw[section]) == want, section
+        for key in want:                       # each with its default
+            assert raw[section][key] == keys[key][0], f"{section}.{key}"
 
 
 def test_empty_scene_is_the_default_thesis_soilbag():

@@ -55,6 +55,7 @@ def free_finished_runs() -> None:
     the ranks part ways (rank 0 alone drawing figures while the others exit: the same
     wait, the others in petsc4py's collective clean-up at exit).
     ``tests/mpi/collector_on_rank0.py`` runs a script with the collector off on all
-    ranks but 0 and a full collection on rank 0 before each figure: a script that
-    misses a call hangs there every time."""
+    ranks but 0 and a full collection on rank 0 before each figure and each mesh: a
+    script that misses the call before rank 0 draws alone, or before the next run's
+    mesh, hangs there every time (a call missed before another collective may not)."""
     gc.collect()
