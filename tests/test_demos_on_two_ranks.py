@@ -34,9 +34,9 @@ def _columns(path):
 
 @needs_mpirun
 def test_frictional_demo_on_two_ranks_writes_every_point_once(tmp_path):
-    """Without the gather on rank 0 the 2-rank files held one rank's points (or a torn
-    file: seen, `np.loadtxt` failing on a row of one column); without the runs freed on
-    every rank before rank 0 writes, the demo hung here."""
+    """Without the gather on rank 0 the 2-rank files held one rank's points, or a torn
+    file (checked: the demo failed here in `np.loadtxt` on a row of one column). The
+    runs are freed on every rank before rank 0 alone writes and draws."""
     args = ["--h", "0.04", "--u2", "0.0005", "--u2-compare", "0.00025", "--deltas", "20",
             "--references", "interlocked"]
     out = run_on_ranks([UNLUCKY, DEMOS / "ch4_soilbag_frictional.py", *args,
