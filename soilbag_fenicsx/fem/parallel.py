@@ -49,7 +49,8 @@ def free_finished_runs() -> None:
     in the collectives of the next run, and all wait for ever (seen: two soilbags run one
     after the other in one process on 2 ranks; the second hung at u2 = 0.25 cm, rank 0 in
     `SNESDestroy` of the first run's solver, rank 1 in a matrix assembly).
-    `scenes.soilbag_build.build_soilbag` and `ensemble.run_ensemble` call it; a script
+    `cli.run_scene` (before its first collective), `scenes.soilbag_build.build_soilbag`
+    and `ensemble.run_ensemble` call it; a script
     that builds several problems itself on more than one rank calls it between them,
     before anything collective of the next one (its mesh), and after its last one before
     the ranks part ways (rank 0 alone drawing figures while the others exit: the same
