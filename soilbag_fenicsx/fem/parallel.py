@@ -50,10 +50,9 @@ def free_finished_runs() -> None:
     after the other in one process on 2 ranks; the second hung at u2 = 0.25 cm, rank 0 in
     `SNESDestroy` of the first run's solver, rank 1 in a matrix assembly).
     `cli.run_scene` (before its first collective), `scenes.soilbag_build.build_soilbag`
-    and `ensemble.run_ensemble` call it; a script
-    that builds several problems itself on more than one rank calls it between them,
-    before anything collective of the next one (its mesh), and after its last one before
-    the ranks part ways (rank 0 alone drawing figures while the others exit: the same
+    and `ensemble.run_ensemble` call it; a script that builds several problems itself on
+    more than one rank calls it between them, before anything collective of the next one
+    (its mesh), and after its last one before the ranks part ways (rank 0 alone drawing figures while the others exit: the same
     wait, the others in petsc4py's collective clean-up at exit).
     ``tests/mpi/collector_on_rank0.py`` runs a script with the collector off on all
     ranks but 0 and a full collection on rank 0 before each figure and each mesh: a
