@@ -47,7 +47,7 @@ import soilbag_fenicsx  # noqa: F401  (MPI before dolfinx)
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from soilbag_fenicsx.fem.parallel import free_finished_runs
+from soilbag_fenicsx.fem.parallel import free_finished_runs, gather_on_rank0
 from soilbag_fenicsx.fem.stepping import StepSizeError
 from soilbag_fenicsx.scene_file import load_scene, resolve_scene
 from soilbag_fenicsx.scenes.soilbag import DEFAULT_CONFINEMENT_RELEASE, LIMIT_FRACTION
@@ -163,20 +163,20 @@ def interface_rows(scene):
     bag = scene.bag
     if not hasattr(bag, "interface_distribution"):
         return []
-    return _on_rank0(scene.comm, bag.interface_distribution())
+    return _rows_on_rank0(scene.comm, bag.interface_distribution())
 
 
 def bag_stress_rows(scene):
     """(x1, x2, sigma_bag) per boundary cell of a truss bag, on the current mesh; all
     ranks' on rank 0, [] elsewhere (collective)."""
-    return _on_rank0(scene.comm, np.column_stack(scene.bag.distribution()))
+    return _rows_on_rank0(scene.comm, np.column_stack(scene.bag.distribution()))
 
 
-def _on_rank0(comm, rows):
-    """The rows (a 2D array of each rank's owned points) of every rank as one list on
-    rank 0; [] on the others."""
-    parts = comm.gather(rows, root=0)
-    return np.concatenate(parts).tolist() if comm.rank == 0 else []
+def _rows_on_rank0(comm, rows):
+    """Every rank's rows (a 2D array of its owned points) as one list on rank 0; [] on
+    the others (collective)."""
+    joined = gather_on_rank0(comm, rows)
+    return [] if joined is None else joined.tolist()
 
 
 def write_csv(path, columns, rows):

@@ -22,6 +22,7 @@ from . import analytical, shear_report
 from .checkpoint import RunInterrupted
 from .fem.bag import InterlockedBag
 from .fem.frictional_bag import FrictionalBag
+from .fem.parallel import gather_on_rank0
 from .fem.stepping import StepSizeError
 from .scenes.soilbag import FIELD_STATES, LIMIT_FRACTION
 from .soilbag_figures import THESIS_FIGURES, title
@@ -246,11 +247,9 @@ class BandProbe:
         from .fem.output import band_cells
 
         with self.clock.part("band measures"):
-            parts = self.scene.comm.gather(band_cells(self.scene.problem, d_lambda), root=0)
-            result = None
-            if self.scene.comm.rank == 0:
-                result = shear_bands.measure(*(np.concatenate([p[k] for p in parts])
-                                               for k in range(4)))
+            cells = gather_on_rank0(self.scene.comm,
+                                    *band_cells(self.scene.problem, d_lambda))
+            result = None if cells is None else shear_bands.measure(*cells)
         self.states.append((label, self.scene.history[-1].u2, result))
 
 
@@ -273,11 +272,9 @@ class BagRecord:
             if scene.comm.rank == 0:
                 self.rows.append((u2, None, None))
             return
-        x, s = scene.bag.distribution()
-        parts = scene.comm.gather((x, s), root=0)
-        if scene.comm.rank == 0:
-            self.rows.append((u2, np.concatenate([p[0] for p in parts]),
-                              np.concatenate([p[1] for p in parts])))
+        joined = gather_on_rank0(scene.comm, *scene.bag.distribution())
+        if joined is not None:
+            self.rows.append((u2, *joined))
 
 
 class InterfaceRecord:
@@ -304,10 +301,9 @@ class InterfaceRecord:
         scene = self.scene
         u2 = contact["u2"]
         sigma_max = scene.bag.truss_state()["sigma_bag_max"]
-        parts = scene.comm.gather(scene.bag.interface_distribution(), root=0)
-        if scene.comm.rank != 0:
+        rows = gather_on_rank0(scene.comm, scene.bag.interface_distribution())
+        if rows is None:
             return
-        rows = np.concatenate(parts)
         self.last = (f"end, u2 = {u2 * 100:.2f} cm", u2, rows)
         while self._pending and u2 >= self._pending[0] * (1 - 1e-9):
             self._pending.pop(0)

@@ -1,5 +1,6 @@
 """Collective helpers: reductions of per-rank numpy data to global values (same result on
-every rank), and the freeing of finished runs at one point on every rank."""
+every rank), the gathering of per-rank rows on rank 0, and the freeing of finished runs at
+one point on every rank."""
 
 from __future__ import annotations
 
@@ -37,6 +38,17 @@ def global_mean_rows(comm, rows):
     return total / count
 
 
+def gather_on_rank0(comm, *arrays):
+    """Each rank's ``arrays`` (rows of its owned points, the same number of arrays on
+    every rank) joined rank after rank on rank 0: one array for one, a tuple for several;
+    None on the other ranks (collective)."""
+    parts = comm.gather(arrays, root=0)
+    if comm.rank != 0:
+        return None
+    joined = tuple(np.concatenate([p[k] for p in parts]) for k in range(len(arrays)))
+    return joined[0] if len(arrays) == 1 else joined
+
+
 def free_finished_runs() -> None:
     """Free, now, the objects of runs that are no longer referenced; call it at the same
     point on every rank of their communicators (collective by contract).
@@ -52,8 +64,9 @@ def free_finished_runs() -> None:
     `cli.run_scene` (before its first collective), `scenes.soilbag_build.build_soilbag`
     and `ensemble.run_ensemble` call it; a script that builds several problems itself on
     more than one rank calls it between them, before anything collective of the next one
-    (its mesh), and after its last one before the ranks part ways (rank 0 alone drawing figures while the others exit: the same
-    wait, the others in petsc4py's collective clean-up at exit).
+    (its mesh), and after its last one before the ranks part ways (rank 0 alone drawing
+    figures while the others exit: the same wait, the others in petsc4py's collective
+    clean-up at exit).
     ``tests/mpi/collector_on_rank0.py`` runs a script with the collector off on all
     ranks but 0 and a full collection on rank 0 before each figure and each mesh: a
     script that misses the call before rank 0 draws alone, or before the next run's
